@@ -1,0 +1,44 @@
+"""Entry point of the ``sandpic`` command: parse arguments, dispatch, turn bad input into exit 2.
+
+Every subcommand module has ``add_parser(subparsers)`` and ``run(args) -> int``. Bad input
+(:class:`~sandpic.scene.SceneError`, or a ``ValueError`` from a stage that found a scene it
+cannot build) prints one line ``sandpic: error: ...`` and exits with status 2, no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from sandpic import __version__
+from sandpic.cli import render
+from sandpic.scene import SceneError
+
+SUBCOMMANDS = (render,)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of all subcommands."""
+    parser = argparse.ArgumentParser(
+        prog="sandpic", description="Generate moving sand pictures and sweep their parameters."
+    )
+    parser.add_argument("--version", action="version", version=f"sandpic {__version__}")
+    subparsers = parser.add_subparsers(dest="command", required=True)
+    for module in SUBCOMMANDS:
+        module.add_parser(subparsers)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit status."""
+    args = build_parser().parse_args(argv)
+    try:
+        status: int = args.run(args)
+    except SceneError as exc:
+        print(f"sandpic: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("sandpic: interrupted", file=sys.stderr)
+        return 130
+    return status

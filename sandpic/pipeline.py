@@ -1,0 +1,50 @@
+"""The whole chain, scene to picture: initialize -> segment -> order -> simulate -> render.
+
+Each stage is a pure function of the previous stage's output, the scene and one
+``numpy.random.Generator`` (``rng``) seeded from ``scene.seed`` and threaded through
+the stages in this fixed order, so the same scene gives the same picture, bit for bit.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sandpic.grains import Cells, Deposit, GrainField, Schedule
+from sandpic.initialize import initialize
+from sandpic.order import schedule
+from sandpic.physics import simulate
+from sandpic.render import render
+from sandpic.scene import Scene
+from sandpic.segment import segment
+
+__all__ = ["Progress", "Result", "run_scene"]
+
+#: Progress callback: ``progress(stage, done, total)``.
+Progress = Callable[[str, int, int], None]
+
+
+@dataclass(frozen=True, eq=False)
+class Result:
+    """Everything one scene produced, stage by stage."""
+
+    scene: Scene
+    grains: GrainField
+    cells: Cells
+    schedule: Schedule
+    deposit: Deposit
+    picture: NDArray[np.uint8]
+
+
+def run_scene(scene: Scene, *, progress: Progress | None = None) -> Result:
+    """Run the pipeline on a validated scene; see the module docstring."""
+    rng = np.random.default_rng(scene.seed)
+    grains = initialize(scene, rng=rng)
+    cells = segment(scene, grains, rng=rng)
+    order = schedule(scene, grains, cells, rng=rng)
+    deposit = simulate(scene, grains, cells, order, rng=rng, progress=progress)
+    picture = render(scene, grains, deposit, rng=rng)
+    return Result(scene, grains, cells, order, deposit, picture)

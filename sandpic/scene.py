@@ -1,0 +1,650 @@
+"""Scene description: what a scene file says, validated and fully resolved.
+
+A scene is a TOML file (see ``sweeps/scenes/*.toml``). :func:`load_scene` reads
+one, applies ``--set dotted.key=value`` overrides, checks every value and returns
+a frozen :class:`Scene`. Any problem raises :class:`SceneError`, whose message is
+one line naming the file, the dotted key and what is wrong.
+
+Lengths in a scene are window pixels unless the key says ``_mm``
+(1 px = ``window.mm_per_px`` mm, 0.2 by default: a 200 x 140 mm frame).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+__all__ = [
+    "PALETTES",
+    "GrainClasses",
+    "Initialization",
+    "PatternRow",
+    "Physics",
+    "Region",
+    "Rendering",
+    "Scene",
+    "SceneError",
+    "Segmentation",
+    "Window",
+    "apply_overrides",
+    "load_scene",
+    "parse_scene",
+]
+
+RGB = tuple[int, int, int]
+Range = tuple[float, float]
+
+#: Named colour sets C1..C4 of the paper's figures (Sec. 10).
+PALETTES: dict[str, tuple[RGB, RGB, RGB, RGB]] = {
+    "mountains": ((51, 55, 56), (98, 102, 105), (90, 190, 120), (190, 198, 200)),
+    "sunset": ((10, 10, 10), (63, 63, 63), (198, 53, 59), (240, 182, 40)),
+    "desert": ((26, 12, 10), (100, 30, 10), (200, 100, 20), (250, 140, 30)),
+}
+
+
+class SceneError(ValueError):
+    """A scene file or override is invalid; the message is one line for the user."""
+
+
+@dataclass(frozen=True)
+class Window:
+    """Working window (Sec. 4.1): the initialization region is its top ``init_height`` rows."""
+
+    width: int = 1000
+    height: int = 700
+    init_height: int = 350
+    mm_per_px: float = 0.2
+
+
+@dataclass(frozen=True)
+class GrainClasses:
+    """The four grain classes S1..S4 (Sec. 4.1)."""
+
+    density: tuple[float, float, float, float] = (3.2, 3.2, 2.7, 2.7)
+    diameter_mm: tuple[float, float, float, float] = (0.2, 0.2, 0.1, 0.1)
+    fraction: tuple[float, float, float, float] = (3 / 8, 3 / 8, 1 / 8, 1 / 8)
+
+
+@dataclass(frozen=True)
+class Initialization:
+    """How a region's grains get their classes and colours (Sec. 4.2-4.4).
+
+    ``method = "tessellation"``: rectangles (``tessellation`` = ``"uniform"``,
+    ``"rows"`` with heights growing from ``cell_height[0]`` at the top to
+    ``cell_height[1]`` at the bottom and widths drawn from ``cell_width``, or
+    ``"strips"``: full-width rows of heights drawn from ``cell_height``), each
+    filled by Algorithm 1 with dominant-colour probability ``dominant``.
+    ``method = "halftone"``: ``image`` in grey scale, Floyd-Steinberg to 4 levels,
+    darkest level to S1/C1.
+    """
+
+    method: str = "tessellation"
+    tessellation: str = "rows"
+    cell_width: Range = (30.0, 90.0)
+    cell_height: Range = (8.0, 30.0)
+    dominant: float = 0.8
+    image: Path | None = None
+    invert: bool = False
+
+
+@dataclass(frozen=True)
+class PatternRow:
+    """One row of a regular pattern (Sec. 10): a unit of two ellipses repeated along x."""
+
+    semi_major: Range = (40.0, 25.0)
+    eccentricity: Range = (0.6, 0.8)
+
+
+@dataclass(frozen=True)
+class Segmentation:
+    """How a region is cut into ellipse cells (Sec. 5, 9, 10).
+
+    ``method = "ellipses"``: random ellipses with semi-major axis in ``semi_major``
+    and eccentricity in ``eccentricity`` until the region is covered.
+    ``method = "sketch"``: ellipses placed under the sketch's arcs (Sec. 5.2),
+    the rest of the region covered as for ``"ellipses"``.
+    ``method = "pattern"``: rows of two-ellipse units (``rows``, cycled bottom-up),
+    optionally separated by rectangles ``separator`` px thick.
+    """
+
+    method: str = "ellipses"
+    semi_major: Range = (60.0, 140.0)
+    eccentricity: Range = (0.45, 0.65)
+    sketch: Path | None = None
+    alpha: float = 0.3
+    min_semi_major: float = 20.0
+    insert_gap: float = 1.2
+    insert_scale: float = 0.6
+    insert_eccentricity: Range = (0.96, 0.98)
+    rows: tuple[PatternRow, ...] = (PatternRow(),)
+    separator: float = 0.0
+
+
+@dataclass(frozen=True)
+class Region:
+    """A rectangle of the initialization region with its own initialization and cells
+    (the paper's Fig. 17: mountains and clouds). Bounds are window pixels, end exclusive."""
+
+    x0: int
+    x1: int
+    y0: int
+    y1: int
+    initialization: Initialization
+    segmentation: Segmentation
+
+
+@dataclass(frozen=True)
+class Physics:
+    """Deposit model and contact parameters (Sec. 7, 8).
+
+    ``heightfield`` (the fast model) piles grains at the angle of repose
+    ``repose_deg``; when that is unset it is ``atan(friction)`` (Coulomb).
+    """
+
+    model: str = "heightfield"
+    friction: float = 0.4
+    restitution: float = 0.1
+    gravity: float = 9.81
+    outlet_width_mm: float = 15.0
+    repose_deg: float | None = None
+    packing: float = 0.8
+
+
+@dataclass(frozen=True)
+class Rendering:
+    """How the deposit becomes a picture (Sec. 10).
+
+    ``background``: colour of the emptied window; ``background_image`` replaces
+    it above the pile (Fig. 14g). ``figure_mask``: a picture of the window's size
+    whose dark pixels are figures; grains there take C1 (p ``figure_p``) or C2
+    (Fig. 16). ``mirror``: stack the pile band under its vertical mirror image (Fig. 18).
+    """
+
+    background: RGB = (222, 228, 232)
+    background_image: Path | None = None
+    figure_mask: Path | None = None
+    figure_p: float = 0.7
+    mirror: bool = False
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A validated, fully resolved scene.
+
+    ``source`` is the scene file (relative paths in it are resolved against its
+    folder); ``params`` is the resolved parameter tree as plain TOML values, the
+    canonical form that run ids will hash.
+    """
+
+    seed: int = 0
+    window: Window = Window()
+    grains: GrainClasses = GrainClasses()
+    colours: tuple[RGB, RGB, RGB, RGB] = PALETTES["mountains"]
+    regions: tuple[Region, ...] = ()
+    physics: Physics = Physics()
+    rendering: Rendering = Rendering()
+    source: Path | None = None
+    params: dict[str, Any] = field(default_factory=dict, compare=False)
+
+    def diameter_px(self) -> tuple[float, float, float, float]:
+        """Grain diameters S1..S4 in window pixels."""
+        d = tuple(mm / self.window.mm_per_px for mm in self.grains.diameter_mm)
+        return (d[0], d[1], d[2], d[3])
+
+
+# --------------------------------------------------------------------------- validation
+#
+# Each section of a scene file is described by a table of keys: the kind of value and
+# the checks it must pass. Defaults come from the dataclasses above, so there is one
+# place that says what a default is.
+
+Check = Callable[[Any], "str | None"]
+
+
+@dataclass(frozen=True)
+class _Key:
+    kind: str  # int, float, bool, str, path, range, rgb, float4
+    checks: tuple[Check, ...] = ()
+    optional: bool = False
+
+
+def _at_least(lo: float) -> Check:
+    return lambda v: None if min(_flat(v)) >= lo else f"must be >= {lo}, got {_show(v)}"
+
+
+def _above(lo: float) -> Check:
+    return lambda v: None if min(_flat(v)) > lo else f"must be > {lo}, got {_show(v)}"
+
+
+def _at_most(hi: float) -> Check:
+    return lambda v: None if max(_flat(v)) <= hi else f"must be <= {hi}, got {_show(v)}"
+
+
+def _below(hi: float) -> Check:
+    return lambda v: None if max(_flat(v)) < hi else f"must be < {hi}, got {_show(v)}"
+
+
+def _one_of(*names: str) -> Check:
+    return lambda v: None if v in names else f"must be one of {', '.join(names)}; got {v!r}"
+
+
+def _ordered(v: Any) -> str | None:
+    return None if v[0] <= v[1] else f"must be [low, high] with low <= high, got {_show(v)}"
+
+
+def _flat(v: Any) -> list[float]:
+    return [float(x) for x in v] if isinstance(v, tuple) else [float(v)]
+
+
+def _show(v: Any) -> str:
+    return "[" + ", ".join(_num(x) for x in v) + "]" if isinstance(v, tuple) else _num(v)
+
+
+def _num(x: Any) -> str:
+    return repr(x) if not isinstance(x, float) else f"{x:g}"
+
+
+_POSITIVE_RANGE = _Key("range", (_at_least(1.0), _ordered))
+_ECCENTRICITY = _Key("range", (_at_least(0.0), _below(1.0), _ordered))
+_UNIT = (_at_least(0.0), _at_most(1.0))
+
+_WINDOW = {
+    "width": _Key("int", (_at_least(8), _at_most(20000))),
+    "height": _Key("int", (_at_least(8), _at_most(20000))),
+    "init_height": _Key("int", (_at_least(1),)),
+    "mm_per_px": _Key("float", (_above(0.0),)),
+}
+_GRAINS = {
+    "density": _Key("float4", (_above(0.0),)),
+    "diameter_mm": _Key("float4", (_above(0.0),)),
+    "fraction": _Key("float4", (_at_least(0.0),)),
+}
+_INITIALIZATION = {
+    "method": _Key("str", (_one_of("tessellation", "halftone"),)),
+    "tessellation": _Key("str", (_one_of("uniform", "rows", "strips"),)),
+    "cell_width": _POSITIVE_RANGE,
+    "cell_height": _POSITIVE_RANGE,
+    "dominant": _Key("float", _UNIT),
+    "image": _Key("path", optional=True),
+    "invert": _Key("bool"),
+}
+_SEGMENTATION = {
+    "method": _Key("str", (_one_of("ellipses", "sketch", "pattern"),)),
+    "semi_major": _POSITIVE_RANGE,
+    "eccentricity": _ECCENTRICITY,
+    "sketch": _Key("path", optional=True),
+    "alpha": _Key("float", (_at_least(0.0),)),
+    "min_semi_major": _Key("float", (_at_least(1.0),)),
+    "insert_gap": _Key("float", (_above(0.0),)),
+    "insert_scale": _Key("float", (_above(0.0),)),
+    "insert_eccentricity": _ECCENTRICITY,
+    "separator": _Key("float", (_at_least(0.0),)),
+}
+_PATTERN_ROW = {
+    "semi_major": _Key("range", (_at_least(1.0),)),
+    "eccentricity": _Key("range", (_at_least(0.0), _below(1.0))),
+}
+_PHYSICS = {
+    "model": _Key("str"),  # checked against the registered deposit models
+    "friction": _Key("float", (_at_least(0.0), _at_most(10.0))),
+    "restitution": _Key("float", _UNIT),
+    "gravity": _Key("float", (_above(0.0),)),
+    "outlet_width_mm": _Key("float", (_above(0.0),)),
+    "repose_deg": _Key("float", (_above(0.0), _below(90.0)), optional=True),
+    "packing": _Key("float", (_above(0.0), _at_most(1.0))),
+}
+_RENDERING = {
+    "background": _Key("rgb"),
+    "background_image": _Key("path", optional=True),
+    "figure_mask": _Key("path", optional=True),
+    "figure_p": _Key("float", _UNIT),
+    "mirror": _Key("bool"),
+}
+_TOP_LEVEL = {
+    "seed",
+    "window",
+    "grains",
+    "colours",
+    "initialization",
+    "segmentation",
+    "regions",
+    "physics",
+    "rendering",
+}
+
+
+class _Reader:
+    """Turns a raw TOML tree into dataclasses, raising one-line :class:`SceneError`s."""
+
+    def __init__(self, label: str, base: Path | None) -> None:
+        self.label = label
+        self.base = base
+
+    def fail(self, key: str, problem: str) -> SceneError:
+        return SceneError(f"{self.label}: {key}: {problem}")
+
+    def table(self, raw: Any, key: str) -> dict[str, Any]:
+        if raw is None:
+            return {}
+        if not isinstance(raw, Mapping):
+            raise self.fail(key, f"must be a table, got {type(raw).__name__}")
+        return dict(raw)
+
+    def section(self, cls: type, spec: dict[str, _Key], raw: Any, key: str, **extra: Any) -> Any:
+        """Read table ``raw`` at dotted ``key`` into dataclass ``cls`` using ``spec``."""
+        values = self.table(raw, key)
+        unknown = sorted(set(values) - set(spec) - set(extra))
+        if unknown:
+            raise self.fail(f"{key}.{unknown[0]}", f"unknown key (known: {', '.join(spec)})")
+        defaults = {f.name: f.default for f in fields(cls)}
+        kwargs: dict[str, Any] = {}
+        for name, k in spec.items():
+            if name in values:
+                kwargs[name] = self.value(values[name], k, f"{key}.{name}")
+            else:
+                kwargs[name] = defaults[name]
+        kwargs.update(extra)
+        return cls(**kwargs)
+
+    def value(self, v: Any, k: _Key, key: str) -> Any:
+        out = self.convert(v, k.kind, key)
+        for check in k.checks:
+            problem = check(out)
+            if problem:
+                raise self.fail(key, problem)
+        return out
+
+    def convert(self, v: Any, kind: str, key: str) -> Any:
+        if kind == "bool":
+            if not isinstance(v, bool):
+                raise self.fail(key, f"must be true or false, got {v!r}")
+            return v
+        if kind == "str":
+            if not isinstance(v, str):
+                raise self.fail(key, f"must be a string, got {v!r}")
+            return v
+        if kind == "int":
+            if isinstance(v, bool) or not isinstance(v, int):
+                raise self.fail(key, f"must be an integer, got {v!r}")
+            return v
+        if kind == "float":
+            if isinstance(v, bool) or not isinstance(v, int | float):
+                raise self.fail(key, f"must be a number, got {v!r}")
+            if not math.isfinite(v):
+                raise self.fail(key, f"must be a finite number, got {v!r}")
+            return float(v)
+        if kind == "path":
+            if not isinstance(v, str) or not v:
+                raise self.fail(key, f"must be a file path string, got {v!r}")
+            path = Path(v)
+            if not path.is_absolute() and self.base is not None:
+                path = self.base / path
+            path = path.resolve()
+            if not path.is_file():
+                raise self.fail(key, f"file not found: {path}")
+            return path
+        size = {"range": 2, "rgb": 3, "float4": 4}[kind]
+        if not isinstance(v, list | tuple) or len(v) != size:
+            raise self.fail(key, f"must be a list of {size} numbers, got {v!r}")
+        if kind == "rgb":
+            items = tuple(self.convert(x, "int", key) for x in v)
+            if min(items) < 0 or max(items) > 255:
+                raise self.fail(key, f"colour components must be 0..255, got {list(items)}")
+            return items
+        return tuple(self.convert(x, "float", key) for x in v)
+
+    def colours(self, raw: Any) -> tuple[RGB, RGB, RGB, RGB]:
+        if raw is None:
+            return PALETTES["mountains"]
+        if isinstance(raw, str):
+            if raw not in PALETTES:
+                raise self.fail(
+                    "colours", f"unknown palette {raw!r} (known: {', '.join(PALETTES)})"
+                )
+            return PALETTES[raw]
+        if not isinstance(raw, list) or len(raw) != 4:
+            raise self.fail("colours", "must be a palette name or a list of 4 [r, g, b] colours")
+        c = [self.convert(x, "rgb", f"colours[{i}]") for i, x in enumerate(raw)]
+        return (c[0], c[1], c[2], c[3])
+
+
+def _merged(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    return {**base, **over}
+
+
+def parse_scene(
+    raw: Mapping[str, Any], *, label: str = "<scene>", base: Path | None = None
+) -> Scene:
+    """Validate a raw scene tree (as read from TOML) into a :class:`Scene`.
+
+    ``label`` names the source in error messages; relative file paths are resolved
+    against ``base``.
+
+    Examples
+    --------
+    >>> parse_scene({"physics": {"friction": 0.9}}).physics.friction
+    0.9
+    >>> parse_scene({"physics": {"friction": -1}})
+    Traceback (most recent call last):
+    ...
+    sandpic.scene.SceneError: <scene>: physics.friction: must be >= 0.0, got -1
+    """
+    r = _Reader(label, base)
+    unknown = sorted(set(raw) - _TOP_LEVEL)
+    if unknown:
+        raise r.fail(unknown[0], f"unknown key (known: {', '.join(sorted(_TOP_LEVEL))})")
+    seed = r.value(raw.get("seed", 0), _Key("int", (_at_least(0),)), "seed")
+    window: Window = r.section(Window, _WINDOW, raw.get("window"), "window")
+    if window.init_height >= window.height:
+        raise r.fail("window.init_height", f"must be < window.height ({window.height})")
+    grains: GrainClasses = r.section(GrainClasses, _GRAINS, raw.get("grains"), "grains")
+    if abs(sum(grains.fraction) - 1.0) > 1e-6:
+        raise r.fail("grains.fraction", f"must sum to 1, got {sum(grains.fraction):g}")
+    regions = _read_regions(r, raw, window)
+    physics: Physics = r.section(Physics, _PHYSICS, raw.get("physics"), "physics")
+    from sandpic.physics import MODELS  # the registry of deposit models
+
+    if physics.model not in MODELS:
+        raise r.fail(
+            "physics.model", f"unknown model {physics.model!r} (known: {', '.join(MODELS)})"
+        )
+    rendering: Rendering = r.section(Rendering, _RENDERING, raw.get("rendering"), "rendering")
+    for key, path in (
+        ("rendering.background_image", rendering.background_image),
+        ("rendering.figure_mask", rendering.figure_mask),
+    ):
+        _check_image(r, key, path)
+    scene = Scene(
+        seed=seed,
+        window=window,
+        grains=grains,
+        colours=r.colours(raw.get("colours")),
+        regions=regions,
+        physics=physics,
+        rendering=rendering,
+        source=None,
+    )
+    return replace(scene, params=_params(scene))
+
+
+def _read_regions(r: _Reader, raw: Mapping[str, Any], window: Window) -> tuple[Region, ...]:
+    init_base = r.table(raw.get("initialization"), "initialization")
+    seg_base = r.table(raw.get("segmentation"), "segmentation")
+    listed = raw.get("regions", [{}])
+    if not isinstance(listed, list) or not listed:
+        raise r.fail("regions", "must be a non-empty array of tables ([[regions]])")
+    regions = []
+    for i, region_raw in enumerate(listed):
+        key = f"regions.{i}"
+        t = r.table(region_raw, key)
+        unknown = sorted(set(t) - {"x", "y", "initialization", "segmentation"})
+        if unknown:
+            raise r.fail(
+                f"{key}.{unknown[0]}", "unknown key (known: x, y, initialization, segmentation)"
+            )
+        x = r.value(t.get("x", [0, window.width]), _Key("range", (_ordered,)), f"{key}.x")
+        y = r.value(t.get("y", [0, window.init_height]), _Key("range", (_ordered,)), f"{key}.y")
+        x0, x1, y0, y1 = (int(v) for v in (*x, *y))
+        if (x0, x1, y0, y1) != (*x, *y) or not (0 <= x0 < x1 <= window.width):
+            raise r.fail(
+                f"{key}.x", f"must be whole pixels within 0..{window.width}, got {_show(x)}"
+            )
+        if not (0 <= y0 < y1 <= window.init_height):
+            raise r.fail(
+                f"{key}.y", f"must be whole pixels within 0..{window.init_height}, got {_show(y)}"
+            )
+        init_raw = _merged(init_base, r.table(t.get("initialization"), f"{key}.initialization"))
+        seg_raw = _merged(seg_base, r.table(t.get("segmentation"), f"{key}.segmentation"))
+        init: Initialization = r.section(
+            Initialization, _INITIALIZATION, init_raw, f"{key}.initialization"
+        )
+        if init.method == "halftone":
+            if init.image is None:
+                raise r.fail(f"{key}.initialization.image", "required when method = 'halftone'")
+            _check_image(r, f"{key}.initialization.image", init.image)
+        rows = _read_rows(r, seg_raw.pop("rows", None), f"{key}.segmentation.rows")
+        seg: Segmentation = r.section(
+            Segmentation, _SEGMENTATION, seg_raw, f"{key}.segmentation", rows=rows
+        )
+        if seg.method == "sketch":
+            if seg.sketch is None:
+                raise r.fail(f"{key}.segmentation.sketch", "required when method = 'sketch'")
+            _check_sketch(r, f"{key}.segmentation.sketch", seg.sketch)
+        regions.append(Region(x0, x1, y0, y1, init, seg))
+    for i, a in enumerate(regions):
+        for j, b in enumerate(regions[:i]):
+            if a.x0 < b.x1 and b.x0 < a.x1 and a.y0 < b.y1 and b.y0 < a.y1:
+                raise r.fail(f"regions.{i}", f"overlaps regions.{j}")
+    return tuple(regions)
+
+
+def _read_rows(r: _Reader, raw: Any, key: str) -> tuple[PatternRow, ...]:
+    if raw is None:
+        return Segmentation().rows
+    if not isinstance(raw, list) or not raw:
+        raise r.fail(key, "must be a non-empty array of tables ([[segmentation.rows]])")
+    return tuple(r.section(PatternRow, _PATTERN_ROW, t, f"{key}.{i}") for i, t in enumerate(raw))
+
+
+def _check_image(r: _Reader, key: str, path: Path | None) -> None:
+    if path is None:
+        return
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        with Image.open(path) as im:
+            im.load()
+    except (OSError, UnidentifiedImageError, ValueError) as exc:
+        raise r.fail(key, f"cannot read image {path}: {exc}") from None
+
+
+def _check_sketch(r: _Reader, key: str, path: Path) -> None:
+    from sandpic.segment.sketch import load_sketch
+
+    try:
+        load_sketch(path)
+    except (OSError, ValueError) as exc:
+        raise r.fail(key, f"bad sketch {path}: {exc}") from None
+
+
+def _params(scene: Scene) -> dict[str, Any]:
+    """The resolved scene as plain TOML-able values (the canonical form)."""
+
+    def plain(v: Any) -> Any:
+        if isinstance(v, Path):
+            return str(v)
+        if isinstance(v, tuple):
+            return [plain(x) for x in v]
+        if hasattr(v, "__dataclass_fields__"):
+            return {
+                f.name: plain(getattr(v, f.name))
+                for f in fields(v)
+                if getattr(v, f.name) is not None
+            }
+        return v
+
+    return {
+        f.name: plain(getattr(scene, f.name))
+        for f in fields(scene)
+        if f.name not in ("source", "params")
+    }
+
+
+def apply_overrides(raw: dict[str, Any], overrides: Sequence[str], *, label: str) -> dict[str, Any]:
+    """Apply ``dotted.key=value`` overrides (values in TOML syntax; bare words are strings).
+
+    A list index is a number in the key: ``regions.1.segmentation.semi_major=[10, 20]``.
+
+    Examples
+    --------
+    >>> apply_overrides({}, ["physics.friction=0.9", "physics.model=heightfield"], label="s")
+    {'physics': {'friction': 0.9, 'model': 'heightfield'}}
+    """
+    out = _deep_copy(raw)
+    for item in overrides:
+        key, sep, text = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise SceneError(f"{label}: --set {item}: expected dotted.key=value")
+        try:
+            value = tomllib.loads(f"v = {text}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = text.strip()
+        parts = key.split(".")
+        node: Any = out
+        for depth, part in enumerate(parts[:-1]):
+            node = _child(node, part, label, ".".join(parts[: depth + 1]))
+        last = parts[-1]
+        if isinstance(node, list):
+            node[_index(node, last, label, key)] = value
+        else:
+            node[last] = value
+    return out
+
+
+def _child(node: Any, part: str, label: str, key: str) -> Any:
+    if isinstance(node, list):
+        return node[_index(node, part, label, key)]
+    if not isinstance(node, dict):
+        raise SceneError(f"{label}: {key}: is not a table")
+    if part == "regions" and part not in node:
+        node[part] = [{}]
+    return node.setdefault(part, {})
+
+
+def _index(node: list[Any], part: str, label: str, key: str) -> int:
+    if not part.isdigit() or int(part) >= len(node):
+        raise SceneError(f"{label}: {key}: no element {part} (there are {len(node)})")
+    return int(part)
+
+
+def _deep_copy(v: Any) -> Any:
+    if isinstance(v, dict):
+        return {k: _deep_copy(x) for k, x in v.items()}
+    if isinstance(v, list):
+        return [_deep_copy(x) for x in v]
+    return v
+
+
+def load_scene(path: str | Path, overrides: Sequence[str] = ()) -> Scene:
+    """Read, override and validate a scene file.
+
+    Raises :class:`SceneError` (one line: file, key, problem) on any bad input.
+    """
+    path = Path(path)
+    label = str(path)
+    try:
+        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise SceneError(f"{label}: file not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SceneError(f"{label}: cannot read: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError(f"{label}: not valid TOML: {exc}") from None
+    raw = apply_overrides(raw, overrides, label=label)
+    scene = parse_scene(raw, label=label, base=path.parent)
+    return replace(scene, source=path)

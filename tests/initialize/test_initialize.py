@@ -1,0 +1,138 @@
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from sandpic.initialize import fill_cells, halftone, initialize, load_gray, tessellate
+from sandpic.scene import GrainClasses, Initialization, Region, Scene, Segmentation, Window
+
+WINDOW = Window(200, 140, 70)
+
+
+def _scene(*regions: Region, **kwargs) -> Scene:
+    return Scene(window=WINDOW, regions=regions, **kwargs)
+
+
+def _region(x0: int, x1: int, y0: int, y1: int, **init) -> Region:
+    return Region(x0, x1, y0, y1, Initialization(**init), Segmentation())
+
+
+def _picture(path: Path, size: tuple[int, int] = (50, 30)) -> Path:
+    y, x = np.mgrid[0 : size[1], 0 : size[0]]
+    rgb = np.stack([x * 5 % 256, y * 8 % 256, (x + y) * 3 % 256], axis=-1).astype(np.uint8)
+    Image.fromarray(rgb).save(path)
+    return path
+
+
+def _two_regions(tmp_path: Path) -> Scene:
+    return _scene(
+        _region(0, 120, 0, 70, tessellation="rows"),
+        _region(120, 200, 10, 50, method="halftone", image=_picture(tmp_path / "p.png")),
+    )
+
+
+def test_one_grain_per_pixel_of_every_region(tmp_path: Path) -> None:
+    scene = _two_regions(tmp_path)
+    grains = initialize(scene, rng=np.random.default_rng(0))
+    assert len(grains) == 120 * 70 + 80 * 40
+    i, j = grains.x - 0.5, grains.y - 0.5
+    assert np.array_equal(i, np.round(i)) and np.array_equal(j, np.round(j))  # pixel centres
+    covered = np.zeros((WINDOW.init_height, WINDOW.width), dtype=int)
+    np.add.at(covered, (j.astype(int), i.astype(int)), 1)
+    expected = np.zeros_like(covered)
+    expected[0:70, 0:120] = 1
+    expected[10:50, 120:200] = 1
+    assert np.array_equal(covered, expected)
+
+
+def test_layout_dtypes_and_region_index(tmp_path: Path) -> None:
+    grains = initialize(_two_regions(tmp_path), rng=np.random.default_rng(0))
+    assert grains.x.dtype == np.float64 and grains.y.dtype == np.float64
+    assert grains.cls.dtype == np.uint8 and grains.colour.dtype == np.uint8
+    assert grains.region.dtype == np.int16
+    n0 = 120 * 70
+    assert (grains.region[:n0] == 0).all() and (grains.region[n0:] == 1).all()
+    # Row-major within each region.
+    assert np.array_equal(grains.x[:n0], np.tile(np.arange(120) + 0.5, 70))
+    assert np.array_equal(grains.y[:n0], np.repeat(np.arange(70) + 0.5, 120))
+    assert np.array_equal(grains.x[n0:], np.tile(np.arange(120, 200) + 0.5, 40))
+    assert np.array_equal(grains.y[n0:], np.repeat(np.arange(10, 50) + 0.5, 80))
+    assert grains.cls.max() <= 3
+    assert np.array_equal(grains.cls, grains.colour)
+
+
+@pytest.mark.parametrize("invert", [False, True])
+def test_halftone_region_is_the_halftoned_picture(tmp_path: Path, invert: bool) -> None:
+    path = _picture(tmp_path / "p.png")
+    scene = _scene(_region(20, 180, 5, 65, method="halftone", image=path, invert=invert))
+    grains = initialize(scene, rng=np.random.default_rng(0))
+    level = halftone(load_gray(path, size=(160, 60))).ravel()
+    assert np.array_equal(grains.cls, 3 - level if invert else level)
+
+
+def test_relative_image_resolved_against_scene_file(tmp_path: Path) -> None:
+    (tmp_path / "pictures").mkdir()
+    _picture(tmp_path / "pictures" / "p.png")
+    region = _region(0, 200, 0, 70, method="halftone", image=Path("pictures/p.png"))
+    scene = _scene(region, source=tmp_path / "scene.toml")
+    grains = initialize(scene, rng=np.random.default_rng(0))
+    level = halftone(load_gray(tmp_path / "pictures" / "p.png", size=(200, 70)))
+    assert np.array_equal(grains.cls, level.ravel())
+
+
+@pytest.mark.parametrize("kind", ["uniform", "rows", "strips"])
+def test_tessellation_region_is_algorithm_1_on_the_cells(kind: str) -> None:
+    init = {"cell_width": (12.0, 40.0), "cell_height": (5.0, 15.0), "dominant": 0.7}
+    scene = _scene(_region(10, 190, 0, 60, tessellation=kind, **init))
+    grains = initialize(scene, rng=np.random.default_rng(42))
+
+    rng = np.random.default_rng(42)
+    if kind == "uniform":
+        labels = tessellate.uniform(60, 180, cell_width=12.0, cell_height=5.0)
+    elif kind == "rows":
+        labels = tessellate.rows(60, 180, cell_width=(12, 40), cell_height=(5, 15), rng=rng)
+    else:
+        labels = tessellate.strips(60, 180, cell_height=(5, 15), rng=rng)
+    cls, _ = fill_cells(labels, weights=scene.grains.fraction, dominant=0.7, rng=rng)
+    assert np.array_equal(grains.cls, cls.ravel())
+    # At most two classes per cell.
+    pairs = np.unique(np.stack([labels.ravel(), grains.cls]), axis=1)
+    assert np.bincount(pairs[0]).max() <= 2
+
+
+def test_scene_fractions_weigh_the_dominant_class() -> None:
+    scene = _scene(
+        _region(0, 200, 0, 70, dominant=1.0),
+        grains=GrainClasses(fraction=(0.0, 0.0, 0.0, 1.0)),
+    )
+    assert (initialize(scene, rng=np.random.default_rng(1)).cls == 3).all()
+
+
+def test_same_seed_same_bytes(tmp_path: Path) -> None:
+    scene = _two_regions(tmp_path)
+    a = initialize(scene, rng=np.random.default_rng(8))
+    b = initialize(scene, rng=np.random.default_rng(8))
+    c = initialize(scene, rng=np.random.default_rng(9))
+    for name in ("x", "y", "cls", "colour", "region"):
+        assert getattr(a, name).tobytes() == getattr(b, name).tobytes()
+    assert a.cls.tobytes() != c.cls.tobytes()
+
+
+@pytest.mark.parametrize(
+    ("regions", "match"),
+    [
+        ((_region(0, 200, 0, 70, method="poster"),), "'poster'"),
+        ((_region(0, 200, 0, 70, tessellation="hexagons"),), "'hexagons'"),
+        ((_region(0, 200, 0, 70, method="halftone"),), "needs an image"),
+        ((_region(0, 200, 0, 70, method="halftone", image=Path("/no/such.png")),), r"such\.png"),
+        ((_region(0, 201, 0, 70),), "not inside"),
+        ((_region(0, 200, 0, 71),), "not inside"),
+        ((_region(10, 10, 0, 70),), "not inside"),
+        ((_region(0, 100, 0, 70), _region(99, 200, 0, 70)), "overlaps"),
+        ((), "no regions"),
+    ],
+)
+def test_bad_scene_raises(regions: tuple[Region, ...], match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        initialize(_scene(*regions), rng=np.random.default_rng(0))
