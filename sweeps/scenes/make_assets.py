@@ -467,18 +467,18 @@ def _person(
 
 def fig16_figures(*, width: int = 1000, height: int = 700, s: int = 4) -> Image.Image:
     """Fig. 16b figure mask ("L", 0 = figure, 255 = none): three camels and two people
-    standing in the band y = 430..620, drawn ``s`` times larger and thresholded down."""
+    standing in the band y = 540..700 (inside the final desert pile), drawn ``s`` times larger and thresholded down."""
     big = Image.new("L", (width * s, height * s), 255)
     draw = ImageDraw.Draw(big)
-    _camel(draw, (170, 590), 106, facing=1, s=s)
-    _person(draw, (282, 592), 60, facing=1, s=s)
-    _camel(draw, (560, 560), 92, facing=-1, s=s)
-    _person(draw, (455, 562), 54, facing=-1, s=s)
-    _camel(draw, (820, 520), 80, facing=1, s=s)
+    _camel(draw, (170, 680), 106, facing=1, s=s)
+    _person(draw, (282, 684), 60, facing=1, s=s)
+    _camel(draw, (560, 662), 92, facing=-1, s=s)
+    _person(draw, (455, 666), 54, facing=-1, s=s)
+    _camel(draw, (820, 650), 80, facing=1, s=s)
     small = np.asarray(big.resize((width, height), Image.Resampling.BOX))
     mask = np.where(small < 128, 0, 255).astype(np.uint8)
     rows = np.flatnonzero((mask == 0).any(axis=1))
-    assert 430 <= rows[0] and rows[-1] < 620, (rows[0], rows[-1])
+    assert 540 <= rows[0] and rows[-1] < 700, (rows[0], rows[-1])
     return Image.fromarray(mask, "L")
 
 

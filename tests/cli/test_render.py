@@ -53,7 +53,10 @@ def test_render_writes_a_picture_of_the_window(scene: Path, tmp_path: Path) -> N
 
 def test_same_seed_same_bytes_other_seed_other_picture(scene: Path, tmp_path: Path) -> None:
     for name, seed in (("a", "5"), ("b", "5"), ("c", "6")):
-        assert sandpic("render", scene, "-o", f"{name}.png", "--seed", seed, cwd=tmp_path).returncode == 0
+        assert (
+            sandpic("render", scene, "-o", f"{name}.png", "--seed", seed, cwd=tmp_path).returncode
+            == 0
+        )
     a, b, c = ((tmp_path / f"{n}.png").read_bytes() for n in "abc")
     assert a == b
     assert a != c
@@ -70,7 +73,10 @@ def test_set_overrides_change_the_picture(scene: Path, tmp_path: Path) -> None:
     ("extra", "message"),
     [
         (["--set", "physics.friction=-1"], "physics.friction: must be >= 0"),
-        (["--set", "segmentation.eccentricity=[0.5, 1.0]"], "segmentation.eccentricity: must be < 1"),
+        (
+            ["--set", "segmentation.eccentricity=[0.5, 1.0]"],
+            "segmentation.eccentricity: must be < 1",
+        ),
         (["--set", "physics.friction=nan"], "physics.friction: must be a finite number"),
         (["--set", "physics.fiction=1"], "physics.fiction: unknown key"),
         (["--set", "initialization.image=missing.png"], "initialization.image: file not found"),
