@@ -216,7 +216,10 @@ def fig14_sketch(*, rng: np.random.Generator) -> Sketch:
     shifts = rng.uniform(105, 140, 4)
     tops = [62.0, 90.0, 70.0, 100.0]
     ends = [((b, 342.0), (b + s, t)) for b, s, t in zip(bottoms, shifts, tops, strict=True)]
-    apex_ys = [[292, 210, 135, 80], [295, 200, 115], [290, 215, 145, 88], [292, 195, 122]]
+    # Arc apexes: the ellipse under an arc hangs 2b below it (Sec. 5.2), so even the
+    # lowest arcs sit about 100 px above the region's bottom, where their ellipses
+    # still hold a wide cap of grains.
+    apex_ys = [[242, 176, 116, 72], [244, 168, 106], [240, 180, 124, 78], [242, 164, 118]]
     return _sketch(ends, [[float(y) for y in ys] for ys in apex_ys], rng=rng)
 
 
@@ -227,7 +230,7 @@ def fig15_sketch(*, rng: np.random.Generator) -> Sketch:
         ((560.0, 342.0), (600.0, 65.0)),
         ((890.0, 342.0), (770.0, 140.0)),
     ]
-    apex_ys = [[285.0, 190.0, 125.0], [300.0, 185.0, 85.0], [280.0, 175.0]]
+    apex_ys = [[236.0, 160.0, 108.0], [248.0, 156.0, 76.0], [232.0, 148.0]]
     return _sketch(ends, apex_ys, rng=rng)
 
 
