@@ -470,7 +470,8 @@ def _person(
 
 def fig16_figures(*, width: int = 1000, height: int = 700, s: int = 4) -> Image.Image:
     """Fig. 16b figure mask ("L", 0 = figure, 255 = none): three camels and two people
-    standing in the band y = 540..700 (inside the final desert pile), drawn ``s`` times larger and thresholded down."""
+    standing in the band y = 540..700 (inside the final desert pile), drawn ``s`` times
+    larger and thresholded down."""
     big = Image.new("L", (width * s, height * s), 255)
     draw = ImageDraw.Draw(big)
     _camel(draw, (170, 680), 106, facing=1, s=s)
