@@ -141,6 +141,8 @@ class Deposit:
         Seconds spent in the model.
     model : str
         Name of the deposit model that produced it.
+    max_speed : float
+        Fastest grain still simulated at the end, px per step (0 when none is).
     """
 
     x: NDArray[np.float64]
@@ -152,6 +154,7 @@ class Deposit:
     body_steps: int
     wall_time: float
     model: str
+    max_speed: float = 0.0
 
     def __len__(self) -> int:
         return int(self.x.shape[0])

@@ -143,6 +143,17 @@ class Physics:
 
     ``heightfield`` (the fast model) piles grains at the angle of repose
     ``repose_deg``; when that is unset it is ``atan(friction)`` (Coulomb).
+
+    The pymunk models (``full``, ``bcre``, ``three_layer``; :mod:`sandpic.physics.models`)
+    use the rest: solver ``iterations``; ``step_seconds``, the real time a step stands
+    for (the paper's PhysX step); ``step_fraction``, the largest displacement per
+    step as a fraction of the smallest diameter (it sets the terminal speed, see
+    :mod:`sandpic.physics.world`); ``terminal_fall_mm``, how far a grain falls from rest
+    before it sinks at the terminal speed (it sets gravity per step); ``release_rate``,
+    grains released per step; Algorithm 2 every ``cycle`` steps with the static threshold
+    ``static_speed`` (m/s), the slope limit ``static_angle_deg`` (the paper's alpha =
+    pi/6) and the static layer's thickness ``static_thickness_mm``; ``settle_steps``, the
+    most steps spent settling after the last landing.
     """
 
     model: str = "heightfield"
@@ -152,6 +163,16 @@ class Physics:
     outlet_width_mm: float = 15.0
     repose_deg: float | None = None
     packing: float = 0.8
+    iterations: int = 10
+    step_seconds: float = 0.016
+    step_fraction: float = 0.45
+    terminal_fall_mm: float = 2.0
+    release_rate: int = 16
+    cycle: int = 40
+    static_speed: float = 3e-5
+    static_angle_deg: float = 30.0
+    static_thickness_mm: float = 2.0
+    settle_steps: int = 4000
 
 
 @dataclass(frozen=True)
@@ -296,6 +317,16 @@ _PHYSICS = {
     "outlet_width_mm": _Key("float", (_above(0.0),)),
     "repose_deg": _Key("float", (_above(0.0), _below(90.0)), optional=True),
     "packing": _Key("float", (_above(0.0), _at_most(1.0))),
+    "iterations": _Key("int", (_at_least(1), _at_most(200))),
+    "step_seconds": _Key("float", (_above(0.0),)),
+    "step_fraction": _Key("float", (_above(0.0), _at_most(0.45))),
+    "terminal_fall_mm": _Key("float", (_above(0.0),)),
+    "release_rate": _Key("int", (_at_least(1),)),
+    "cycle": _Key("int", (_at_least(1),)),
+    "static_speed": _Key("float", (_above(0.0),)),
+    "static_angle_deg": _Key("float", (_above(0.0), _below(90.0))),
+    "static_thickness_mm": _Key("float", (_above(0.0),)),
+    "settle_steps": _Key("int", (_at_least(0),)),
 }
 _RENDERING = {
     "background": _Key("rgb"),

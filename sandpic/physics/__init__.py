@@ -12,7 +12,7 @@ from collections.abc import Callable
 import numpy as np
 
 from sandpic.grains import Cells, Deposit, GrainField, Schedule
-from sandpic.physics import heightfield
+from sandpic.physics import heightfield, models
 from sandpic.scene import Scene
 
 __all__ = ["MODELS", "DepositModel", "Progress", "simulate"]
@@ -26,6 +26,9 @@ DepositModel = Callable[..., Deposit]
 #: Deposit models by the name ``scene.physics.model`` uses.
 MODELS: dict[str, DepositModel] = {
     "heightfield": heightfield.simulate,
+    "full": models.full,
+    "bcre": models.bcre,
+    "three_layer": models.three_layer,
 }
 
 

@@ -1,0 +1,307 @@
+"""The pymunk world the grain models share: units, stepping, walls, grains in bulk.
+
+Units and the mapping from the paper's physical units
+-----------------------------------------------------
+- Length: 1 unit = 1 window pixel = ``window.mm_per_px`` mm (0.2 mm), so S1/S2 grains
+  are 1 px wide and S3/S4 grains 0.5 px. y points down, as in the window.
+- Time: pymunk advances ``DT = 1/60`` per step (its solver constants are tuned for
+  that); what matters is the displacement per step. No grain may move more than
+  ``v_max = step_fraction * d_min`` px per step (0.45 of the smallest diameter: a 1-unit
+  grain starts to pass a zero-thickness segment at 0.55 units per step).
+- Water: the frame holds water, so grains fall at a terminal speed. Each velocity
+  component is held within ``c = v_max / sqrt(2)`` px per step (so ``|v| <= v_max``):
+  before every step the solver's velocities are clipped in bulk to ``c`` (vertically to
+  ``c - G``, which gravity tops up to ``c``). Gravity per step ``G = c**2 / (2 h)`` makes
+  a grain reach ``c`` after falling ``h = physics.terminal_fall_mm`` from rest.
+- Real time: one step stands for the paper's PhysX step, ``physics.step_seconds`` =
+  0.016 s; gravity is the paper's 9.81 m/s^2 scaled by ``G / (g * dt**2)`` (about 1e-4
+  at the defaults: sand in the frame sinks slowly through water), which keeps
+  displacements per step small while speeds given in m/s keep their meaning per step:
+  the static-layer threshold 3e-5 m/s is 0.48 micrometres = 0.0024 px per step.
+- Mass: ``density * pi * r**2`` (a 2D disc of the class's density); only mass ratios matter.
+- Contact: pymunk has one Coulomb friction coefficient per shape, combined as the product
+  of the two shapes' coefficients. The paper sets static = dynamic = 0.4, so the one
+  coefficient is that value; each shape gets ``sqrt(friction)`` so that a grain-grain
+  contact has exactly ``friction`` (grain-wall contacts too: walls get ``sqrt`` as well).
+  Restitution is ``elasticity``, combined the same way.
+- Rolling: grains do not rotate (infinite moment of inertia). Real sand grains are angular
+  and do not roll like ideal discs; without this a 2D disc pile stays near 10 degrees
+  whatever the friction, and the pile shape could not follow friction (Fig. 9).
+- Overlap: the solver pushes overlapping shapes apart by ``OVERLAP_FIX`` of the overlap
+  per step, with a slop of 5 % of the smallest diameter.
+- Walls: floor, side walls and a ceiling are segments ``WALL`` px thick, far thicker
+  than any step, so nothing tunnels out of the window.
+- The solver is single-threaded: pymunk's threaded solver is not deterministic.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pymunk
+import pymunk.batch
+from numpy.typing import NDArray
+
+from sandpic.scene import Scene
+
+__all__ = [
+    "DT",
+    "OVERLAP_FIX",
+    "PILE_SKIN",
+    "WALL",
+    "Stepping",
+    "World",
+    "polyline",
+    "polyline_height",
+    "stepping",
+]
+
+#: pymunk time per step.
+DT = 1.0 / 60.0
+#: Thickness (radius) of floor, walls and ceiling, px.
+WALL = 20.0
+#: Fraction of an overlap between shapes the solver removes per step (pymunk's default is
+#: 0.1 at 60 steps per second); 0.3 keeps a pile 150 grains deep under 0.3 diameter of
+#: overlap at the bottom, where 0.1 leaves it near 0.6 (measured on the deep-pile test).
+OVERLAP_FIX = 0.3
+#: Thickness of the settled pile's polyline segments, px (two large grains).
+PILE_SKIN = 2.0
+
+
+@dataclass(frozen=True)
+class Stepping:
+    """How a scene maps onto solver steps (see the module docstring)."""
+
+    gravity: float  # G, px per step^2
+    v_max: float  # largest speed the scheme allows, px per step
+    terminal: float  # c, largest velocity component, px per step
+    dt_real: float  # real seconds one step stands for
+    static_speed: float  # static-layer speed threshold, px per step
+
+    def gravity_scale(self, g: float, mm_per_px: float) -> float:
+        """Simulated gravity over the real ``g`` (m/s^2)."""
+        return self.gravity / (g * 1000.0 / mm_per_px * self.dt_real**2)
+
+
+def stepping(scene: Scene) -> Stepping:
+    """The stepping of ``scene`` (gravity per step, speed limit, real time per step).
+
+    Examples
+    --------
+    >>> from sandpic.scene import Scene
+    >>> s = stepping(Scene())
+    >>> round(s.v_max, 3), round(s.terminal, 4), f"{s.gravity:.2e}", round(s.static_speed, 6)
+    (0.225, 0.1591, '1.27e-03', 0.0024)
+    >>> f"{s.gravity_scale(9.81, 0.2):.2e}"
+    '1.01e-04'
+    """
+    p, w = scene.physics, scene.window
+    d_min = min(scene.diameter_px())
+    v_max = p.step_fraction * d_min
+    terminal = v_max / math.sqrt(2.0)
+    gravity = terminal**2 / (2.0 * p.terminal_fall_mm / w.mm_per_px)
+    dt_real = p.step_seconds
+    static = p.static_speed * 1000.0 / w.mm_per_px * dt_real
+    return Stepping(gravity, v_max, terminal, dt_real, static)
+
+
+def polyline(top: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """Knots ``(x, height)`` of the static polyline over a pile whose top in column ``j`` is
+    ``top[j]``: a knot on every column boundary, at the higher of the two columns it
+    joins, so the polyline never dips into the pile.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> polyline(np.array([0.0, 1.0, 3.0, 0.0]))
+    (array([0, 1, 2, 3, 4]), array([0., 1., 3., 3., 0.]))
+    """
+    n = top.shape[0]
+    return np.arange(n + 1), np.maximum(np.r_[top[:1], top], np.r_[top, top[-1:]])
+
+
+def polyline_height(top: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Height of the static polyline over ``top`` at each ``x``."""
+    xs, knots = polyline(top)
+    return np.interp(x, xs, knots)
+
+
+class World:
+    """A pymunk space holding the window's walls and the grains currently simulated.
+
+    Grains are identified by their index in the :class:`~sandpic.grains.GrainField`;
+    :meth:`state` reads every simulated grain in one batch call.
+    """
+
+    def __init__(
+        self, scene: Scene, steps: Stepping, radius: NDArray[np.float64], mass: NDArray[np.float64]
+    ) -> None:
+        p, w = scene.physics, scene.window
+        self.width, self.height = float(w.width), float(w.height)
+        self.terminal, self.gravity = steps.terminal, steps.gravity
+        self.radius, self.mass = radius, mass
+        self.space = pymunk.Space(threaded=False)
+        self.space.iterations = p.iterations
+        self.space.gravity = (0.0, steps.gravity / DT**2)
+        self.space.collision_slop = 0.05 * min(scene.diameter_px())
+        self.space.collision_bias = (1.0 - OVERLAP_FIX) ** (1.0 / DT)
+        self.friction = math.sqrt(p.friction)
+        self.elasticity = math.sqrt(p.restitution)
+        self._walls()
+        self._bodies: dict[int, tuple[pymunk.Body, pymunk.Circle]] = {}
+        self._ids = np.zeros(0, dtype=np.uintp)  # sorted pymunk body ids
+        self._grain_of_id = np.zeros(0, dtype=np.int64)
+        self._buffer = pymunk.batch.Buffer()
+        self._clipped = pymunk.batch.Buffer()
+        self._floor: dict[int, tuple[pymunk.Body, pymunk.Segment]] = {}
+        self._knots = np.zeros(0)
+        self.steps = 0
+        self.body_steps = 0
+
+    def _walls(self) -> None:
+        W, H, T = self.width, self.height, WALL
+        for a, b in (
+            ((-T, H + T), (W + T, H + T)),  # floor: top surface at y = H
+            ((-T, -T), (-T, H + T)),  # left wall: inner face at x = 0
+            ((W + T, -T), (W + T, H + T)),  # right wall: inner face at x = W
+            ((-T, -T), (W + T, -T)),  # ceiling: lower face at y = 0
+        ):
+            self._static(a, b, T)
+
+    def _static(self, a: tuple[float, float], b: tuple[float, float], r: float) -> pymunk.Segment:
+        seg = pymunk.Segment(self.space.static_body, a, b, r)
+        seg.friction, seg.elasticity = self.friction, self.elasticity
+        self.space.add(seg)
+        return seg
+
+    def __len__(self) -> int:
+        return len(self._bodies)
+
+    def add(
+        self,
+        grains: NDArray[np.int64],
+        x: NDArray[np.float64],
+        y: NDArray[np.float64],
+        vx: NDArray[np.float64],
+        vy: NDArray[np.float64],
+    ) -> None:
+        """Add grains at ``(x, y)`` with velocity ``(vx, vy)`` px per step."""
+        ids = np.empty(grains.shape[0], dtype=np.uintp)
+        for k, (i, px, py, ux, uy) in enumerate(
+            zip(grains.tolist(), x.tolist(), y.tolist(), vx.tolist(), vy.tolist(), strict=True)
+        ):
+            body = pymunk.Body(float(self.mass[i]), math.inf)
+            body.position = (px, py)
+            body.velocity = (ux / DT, uy / DT)
+            shape = pymunk.Circle(body, float(self.radius[i]))
+            shape.friction, shape.elasticity = self.friction, self.elasticity
+            self.space.add(body, shape)
+            self._bodies[i] = (body, shape)
+            ids[k] = body.id
+        self._index(np.concatenate([self._ids, ids]), np.concatenate([self._grain_of_id, grains]))
+
+    def remove(self, grains: NDArray[np.int64]) -> None:
+        """Take grains out of the simulation for good."""
+        for i in grains.tolist():
+            body, shape = self._bodies.pop(i)
+            self.space.remove(body, shape)
+        keep = ~np.isin(self._grain_of_id, grains)
+        self._index(self._ids[keep], self._grain_of_id[keep])
+
+    def place(
+        self, grains: NDArray[np.int64], x: NDArray[np.float64], y: NDArray[np.float64]
+    ) -> None:
+        """Move grains to ``(x, y)`` and stop them (rare: a loop over the grains given)."""
+        for i, px, py in zip(grains.tolist(), x.tolist(), y.tolist(), strict=True):
+            body = self._bodies[i][0]
+            body.position, body.velocity = (px, py), (0.0, 0.0)
+
+    def _index(self, ids: NDArray[np.uintp], grain: NDArray[np.int64]) -> None:
+        order = np.argsort(ids, kind="stable")
+        self._ids, self._grain_of_id = ids[order], grain[order]
+
+    def state(
+        self,
+    ) -> tuple[
+        NDArray[np.int64],
+        NDArray[np.float64],
+        NDArray[np.float64],
+        NDArray[np.float64],
+        NDArray[np.float64],
+    ]:
+        """``(grain, x, y, vx, vy)`` of every simulated grain, velocities in px per step,
+        sorted by grain index. One batch read, no Python loop over bodies."""
+        if not self._bodies:
+            empty = np.zeros(0)
+            return np.zeros(0, np.int64), empty, empty, empty, empty
+        self._buffer.clear()
+        fields = (
+            pymunk.batch.BodyFields.BODY_ID
+            | pymunk.batch.BodyFields.POSITION
+            | pymunk.batch.BodyFields.VELOCITY
+        )
+        pymunk.batch.get_space_bodies(self.space, fields, self._buffer)
+        ids = np.frombuffer(self._buffer.int_buf(), dtype=np.uintp)
+        values = np.frombuffer(self._buffer.float_buf(), dtype=np.float64).reshape(-1, 4)
+        at = np.minimum(np.searchsorted(self._ids, ids), self._ids.shape[0] - 1)
+        ours = self._ids[at] == ids  # the static body (walls, pile polyline) is listed too
+        grain = self._grain_of_id[at[ours]]
+        order = np.argsort(grain)
+        v = values[ours][order]
+        return grain[order], v[:, 0], v[:, 1], v[:, 2] * DT, v[:, 3] * DT
+
+    def step(self, n: int = 1) -> None:
+        """Advance ``n`` steps, holding velocities at the terminal speed (module docstring)."""
+        bodies = len(self._bodies)
+        for _ in range(n):
+            self._hold_terminal()
+            self.space.step(DT)
+        self.steps += n
+        self.body_steps += n * bodies
+
+    def _hold_terminal(self) -> None:
+        """Clip every body's velocity components in one batch read and write."""
+        if not self._bodies:
+            return
+        self._buffer.clear()
+        pymunk.batch.get_space_bodies(self.space, pymunk.batch.BodyFields.VELOCITY, self._buffer)
+        v = np.frombuffer(self._buffer.float_buf(), dtype=np.float64).reshape(-1, 2) * DT
+        c = self.terminal
+        if np.abs(v[:, 0]).max() <= c and v[:, 1].min() >= -c and v[:, 1].max() <= c - self.gravity:
+            return
+        held = np.empty_like(v)
+        held[:, 0] = np.clip(v[:, 0], -c, c)
+        held[:, 1] = np.clip(v[:, 1], -c, c - self.gravity)
+        self._clipped.set_float_buf((held / DT).ravel())
+        pymunk.batch.set_space_bodies(self.space, pymunk.batch.BodyFields.VELOCITY, self._clipped)
+
+    def set_floor(self, top: NDArray[np.float64]) -> None:
+        """Make the settled pile a static polyline: ``top[j]`` is the height (px above the
+        window floor) of the pile's solid top in column ``j``.
+
+        One segment spans each column (:func:`polyline`): one static shape per column,
+        never one per grain (pymunk issue #168). Each is ``PILE_SKIN`` px thick and sunk so
+        that its upper face runs exactly along the polyline, so nothing sinks into the pile
+        or is pushed through its top. Only the segments that moved are replaced, each on a
+        static body of its own, so replacing one does not wake every grain on the pile."""
+        xs, knots = polyline(top)
+        if self._knots.shape != knots.shape:
+            self._knots = np.zeros_like(knots)
+        moved = np.flatnonzero((knots[:-1] != self._knots[:-1]) | (knots[1:] != self._knots[1:]))
+        r = PILE_SKIN / 2.0
+        for k in moved.tolist():
+            old = self._floor.pop(k, None)
+            if old is not None:
+                self.space.remove(*old)
+            rise = float(knots[k + 1] - knots[k])
+            sink = r * math.hypot(1.0, rise)  # vertical offset of a face r away: r / cos(slope)
+            a = (float(xs[k]), self.height - float(knots[k]) + sink)
+            b = (float(xs[k + 1]), self.height - float(knots[k + 1]) + sink)
+            body = pymunk.Body(body_type=pymunk.Body.STATIC)
+            seg = pymunk.Segment(body, a, b, r)
+            seg.friction, seg.elasticity = self.friction, self.elasticity
+            self.space.add(body, seg)
+            self._floor[k] = (body, seg)
+        self._knots = knots
