@@ -167,7 +167,7 @@ class Physics:
     step_seconds: float = 0.016
     step_fraction: float = 0.45
     terminal_fall_mm: float = 2.0
-    release_rate: int = 16
+    release_rate: int = 64
     cycle: int = 40
     static_speed: float = 3e-5
     static_angle_deg: float = 30.0

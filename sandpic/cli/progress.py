@@ -19,10 +19,13 @@ class ProgressPrinter:
         self.stage = ""
 
     def __call__(self, stage: str, done: int, total: int) -> None:
+        """Report ``done`` of ``total``; the clock restarts when the stage's name (the text
+        before any ``:``, which may go on with counts) changes."""
         now = time.perf_counter()
         finished = done >= total
-        if stage != self.stage:
-            self.stage, self.start = stage, now
+        name = stage.split(":", 1)[0]
+        if name != self.stage:
+            self.stage, self.start = name, now
         elif not finished and now - self.last < (self.interval if self.tty else 5.0):
             return
         self.last = now

@@ -45,8 +45,6 @@ Progress = Callable[[str, int, int], None]
 LANDING_MARGIN = 3.0
 #: Landings are checked every this many steps (the margin covers the travel in between).
 LANDING_EVERY = 4
-#: A grain the settled pile covers must be slower than this many static thresholds.
-QUIET = 10.0
 
 
 def full(
@@ -113,7 +111,7 @@ def _run(
     flights = None if model == "full" else Flights(steps.gravity, steps.terminal)
     alpha = math.radians(p.static_angle_deg)
     thickness = p.static_thickness_mm / scene.window.mm_per_px
-    quiet = QUIET * steps.static_speed
+    quiet = steps.static_speed  # a grain the settled pile covers must be this slow
     released = t = last_landing = 0
     while True:
         if released < n:

@@ -66,6 +66,8 @@ WALL = 20.0
 #: 0.1 at 60 steps per second); 0.3 keeps a pile 150 grains deep under 0.3 diameter of
 #: overlap at the bottom, where 0.1 leaves it near 0.6 (measured on the deep-pile test).
 OVERLAP_FIX = 0.3
+#: Cells of the solver's spatial hash (pymunk suggests about ten times the shapes).
+HASH_CELLS = 200_000
 #: Thickness of the settled pile's polyline segments, px (two large grains).
 PILE_SKIN = 2.0
 
@@ -147,6 +149,9 @@ class World:
         self.space.gravity = (0.0, steps.gravity / DT**2)
         self.space.collision_slop = 0.05 * min(scene.diameter_px())
         self.space.collision_bias = (1.0 - OVERLAP_FIX) ** (1.0 / DT)
+        # Grains are all about one size: a spatial hash with cells of two large grains beats
+        # pymunk's default bounding-box tree (measured: 23 s against 30 s, 12,500 grains).
+        self.space.use_spatial_hash(2.0 * max(scene.diameter_px()), HASH_CELLS)
         self.friction = math.sqrt(p.friction)
         self.elasticity = math.sqrt(p.restitution)
         self._walls()
