@@ -1,0 +1,199 @@
+"""Cost of the pymunk deposit models against the number of grains (the paper's Fig. 12),
+and the shape of piles against friction (Fig. 9).
+
+Every size uses the same scene recipe: a region 50 px high whose width grows with the
+number of grains (``grains / 50`` px), the default tessellation and ellipse cover, in a
+window three times the region's height, so the cost per grain should stay flat. Each run
+is a fresh process (peak memory is the child's maximum resident set). Records wall time,
+steps, body-steps and peak memory per model and size into ``benchmarks/results/
+physics.json`` and plots time against grains into ``physics.png``.
+
+Run from the repository root (sizes and models are options)::
+
+    PYTHONPATH=. python benchmarks/bench_physics.py --sizes 5000 10000 25000 45000 \
+        --full-up-to 45000
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing
+import os
+import platform
+import resource
+import shlex
+import sys
+import time
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sandpic.initialize import initialize
+from sandpic.order import schedule
+from sandpic.physics import simulate
+from sandpic.scene import parse_scene
+from sandpic.segment import segment
+
+REGION_HEIGHT = 50
+RESULTS = Path(__file__).parent / "results"
+
+
+def scene_for(grains: int, model: str, friction: float = 0.4) -> dict[str, Any]:
+    """The benchmark scene with ``grains`` grains."""
+    width = grains // REGION_HEIGHT
+    return {
+        "seed": 1,
+        "window": {"width": width, "height": 3 * REGION_HEIGHT, "init_height": REGION_HEIGHT},
+        "physics": {"model": model, "friction": friction},
+    }
+
+
+def run(raw: dict[str, Any]) -> dict[str, Any]:
+    """Simulate one scene; wall time of the deposit model alone."""
+    scene = parse_scene(raw)
+    rng = np.random.default_rng(scene.seed)
+    grains = initialize(scene, rng=rng)
+    cells = segment(scene, grains, rng=rng)
+    order = schedule(scene, grains, cells, rng=rng)
+    start = time.perf_counter()
+    deposit = simulate(scene, grains, cells, order, rng=rng)
+    wall = time.perf_counter() - start
+    return {
+        "grains": len(grains),
+        "wall_s": wall,
+        "steps": deposit.steps,
+        "body_steps": deposit.body_steps,
+        "peak_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+        "fixed": int((deposit.layer == 2).sum()),
+        "surface": deposit.surface.tolist(),
+    }
+
+
+def _child(raw: dict[str, Any], queue: Any) -> None:
+    queue.put(run(raw))
+
+
+def in_child(raw: dict[str, Any]) -> dict[str, Any]:
+    """:func:`run` in a fresh process, so peak memory is this run's alone."""
+    ctx = multiprocessing.get_context("spawn")
+    queue = ctx.Queue()
+    process = ctx.Process(target=_child, args=(raw, queue))
+    process.start()
+    result: dict[str, Any] = queue.get()
+    process.join()
+    return result
+
+
+def slope_angles(surface: list[float]) -> float:
+    """Mean angle (degrees) of a pile's flanks: a line fitted to each flank between 20 %
+    and 80 % of the pile's height, over every flank of the profile."""
+    h = np.asarray(surface)
+    lo, hi = h.min() + 0.2 * np.ptp(h), h.min() + 0.8 * np.ptp(h)
+    band = (h > lo) & (h < hi)
+    slopes = np.abs(np.gradient(h))[band]
+    return float(np.degrees(np.arctan(np.median(slopes)))) if slopes.size else 0.0
+
+
+def _command() -> str:
+    command = shlex.join(sys.orig_argv)
+    pythonpath = os.environ.get("PYTHONPATH")
+    return f"PYTHONPATH={shlex.quote(pythonpath)} {command}" if pythonpath else command
+
+
+def plot(rows: list[dict[str, Any]], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for model in sorted({r["model"] for r in rows}):
+        mine = sorted((r for r in rows if r["model"] == model), key=lambda r: r["grains"])
+        ax.plot([r["grains"] for r in mine], [r["wall_s"] for r in mine], "o-", label=model)
+    ax.set_xlabel("grains")
+    ax.set_ylabel("wall time of the deposit model, s")
+    ax.set_title("sandpic physics cost (cf. the paper's Fig. 12)")
+    ax.legend()
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sizes", type=int, nargs="+", default=[5000, 10000, 25000, 45000])
+    parser.add_argument("--models", nargs="+", default=["three_layer", "bcre", "full"])
+    parser.add_argument("--full-up-to", type=int, default=45000, help="largest size for full")
+    parser.add_argument("--friction-grains", type=int, default=10000, help="0 skips Fig. 9")
+    parser.add_argument("--output", type=Path, default=RESULTS / "physics.json")
+    args = parser.parse_args()
+
+    rows: list[dict[str, Any]] = []
+    friction: list[dict[str, Any]] = []
+    for grains in args.sizes:
+        for model in args.models:
+            if model == "full" and grains > args.full_up_to:
+                continue
+            result = in_child(scene_for(grains, model))
+            result.pop("surface")
+            rows.append({"model": model, **result})
+            write(args.output, rows, friction)
+            print(
+                f"{model:<12} {result['grains']:>8,} grains {result['wall_s']:8.1f} s "
+                f"{result['steps']:>6} steps {result['body_steps']:.3g} body-steps "
+                f"{result['peak_mib']:7.0f} MiB",
+                flush=True,
+            )
+    if args.friction_grains:
+        for mu in (0.1, 0.4, 0.9):
+            result = in_child(scene_for(args.friction_grains, "three_layer", friction=mu))
+            angle = slope_angles(result["surface"])
+            friction.append({"friction": mu, "slope_deg": angle, "wall_s": result["wall_s"]})
+            write(args.output, rows, friction)
+            print(f"friction {mu}: flank slope {angle:.1f} degrees", flush=True)
+    report = write(args.output, rows, friction)
+    plot(rows, args.output.with_suffix(".png"))
+    for name, value in report["ratios"].items():
+        print(f"{name}: {value:.2f}")
+    print(f"wrote {args.output} and {args.output.with_suffix('.png')}")
+
+
+def write(path: Path, rows: list[dict[str, Any]], friction: list[dict[str, Any]]) -> dict[str, Any]:
+    """Write the report so far (after every run: a stopped benchmark keeps its numbers)."""
+
+    def at(model: str, grains: int) -> float | None:
+        hits = [r["wall_s"] for r in rows if r["model"] == model and r["grains"] == grains]
+        return hits[0] if hits else None
+
+    ratios = {}
+    for model in sorted({r["model"] for r in rows}):
+        small, big = at(model, 25000), at(model, 225000)
+        if small and big:
+            ratios[f"{model} 225k / 25k"] = big / small
+    full45, tl45 = at("full", 45000), at("three_layer", 45000)
+    if full45 and tl45:
+        ratios["full / three_layer at 45k"] = full45 / tl45
+    report = {
+        "benchmark": "physics",
+        "scene": f"region {REGION_HEIGHT} px high, width = grains / {REGION_HEIGHT}, window 3x",
+        "results": rows,
+        "ratios": ratios,
+        "friction_fig9": friction,
+        "machine": {
+            "platform": platform.platform(),
+            "cpu_count": os.cpu_count(),
+            "python": platform.python_version(),
+        },
+        "command": _command(),
+        "date": datetime.now(UTC).isoformat(timespec="seconds"),
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(report, indent=2) + "\n")
+    return report
+
+
+if __name__ == "__main__":
+    main()
