@@ -11,13 +11,17 @@ Every stage returns one of these frozen containers and never mutates its input.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import IntEnum
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["Cells", "Deposit", "GrainField", "Layer", "Schedule", "ShapeKind"]
+__all__ = ["Cells", "Deposit", "GrainField", "Layer", "Progress", "Schedule", "ShapeKind"]
+
+#: Progress callback of the long stages: ``progress(stage, done, total)``.
+Progress = Callable[[str, int, int], None]
 
 
 class Layer(IntEnum):

@@ -8,17 +8,15 @@ registered in :data:`MODELS` under its name.
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
 
 import numpy as np
 
-from sandpic.grains import Cells, Deposit, GrainField, Schedule
+from sandpic.grains import Cells, Deposit, GrainField, Progress, Schedule
 from sandpic.physics import heightfield, models
 from sandpic.scene import Scene
 
 __all__ = ["MODELS", "DepositModel", "Progress", "simulate"]
-
-#: Progress callback: ``progress(stage, done, total)``.
-Progress = Callable[[str, int, int], None]
 
 #: A deposit model: ``model(scene, grains, cells, schedule, *, rng, progress)``.
 DepositModel = Callable[..., Deposit]
@@ -26,9 +24,7 @@ DepositModel = Callable[..., Deposit]
 #: Deposit models by the name ``scene.physics.model`` uses.
 MODELS: dict[str, DepositModel] = {
     "heightfield": heightfield.simulate,
-    "full": models.full,
-    "bcre": models.bcre,
-    "three_layer": models.three_layer,
+    **{name: partial(models.run, name) for name in models.NAMES},
 }
 
 

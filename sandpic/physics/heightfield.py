@@ -38,12 +38,11 @@ from __future__ import annotations
 import itertools
 import math
 import time
-from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
 
-from sandpic.grains import Cells, Deposit, GrainField, Layer, Schedule, ShapeKind
+from sandpic.grains import Cells, Deposit, GrainField, Layer, Progress, Schedule, ShapeKind
 from sandpic.scene import Physics, Scene
 
 __all__ = ["MAX_REPOSE_DEG", "grain_area", "pour", "repose_slope", "simulate"]
@@ -205,7 +204,7 @@ def simulate(
     schedule: Schedule,
     *,
     rng: np.random.Generator,
-    progress: Callable[[str, int, int], None] | None = None,
+    progress: Progress | None = None,
     batch_fraction: float = 0.01,
 ) -> Deposit:
     """Pile the grains with the height-field model (see the module docstring).

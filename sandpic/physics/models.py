@@ -20,98 +20,61 @@ In ``bcre`` and ``three_layer`` a grain in free flight is advanced in closed for
 to the solver a few pixels above the pile; flying grains do not collide with each other.
 A run ends when every grain is released and landed and every body is slower than the
 static threshold, or ``physics.settle_steps`` after the last landing.
+
+:func:`run` runs the model named; :data:`sandpic.physics.MODELS` registers it under
+each name of :data:`NAMES`.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
 
-from sandpic.grains import Cells, Deposit, GrainField, Layer, Schedule
+from sandpic.grains import Cells, Deposit, GrainField, Layer, Progress, Schedule
 from sandpic.physics.layers import column_of, cover, fixed_mask, raise_to, static_mask
 from sandpic.physics.release import Flights, launch_velocity
 from sandpic.physics.world import World, polyline_height, stepping
 from sandpic.scene import Scene
 
-__all__ = ["bcre", "full", "three_layer"]
+__all__ = ["NAMES", "run"]
 
-Progress = Callable[[str, int, int], None]
-
+#: The pymunk deposit models.
+NAMES = ("full", "bcre", "three_layer")
 #: Flying grains are handed to the solver this many px above the pile.
 LANDING_MARGIN = 3.0
 #: Landings are checked every this many steps (the margin covers the travel in between).
 LANDING_EVERY = 4
 
 
-def full(
-    scene: Scene,
-    grains: GrainField,
-    cells: Cells,
-    schedule: Schedule,
-    *,
-    rng: np.random.Generator,
-    progress: Progress | None = None,
-) -> Deposit:
-    """Reference model: every released grain stays in pymunk."""
-    return _run("full", scene, grains, cells, schedule, progress)
-
-
-def bcre(
-    scene: Scene,
-    grains: GrainField,
-    cells: Cells,
-    schedule: Schedule,
-    *,
-    rng: np.random.Generator,
-    progress: Progress | None = None,
-) -> Deposit:
-    """Two-layer baseline: moving grains in pymunk, the settled pile a height field."""
-    return _run("bcre", scene, grains, cells, schedule, progress)
-
-
-def three_layer(
-    scene: Scene,
-    grains: GrainField,
-    cells: Cells,
-    schedule: Schedule,
-    *,
-    rng: np.random.Generator,
-    progress: Progress | None = None,
-) -> Deposit:
-    """The paper's model: dynamic, static and fixed layers (Algorithm 2)."""
-    return _run("three_layer", scene, grains, cells, schedule, progress)
-
-
-def _run(
+def run(
     model: str,
     scene: Scene,
     grains: GrainField,
     cells: Cells,
     schedule: Schedule,
-    progress: Progress | None,
+    *,
+    rng: np.random.Generator,
+    progress: Progress | None = None,
 ) -> Deposit:
+    """Let the grains fall and pile with the pymunk model ``model`` (one of :data:`NAMES`).
+    ``rng`` is unused: the release is deterministic and pymunk draws nothing at random."""
     start = time.perf_counter()
     p, W, H = scene.physics, scene.window.width, float(scene.window.height)
     steps = stepping(scene)
     radius = np.asarray(scene.diameter_px())[grains.cls] / 2.0
     mass = np.asarray(scene.grains.density)[grains.cls] * np.pi * radius**2
     world = World(scene, steps, radius, mass)
+    pile = _Pile(world, grains, radius, steps.static_speed)
     vx = launch_velocity(scene, grains, cells, steps)
     n, order = len(grains), schedule.grain_order
-    x_end, y_end = grains.x.copy(), grains.y.copy()
-    layer = np.full(n, Layer.DYNAMIC, np.uint8)
-    h_static, h_fixed = np.zeros(W), np.zeros(W)
-    settled_top = np.zeros(W)  # top of the grains that left the solver, per column
     top = np.zeros(W)  # pile top seen by flying grains, refreshed once a cycle
     slow_before = np.zeros(n, dtype=bool)  # bcre: slow at the previous cycle's end
     flights = None if model == "full" else Flights(steps.gravity, steps.terminal)
     alpha = math.radians(p.static_angle_deg)
     thickness = p.static_thickness_mm / scene.window.mm_per_px
-    quiet = steps.static_speed  # a grain the settled pile covers must be this slow
     released = t = last_landing = 0
     while True:
         if released < n:
@@ -131,55 +94,38 @@ def _run(
             continue
         g, x, y, ux, uy = world.state()
         height, speed = H - y, np.hypot(ux, uy)
-        _lift_out_of_hollows(world, g, x, height, speed, radius, settled_top)
+        pile.lift_out_of_hollows(g, x, height, speed)
         if model == "three_layer" and g.size:
-            _three_layer(
-                world,
-                g,
-                x,
-                height,
-                speed,
-                layer,
-                h_static,
-                h_fixed,
-                settled_top,
-                x_end,
-                y_end,
-                radius,
-                steps.static_speed,
-                alpha,
-                thickness,
-                quiet,
-            )
+            pile.classify(g, x, height, speed, alpha=alpha, thickness=thickness)
         elif model == "bcre" and g.size:
             # at rest: slow at this cycle's end and the last one's (not at a turning point)
-            rest = (speed < steps.static_speed) & slow_before[g]
-            slow_before[g] = speed < steps.static_speed
+            slow = speed < pile.threshold
+            rest = slow & slow_before[g]
+            slow_before[g] = slow
             if rest.any():
-                left = _settle(
-                    world, g, x, height, speed, rest, radius, settled_top, x_end, y_end, quiet
-                )
-                layer[g[left]] = Layer.FIXED
-        inside = layer[g] != Layer.FIXED
+                pile.settle(g, x, height, speed, rest)
+        inside = pile.layer[g] != Layer.FIXED
         g, x, y, ux, uy = g[inside], x[inside], y[inside], ux[inside], uy[inside]
-        top = np.maximum(settled_top, _column_max(x, H - y + radius[g], W))
+        top = pile.settled_top.copy()
+        raise_to(top, x, H - y + radius[g])
         if progress is not None:
-            fixed = int((layer == Layer.FIXED).sum())
+            fixed = int((pile.layer == Layer.FIXED).sum())
             progress(f"simulate: {fixed:,} fixed, {len(world):,} in the solver", released, n)
         flying = len(flights) if flights is not None else 0
-        at_rest = not g.size or float(np.hypot(ux, uy).max()) < steps.static_speed
+        at_rest = not g.size or float(np.hypot(ux, uy).max()) < pile.threshold
         if released == n and not flying and (at_rest or t - last_landing > p.settle_steps):
             break
     g, x, y, ux, uy = world.state()
-    x_end[g], y_end[g] = x, y
+    pile.x[g], pile.y[g] = x, y
     speed = np.hypot(ux, uy)
-    resting = g[speed < steps.static_speed]
-    layer[resting[layer[resting] == Layer.DYNAMIC]] = Layer.STATIC
-    surface = _column_max(x_end, H - y_end + radius, W)
+    resting = g[speed < pile.threshold]
+    pile.layer[resting[pile.layer[resting] == Layer.DYNAMIC]] = Layer.STATIC
+    surface = np.zeros(W)
+    raise_to(surface, pile.x, H - pile.y + radius)
     return Deposit(
-        x=x_end,
-        y=y_end,
-        layer=layer,
+        x=pile.x,
+        y=pile.y,
+        layer=pile.layer,
         release_index=schedule.release_index(),
         surface=surface,
         steps=world.steps,
@@ -216,109 +162,113 @@ def _land(
     return True
 
 
-def _three_layer(
-    world: World,
-    g: NDArray[np.int64],
-    x: NDArray[np.float64],
-    height: NDArray[np.float64],
-    speed: NDArray[np.float64],
-    layer: NDArray[np.uint8],
-    h_static: NDArray[np.float64],
-    h_fixed: NDArray[np.float64],
-    settled_top: NDArray[np.float64],
-    x_end: NDArray[np.float64],
-    y_end: NDArray[np.float64],
-    radius: NDArray[np.float64],
-    threshold: float,
-    alpha: float,
-    thickness: float,
-    quiet: float,
-) -> None:
-    """One classification pass of Algorithm 2 over the grains in the solver."""
-    dynamic = layer[g] == Layer.DYNAMIC
-    joins = dynamic & static_mask(x, height, speed, h_static, threshold=threshold, alpha=alpha)
-    layer[g[joins]] = Layer.STATIC
-    raise_to(h_static, x[joins], height[joins])
-    static = layer[g] == Layer.STATIC
-    fix = static & fixed_mask(x, height, h_static, h_fixed, thickness=thickness)
-    if fix.any():
-        left = _settle(world, g, x, height, speed, fix, radius, settled_top, x_end, y_end, quiet)
-        raise_to(h_fixed, x[left], height[left])
-        layer[g[left]] = Layer.FIXED
+class _Pile:
+    """Every grain's layer and last known position, and the per-column height fields
+    (``H_s``, ``H_f`` and the top of the grains that left the solver), beside the world
+    whose static polyline follows ``settled_top``. Speeds under ``threshold`` (px per
+    step) are at rest."""
 
+    world: World
+    layer: NDArray[np.uint8]
+    x: NDArray[np.float64]
+    y: NDArray[np.float64]
+    radius: NDArray[np.float64]
+    threshold: float
+    h_static: NDArray[np.float64]
+    h_fixed: NDArray[np.float64]
+    settled_top: NDArray[np.float64]
 
-def _lift_out_of_hollows(
-    world: World,
-    g: NDArray[np.int64],
-    x: NDArray[np.float64],
-    height: NDArray[np.float64],
-    speed: NDArray[np.float64],
-    radius: NDArray[np.float64],
-    settled_top: NDArray[np.float64],
-) -> None:
-    """Put any grain whose centre lies under the static polyline back on top of it, at
-    rest. Such a grain sits in a hollow of the settled pile, where the solver cannot see
-    the grains that left; it is rare (a grain slipping between a settling column and its
-    neighbour) and it is not classified this cycle (its ``speed`` becomes infinite)."""
-    floor = polyline_height(settled_top, x)
-    hollow = height < floor
-    if hollow.any():
-        height[hollow] = floor[hollow] + radius[g[hollow]]
-        speed[hollow] = np.inf
-        world.place(g[hollow], x[hollow], world.height - height[hollow])
+    def __init__(
+        self, world: World, grains: GrainField, radius: NDArray[np.float64], threshold: float
+    ) -> None:
+        width = int(world.width)
+        self.world, self.radius, self.threshold = world, radius, threshold
+        self.layer = np.full(len(grains), Layer.DYNAMIC, np.uint8)
+        self.x, self.y = grains.x.copy(), grains.y.copy()
+        self.h_static, self.h_fixed, self.settled_top = (np.zeros(width) for _ in range(3))
 
+    def classify(
+        self,
+        g: NDArray[np.int64],
+        x: NDArray[np.float64],
+        height: NDArray[np.float64],
+        speed: NDArray[np.float64],
+        *,
+        alpha: float,
+        thickness: float,
+    ) -> None:
+        """One pass of Algorithm 2 over the grains in the solver."""
+        layer = self.layer
+        dynamic = layer[g] == Layer.DYNAMIC
+        joins = dynamic & static_mask(
+            x, height, speed, self.h_static, threshold=self.threshold, alpha=alpha
+        )
+        layer[g[joins]] = Layer.STATIC
+        raise_to(self.h_static, x[joins], height[joins])
+        static = layer[g] == Layer.STATIC
+        fix = static & fixed_mask(x, height, self.h_static, self.h_fixed, thickness=thickness)
+        if fix.any():
+            left = self.settle(g, x, height, speed, fix)
+            raise_to(self.h_fixed, x[left], height[left])
 
-def _settle(
-    world: World,
-    g: NDArray[np.int64],
-    x: NDArray[np.float64],
-    height: NDArray[np.float64],
-    speed: NDArray[np.float64],
-    chosen: NDArray[np.bool_],
-    radius: NDArray[np.float64],
-    settled_top: NDArray[np.float64],
-    x_end: NDArray[np.float64],
-    y_end: NDArray[np.float64],
-    quiet: float,
-) -> NDArray[np.bool_]:
-    """The ``chosen`` grains leave the solver for good, and with them every grain whose
-    centre the static polyline would rise above: such a grain would be left in a hollow
-    under it or pushed down into the pile. A grain so covered must be slower than
-    ``quiet``; where one is not (or may not leave yet), its column and two on each side (a
-    grain raises the polyline that far: :func:`~sandpic.physics.layers.cover` reaches the
-    next column, a segment rests on its neighbours) wait for a later cycle, so no grain is
-    frozen in mid-collision or buried alive. Returns the mask of grains that left."""
-    width = settled_top.shape[0]
-    col = column_of(x, width)
-    waiting = np.zeros(width + 4, dtype=bool)  # padded: column j is waiting[j + 2]
-    slow = speed < quiet
-    chosen = chosen.copy()
-    while True:
-        chosen &= ~waiting[col + 2]
-        top = settled_top.copy()
-        cover(top, x[chosen], height[chosen], radius[g[chosen]])
-        covered = ~chosen & (height < polyline_height(top, x))
-        stuck = covered & (~slow | waiting[col + 2])
-        if stuck.any():
-            for shift in range(5):
-                waiting[col[stuck] + shift] = True
-            continue
-        joining = covered & ~waiting[col + 2]
-        if not joining.any():
-            break
-        chosen |= joining
-    world.remove(g[chosen])
-    x_end[g[chosen]], y_end[g[chosen]] = x[chosen], world.height - height[chosen]
-    settled_top[:] = top
-    world.set_floor(settled_top)
-    return chosen
+    def lift_out_of_hollows(
+        self,
+        g: NDArray[np.int64],
+        x: NDArray[np.float64],
+        height: NDArray[np.float64],
+        speed: NDArray[np.float64],
+    ) -> None:
+        """Put any grain whose centre lies under the static polyline back on top of it, at
+        rest. Such a grain sits in a hollow of the settled pile, where the solver cannot
+        see the grains that left; it is rare (a grain slipping between a settling column
+        and its neighbour) and it is not classified this cycle (its ``speed`` becomes
+        infinite)."""
+        floor = polyline_height(self.settled_top, x)
+        hollow = height < floor
+        if hollow.any():
+            height[hollow] = floor[hollow] + self.radius[g[hollow]]
+            speed[hollow] = np.inf
+            self.world.place(g[hollow], x[hollow], self.world.height - height[hollow])
 
-
-def _column_max(
-    x: NDArray[np.float64], value: NDArray[np.float64], width: int
-) -> NDArray[np.float64]:
-    """Per-column maximum of ``value`` (0 where a column has no grain)."""
-    out = np.zeros(width)
-    if x.size:
-        np.maximum.at(out, column_of(x, width), value)
-    return out
+    def settle(
+        self,
+        g: NDArray[np.int64],
+        x: NDArray[np.float64],
+        height: NDArray[np.float64],
+        speed: NDArray[np.float64],
+        chosen: NDArray[np.bool_],
+    ) -> NDArray[np.bool_]:
+        """The ``chosen`` grains leave the solver for good (layer ``FIXED``), and with them
+        every grain whose centre the static polyline would rise above: such a grain would
+        be left in a hollow under it or pushed down into the pile. A grain so covered must
+        be at rest; where one is not (or may not leave yet), its column and two on each
+        side (a grain raises the polyline that far: :func:`~sandpic.physics.layers.cover`
+        reaches the next column, a segment rests on its neighbours) wait for a later
+        cycle, so no grain is frozen in mid-collision or buried alive. Returns the mask of
+        grains that left."""
+        width = self.settled_top.shape[0]
+        col = column_of(x, width)
+        waiting = np.zeros(width + 4, dtype=bool)  # padded: column j is waiting[j + 2]
+        slow = speed < self.threshold
+        chosen = chosen.copy()
+        while True:
+            chosen &= ~waiting[col + 2]
+            top = self.settled_top.copy()
+            cover(top, x[chosen], height[chosen], self.radius[g[chosen]])
+            covered = ~chosen & (height < polyline_height(top, x))
+            stuck = covered & (~slow | waiting[col + 2])
+            if stuck.any():
+                for shift in range(5):
+                    waiting[col[stuck] + shift] = True
+                continue
+            joining = covered & ~waiting[col + 2]
+            if not joining.any():
+                break
+            chosen |= joining
+        left = g[chosen]
+        self.world.remove(left)
+        self.x[left], self.y[left] = x[chosen], self.world.height - height[chosen]
+        self.layer[left] = Layer.FIXED
+        self.settled_top = top
+        self.world.set_floor(top)
+        return chosen
