@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["column_of", "cover", "fixed_mask", "raise_to", "slope_angle", "static_mask"]
+__all__ = ["Envelope", "column_of", "fixed_mask", "raise_to", "slope_angle", "static_mask"]
 
 
 def column_of(x: NDArray[np.float64], width: int) -> NDArray[np.int64]:
@@ -78,29 +78,69 @@ def raise_to(h: NDArray[np.float64], x: NDArray[np.float64], y: NDArray[np.float
     np.maximum.at(h, column_of(x, h.shape[0]), y)
 
 
-def cover(
-    top: NDArray[np.float64],
-    x: NDArray[np.float64],
-    y: NDArray[np.float64],
-    radius: NDArray[np.float64],
-) -> None:
-    """Raise ``top[j]`` to the highest point of each disc (centre ``(x, y)``, y = height)
-    over column ``j``, in every column the disc reaches, in place. A polyline over ``top``
-    then stays above the discs, flanks included (a disc may reach into the next column).
+class Envelope:
+    """Upper envelope of the grains that left the solver: the highest point of any of
+    their discs at knots ``1 / KNOTS_PER_PX`` px apart, and their centres' height at the
+    first knot beyond each side. A polyline through the knots cuts into a disc's upper
+    half by under 0.04 px (a 0.5 px disc spans two knots or more), and rises only within
+    a knot of a disc: a grain beside the settled ones is not under it.
 
     Examples
     --------
     >>> import numpy as np
-    >>> top = np.zeros(4)
-    >>> cover(top, np.array([1.8]), np.array([2.0]), np.array([0.5]))
-    >>> top.round(3).tolist()
-    [0.0, 2.5, 2.458, 0.0]
+    >>> e = Envelope(2)
+    >>> e.raise_over(np.array([1.0]), np.array([2.0]), np.array([0.5]))
+    >>> e.heights.round(3).tolist()
+    [0.0, 0.0, 2.0, 2.433, 2.5, 2.433, 2.0, 0.0, 0.0]
+    >>> e.column_tops().round(3).tolist()
+    [2.5, 2.5]
     """
-    width = top.shape[0]
-    base = np.floor(x).astype(np.int64)
-    for shift in (-1, 0, 1):
-        j = base + shift
-        dx = np.clip(x, j, j + 1) - x
-        reach = (np.abs(dx) < radius) & (j >= 0) & (j < width)
-        lift = y[reach] + np.sqrt(radius[reach] ** 2 - dx[reach] ** 2)
-        np.maximum.at(top, j[reach], lift)
+
+    KNOTS_PER_PX = 4
+
+    def __init__(self, width: int) -> None:
+        self.width = width
+        self.x = np.arange(width * self.KNOTS_PER_PX + 1) / self.KNOTS_PER_PX
+        self.heights = np.zeros(self.x.shape[0])
+
+    def copy(self) -> Envelope:
+        other = Envelope.__new__(Envelope)
+        other.width, other.x, other.heights = self.width, self.x, self.heights.copy()
+        return other
+
+    def knots_of(
+        self, x: NDArray[np.float64], radius: NDArray[np.float64]
+    ) -> list[tuple[NDArray[np.int64], NDArray[np.bool_]]]:
+        """For each offset, the knot of every disc at that offset from its first knot,
+        and which discs reach it: a disc reaches the knots within its radius and the
+        next knot out on each side (there, at its centre's height: the polyline then
+        falls beside the disc's equator, not across its lower half)."""
+        k = self.KNOTS_PER_PX
+        reach_out = radius + 1.0 / k
+        first = np.floor((x - reach_out) * k).astype(np.int64) + 1
+        spans = int(np.ceil(2.0 * float(reach_out.max()) * k)) + 1 if radius.size else 0
+        out = []
+        for offset in range(spans):
+            knot = first + offset
+            reach = (knot / k < x + reach_out) & (knot >= 0) & (knot < self.x.shape[0])
+            out.append((np.clip(knot, 0, self.x.shape[0] - 1), reach))
+        return out
+
+    def raise_over(
+        self, x: NDArray[np.float64], y: NDArray[np.float64], radius: NDArray[np.float64]
+    ) -> None:
+        """Raise the envelope over discs centred at ``(x, y)`` (y = height), in place."""
+        for knot, reach in self.knots_of(x, radius):
+            dx = self.x[knot[reach]] - x[reach]
+            lift = y[reach] + np.sqrt(np.maximum(radius[reach] ** 2 - dx**2, 0.0))
+            np.maximum.at(self.heights, knot[reach], lift)
+
+    def at(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Height of the polyline through the knots at each ``x``."""
+        return np.interp(x, self.x, self.heights)
+
+    def column_tops(self) -> NDArray[np.float64]:
+        """Highest knot over each pixel column (its two edges included)."""
+        k = self.KNOTS_PER_PX
+        inner = self.heights[:-1].reshape(self.width, k).max(axis=1)
+        return np.maximum(inner, self.heights[k::k])

@@ -34,9 +34,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sandpic.grains import Cells, Deposit, GrainField, Layer, Progress, Schedule
-from sandpic.physics.layers import column_of, cover, fixed_mask, raise_to, static_mask
+from sandpic.physics.layers import Envelope, column_of, fixed_mask, raise_to, static_mask
 from sandpic.physics.release import Flights, launch_velocity
-from sandpic.physics.world import World, polyline_height, stepping
+from sandpic.physics.world import World, stepping
 from sandpic.scene import Scene
 
 __all__ = ["NAMES", "run"]
@@ -106,7 +106,7 @@ def run(
                 pile.settle(g, x, height, speed, rest)
         inside = pile.layer[g] != Layer.FIXED
         g, x, y, ux, uy = g[inside], x[inside], y[inside], ux[inside], uy[inside]
-        top = pile.settled_top.copy()
+        top = pile.settled.column_tops()
         raise_to(top, x, H - y + radius[g])
         if progress is not None:
             fixed = int((pile.layer == Layer.FIXED).sum())
@@ -163,10 +163,9 @@ def _land(
 
 
 class _Pile:
-    """Every grain's layer and last known position, and the per-column height fields
-    (``H_s``, ``H_f`` and the top of the grains that left the solver), beside the world
-    whose static polyline follows ``settled_top``. Speeds under ``threshold`` (px per
-    step) are at rest."""
+    """Every grain's layer and last known position, the per-column height fields ``H_s``
+    and ``H_f``, and the envelope of the grains that left the solver, which the world's
+    static polyline follows. Speeds under ``threshold`` (px per step) are at rest."""
 
     world: World
     layer: NDArray[np.uint8]
@@ -176,7 +175,7 @@ class _Pile:
     threshold: float
     h_static: NDArray[np.float64]
     h_fixed: NDArray[np.float64]
-    settled_top: NDArray[np.float64]
+    settled: Envelope
 
     def __init__(
         self, world: World, grains: GrainField, radius: NDArray[np.float64], threshold: float
@@ -185,7 +184,8 @@ class _Pile:
         self.world, self.radius, self.threshold = world, radius, threshold
         self.layer = np.full(len(grains), Layer.DYNAMIC, np.uint8)
         self.x, self.y = grains.x.copy(), grains.y.copy()
-        self.h_static, self.h_fixed, self.settled_top = (np.zeros(width) for _ in range(3))
+        self.h_static, self.h_fixed = np.zeros(width), np.zeros(width)
+        self.settled = Envelope(width)
 
     def classify(
         self,
@@ -220,10 +220,9 @@ class _Pile:
     ) -> None:
         """Put any grain whose centre lies under the static polyline back on top of it, at
         rest. Such a grain sits in a hollow of the settled pile, where the solver cannot
-        see the grains that left; it is rare (a grain slipping between a settling column
-        and its neighbour) and it is not classified this cycle (its ``speed`` becomes
-        infinite)."""
-        floor = polyline_height(self.settled_top, x)
+        see the grains that left (rare: the solver pushed it through a segment); it is not
+        classified this cycle (its ``speed`` becomes infinite)."""
+        floor = self.settled.at(x)
         hollow = height < floor
         if hollow.any():
             height[hollow] = floor[hollow] + self.radius[g[hollow]]
@@ -239,36 +238,61 @@ class _Pile:
         chosen: NDArray[np.bool_],
     ) -> NDArray[np.bool_]:
         """The ``chosen`` grains leave the solver for good (layer ``FIXED``), and with them
-        every grain whose centre the static polyline would rise above: such a grain would
-        be left in a hollow under it or pushed down into the pile. A grain so covered must
-        be at rest; where one is not (or may not leave yet), its column and two on each
-        side (a grain raises the polyline that far: :func:`~sandpic.physics.layers.cover`
-        reaches the next column, a segment rests on its neighbours) wait for a later
-        cycle, so no grain is frozen in mid-collision or buried alive. Returns the mask of
-        grains that left."""
-        width = self.settled_top.shape[0]
-        col = column_of(x, width)
-        waiting = np.zeros(width + 4, dtype=bool)  # padded: column j is waiting[j + 2]
+        every grain at rest that the raised envelope would rise above at its centre or
+        half a radius to either side (a grain under a leaving one, or under its overhang),
+        which would otherwise be buried. A covered grain that is not at rest is protected:
+        the leaving grains over it stay for a later cycle, and are protected in turn.
+        Returns the mask of grains that left."""
+        radius = self.radius[g]
+        tops = height + radius
+
+        def beneath(envelope: Envelope) -> NDArray[np.bool_]:
+            sides = np.maximum(envelope.at(x - radius / 2), envelope.at(x + radius / 2))
+            return height < np.maximum(sides, envelope.at(x))
+
         slow = speed < self.threshold
+        ignored = beneath(self.settled)  # already under the polyline: the solver's business
+        kept = np.zeros_like(chosen)  # may not leave this cycle
         chosen = chosen.copy()
         while True:
-            chosen &= ~waiting[col + 2]
-            top = self.settled_top.copy()
-            cover(top, x[chosen], height[chosen], self.radius[g[chosen]])
-            covered = ~chosen & (height < polyline_height(top, x))
-            stuck = covered & (~slow | waiting[col + 2])
-            if stuck.any():
-                for shift in range(5):
-                    waiting[col[stuck] + shift] = True
+            envelope = self.settled.copy()
+            envelope.raise_over(x[chosen], height[chosen], radius[chosen])
+            covered = ~chosen & ~ignored & beneath(envelope)
+            protected = covered & (~slow | kept)
+            if protected.any():
+                stay = chosen & self._over(x, radius, tops, protected, height)
+                if not stay.any():  # covered where the old polyline runs high: leave be
+                    ignored |= protected
+                chosen &= ~stay
+                kept |= stay
                 continue
-            joining = covered & ~waiting[col + 2]
-            if not joining.any():
+            if not covered.any():
                 break
-            chosen |= joining
+            chosen |= covered
         left = g[chosen]
         self.world.remove(left)
         self.x[left], self.y[left] = x[chosen], self.world.height - height[chosen]
         self.layer[left] = Layer.FIXED
-        self.settled_top = top
-        self.world.set_floor(top)
+        self.settled = envelope
+        self.world.set_floor(envelope.x, envelope.heights)
         return chosen
+
+    def _over(
+        self,
+        x: NDArray[np.float64],
+        radius: NDArray[np.float64],
+        tops: NDArray[np.float64],
+        protected: NDArray[np.bool_],
+        height: NDArray[np.float64],
+    ) -> NDArray[np.bool_]:
+        """Grains whose disc reaches a knot next to a protected grain and rises above
+        that grain's centre: the grains that would cover it."""
+        guard = np.full(self.settled.x.shape[0], np.inf)  # lowest protected centre per knot
+        for knot, reach in self.settled.knots_of(x[protected], radius[protected]):
+            for side in (-1, 0, 1):
+                near = np.clip(knot[reach] + side, 0, guard.shape[0] - 1)
+                np.minimum.at(guard, near, height[protected][reach])
+        over = np.zeros(x.shape[0], dtype=bool)
+        for knot, reach in self.settled.knots_of(x, radius):
+            over |= reach & (tops > guard[knot])
+        return over

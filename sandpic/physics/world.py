@@ -53,8 +53,6 @@ __all__ = [
     "WALL",
     "Stepping",
     "World",
-    "polyline",
-    "polyline_height",
     "stepping",
 ]
 
@@ -68,7 +66,7 @@ WALL = 20.0
 OVERLAP_FIX = 0.3
 #: Cells of the solver's spatial hash (pymunk suggests about ten times the shapes).
 HASH_CELLS = 200_000
-#: Thickness of the settled pile's polyline segments, px (two large grains).
+#: Depth of the settled pile's blocks under their lower knot, px (two large grains).
 PILE_SKIN = 2.0
 
 
@@ -109,27 +107,6 @@ def stepping(scene: Scene) -> Stepping:
     return Stepping(gravity, v_max, terminal, dt_real, static)
 
 
-def polyline(top: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
-    """Knots ``(x, height)`` of the static polyline over a pile whose top in column ``j`` is
-    ``top[j]``: a knot on every column boundary, at the higher of the two columns it
-    joins, so the polyline never dips into the pile.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> polyline(np.array([0.0, 1.0, 3.0, 0.0]))
-    (array([0, 1, 2, 3, 4]), array([0., 1., 3., 3., 0.]))
-    """
-    n = top.shape[0]
-    return np.arange(n + 1), np.maximum(np.r_[top[:1], top], np.r_[top, top[-1:]])
-
-
-def polyline_height(top: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Height of the static polyline over ``top`` at each ``x``."""
-    xs, knots = polyline(top)
-    return np.interp(x, xs, knots)
-
-
 class World:
     """A pymunk space holding the window's walls and the grains currently simulated.
 
@@ -160,7 +137,7 @@ class World:
         self._grain_of_id = np.zeros(0, dtype=np.int64)
         self._buffer = pymunk.batch.Buffer()
         self._clipped = pymunk.batch.Buffer()
-        self._floor: dict[int, tuple[pymunk.Body, pymunk.Segment]] = {}
+        self._floor: dict[int, tuple[pymunk.Body, pymunk.Poly]] = {}
         self._knots = np.zeros(0)
         self.steps = 0
         self.body_steps = 0
@@ -282,31 +259,30 @@ class World:
         self._clipped.set_float_buf((held / DT).ravel())
         pymunk.batch.set_space_bodies(self.space, pymunk.batch.BodyFields.VELOCITY, self._clipped)
 
-    def set_floor(self, top: NDArray[np.float64]) -> None:
-        """Make the settled pile a static polyline: ``top[j]`` is the height (px above the
-        window floor) of the pile's solid top in column ``j``.
+    def set_floor(self, x: NDArray[np.float64], heights: NDArray[np.float64]) -> None:
+        """Make the settled pile a static polyline through the knots ``(x[k], heights[k])``
+        (heights in px above the window floor; the knots stay the same from call to call).
 
-        One segment spans each column (:func:`polyline`): one static shape per column,
-        never one per grain (pymunk issue #168). Each is ``PILE_SKIN`` px thick and sunk so
-        that its upper face runs exactly along the polyline, so nothing sinks into the pile
-        or is pushed through its top. Only the segments that moved are replaced, each on a
-        static body of its own, so replacing one does not wake every grain on the pile."""
-        xs, knots = polyline(top)
-        if self._knots.shape != knots.shape:
-            self._knots = np.zeros_like(knots)
-        moved = np.flatnonzero((knots[:-1] != self._knots[:-1]) | (knots[1:] != self._knots[1:]))
-        r = PILE_SKIN / 2.0
+        One convex block joins each pair of neighbouring knots: a few thousand static
+        shapes, never one per grain (pymunk issue #168). Its top runs exactly along the
+        polyline and it reaches ``PILE_SKIN`` px below its lower knot, so nothing sinks into
+        the pile or is pushed through its top, however steep. Only the blocks that moved
+        are replaced, each on a static body of its own, so replacing one does not wake
+        every grain on the pile."""
+        if self._knots.shape != heights.shape:
+            self._knots = np.zeros_like(heights)
+        old = self._knots
+        moved = np.flatnonzero((heights[:-1] != old[:-1]) | (heights[1:] != old[1:]))
         for k in moved.tolist():
-            old = self._floor.pop(k, None)
-            if old is not None:
-                self.space.remove(*old)
-            rise = float(knots[k + 1] - knots[k])
-            sink = r * math.hypot(1.0, rise)  # vertical offset of a face r away: r / cos(slope)
-            a = (float(xs[k]), self.height - float(knots[k]) + sink)
-            b = (float(xs[k + 1]), self.height - float(knots[k + 1]) + sink)
+            previous = self._floor.pop(k, None)
+            if previous is not None:
+                self.space.remove(*previous)
+            x0, x1 = float(x[k]), float(x[k + 1])
+            y0, y1 = self.height - float(heights[k]), self.height - float(heights[k + 1])
+            bottom = max(y0, y1) + PILE_SKIN
             body = pymunk.Body(body_type=pymunk.Body.STATIC)
-            seg = pymunk.Segment(body, a, b, r)
-            seg.friction, seg.elasticity = self.friction, self.elasticity
-            self.space.add(body, seg)
-            self._floor[k] = (body, seg)
-        self._knots = knots
+            block = pymunk.Poly(body, [(x0, y0), (x1, y1), (x1, bottom), (x0, bottom)])
+            block.friction, block.elasticity = self.friction, self.elasticity
+            self.space.add(body, block)
+            self._floor[k] = (body, block)
+        self._knots = heights.copy()
