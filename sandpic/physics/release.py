@@ -46,7 +46,7 @@ def launch_velocity(
     >>> one = np.ones(1)
     >>> c = Cells(np.zeros(1, np.uint8), one, one, one, one, one, 100 * one, 50 * one,
     ...           np.zeros(2, np.int32))
-    >>> v = launch_velocity(Scene(), g, c, Stepping(1e-4, 1.0, 1.0, 1.0, 0.0))
+    >>> v = launch_velocity(Scene(), g, c, Stepping(1e-4, 1.0, 1.0, 0.0))
     >>> round(float(v[0]), 4), float(v[1])  # ~ (100 - 37.5 - 10) * sqrt(1e-4 / 16), Eq. 2
     (0.1314, 0.0)
     """

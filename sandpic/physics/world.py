@@ -77,12 +77,7 @@ class Stepping:
     gravity: float  # G, px per step^2
     v_max: float  # largest speed the scheme allows, px per step
     terminal: float  # c, largest velocity component, px per step
-    dt_real: float  # real seconds one step stands for
     static_speed: float  # static-layer speed threshold, px per step
-
-    def gravity_scale(self, g: float, mm_per_px: float) -> float:
-        """Simulated gravity over the real ``g`` (m/s^2)."""
-        return self.gravity / (g * 1000.0 / mm_per_px * self.dt_real**2)
 
 
 def stepping(scene: Scene) -> Stepping:
@@ -94,7 +89,7 @@ def stepping(scene: Scene) -> Stepping:
     >>> s = stepping(Scene())
     >>> round(s.v_max, 3), round(s.terminal, 4), f"{s.gravity:.2e}", round(s.static_speed, 6)
     (0.225, 0.1591, '1.27e-03', 0.0024)
-    >>> f"{s.gravity_scale(9.81, 0.2):.2e}"
+    >>> f"{s.gravity / (9.81e3 / 0.2 * 0.016**2):.2e}"  # over the paper's g, one step = 16 ms
     '1.01e-04'
     """
     p, w = scene.physics, scene.window
@@ -102,9 +97,8 @@ def stepping(scene: Scene) -> Stepping:
     v_max = p.step_fraction * d_min
     terminal = v_max / math.sqrt(2.0)
     gravity = terminal**2 / (2.0 * p.terminal_fall_mm / w.mm_per_px)
-    dt_real = p.step_seconds
-    static = p.static_speed * 1000.0 / w.mm_per_px * dt_real
-    return Stepping(gravity, v_max, terminal, dt_real, static)
+    static = p.static_speed * 1000.0 / w.mm_per_px * p.step_seconds
+    return Stepping(gravity, v_max, terminal, static)
 
 
 class World:
