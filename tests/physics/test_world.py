@@ -1,0 +1,41 @@
+"""The pymunk world: removing grains leaves the others exactly as they were."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sandpic.physics.world import World, stepping
+from sandpic.scene import parse_scene
+
+
+def settled_world(n: int = 400) -> World:
+    scene = parse_scene({"window": {"width": 50, "height": 60, "init_height": 20}})
+    radius = np.where(np.arange(n) % 3 == 0, 0.25, 0.5)
+    world = World(scene, stepping(scene), radius, 2.7 * np.pi * radius**2)
+    g = np.arange(n)
+    world.add(g, 0.6 + (g % 40) * 1.05, 59.4 - (g // 40) * 1.0, np.zeros(n), np.zeros(n))
+    world.step(30)
+    return world
+
+
+def test_removing_grains_keeps_the_others_in_place_and_in_motion() -> None:
+    world = settled_world()
+    before = world.state()
+    gone = np.arange(0, 400, 7)
+    world.remove(gone)
+    after = world.state()
+    kept = ~np.isin(before[0], gone)
+    assert len(world) == 400 - gone.size
+    for b, a in zip(before, after, strict=True):
+        np.testing.assert_array_equal(b[kept], a)
+    assert np.abs(after[4]).max() > 0  # the velocities came back too, not zeros
+
+
+def test_removed_grains_no_longer_support_the_pile() -> None:
+    world = settled_world()
+    bottom_row = np.arange(40)
+    world.remove(bottom_row)
+    world.step(400)
+    g, _, y, _, _ = world.state()
+    assert g.min() == 40
+    assert y.max() > 59.0  # the second row fell to the floor
