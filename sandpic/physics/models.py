@@ -108,13 +108,19 @@ def run(
         g, x, y, ux, uy = g[inside], x[inside], y[inside], ux[inside], uy[inside]
         top = pile.settled.column_tops()
         raise_to(top, x, H - y + radius[g])
-        if progress is not None:
-            fixed = int((pile.layer == Layer.FIXED).sum())
-            progress(f"simulate: {fixed:,} fixed, {len(world):,} in the solver", released, n)
+        moving = np.hypot(ux, uy) >= pile.threshold
         flying = len(flights) if flights is not None else 0
-        at_rest = not g.size or float(np.hypot(ux, uy).max()) < pile.threshold
+        if progress is not None:  # done: released, landed and at rest (or fixed)
+            fixed = int((pile.layer == Layer.FIXED).sum())
+            counts = f"{released:,} released, {fixed:,} fixed, {len(world):,} in the solver"
+            progress(f"simulate: {counts}", released - flying - int(moving.sum()), n)
+        at_rest = not moving.any()
         if released == n and not flying and (at_rest or t - last_landing > p.settle_steps):
             break
+    if progress is not None:
+        progress(
+            f"simulate: {n:,} released, {int((pile.layer == Layer.FIXED).sum()):,} fixed", n, n
+        )
     g, x, y, ux, uy = world.state()
     pile.x[g], pile.y[g] = x, y
     speed = np.hypot(ux, uy)

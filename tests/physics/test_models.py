@@ -178,3 +178,24 @@ def test_friction_steepens_the_pile() -> None:
         surface = deposit_of(scene, grains, cells, order, "three_layer").surface
         shape.append(np.ptp(surface[10:-10]))
     assert shape[1] > 1.5 * shape[0], shape
+
+
+@pytest.mark.parametrize("model", PHYSICS)
+def test_progress_counts_grains_at_rest_not_grains_released(model: str) -> None:
+    scene, grains, cells, order = prepare(small_scene())
+    scene = replace(scene, physics=replace(scene.physics, model=model))
+    calls: list[tuple[str, int, int]] = []
+    simulate(
+        scene,
+        grains,
+        cells,
+        order,
+        rng=np.random.default_rng(0),
+        progress=lambda stage, done, total: calls.append((stage, done, total)),
+    )
+    n = len(grains)
+    assert calls[-1][1:] == (n, n)
+    assert all(0 <= done <= n and total == n for _, done, total in calls)
+    all_released = [done for stage, done, _ in calls[:-1] if f"{n:,} released" in stage]
+    assert all_released and all_released[0] < n  # grains still falling when the last leaves
+    assert "fixed" in calls[-1][0] and "in the solver" in calls[0][0]
