@@ -33,6 +33,9 @@ __all__ = [
     "apply_overrides",
     "load_scene",
     "parse_scene",
+    "read_scene_file",
+    "scene_tree",
+    "with_values",
 ]
 
 RGB = tuple[int, int, int]
@@ -499,7 +502,7 @@ def parse_scene(
         rendering=rendering,
         source=None,
     )
-    return replace(scene, params=_params(scene))
+    return replace(scene, params=scene_tree(scene))
 
 
 def _read_regions(r: _Reader, raw: Mapping[str, Any], window: Window) -> tuple[Region, ...]:
@@ -582,12 +585,13 @@ def _check_sketch(r: _Reader, key: str, path: Path) -> None:
         raise r.fail(key, f"bad sketch {path}: {exc}") from None
 
 
-def _params(scene: Scene) -> dict[str, Any]:
-    """The resolved scene as plain TOML-able values (the canonical form)."""
+def scene_tree(scene: Scene, *, path: Callable[[Path], Any] = str) -> dict[str, Any]:
+    """The resolved scene as plain TOML-able values (the canonical form); each file
+    path becomes ``path(p)`` (run ids hash file contents there, not names)."""
 
     def plain(v: Any) -> Any:
         if isinstance(v, Path):
-            return str(v)
+            return path(v)
         if isinstance(v, tuple):
             return [plain(x) for x in v]
         if hasattr(v, "__dataclass_fields__"):
@@ -615,25 +619,39 @@ def apply_overrides(raw: dict[str, Any], overrides: Sequence[str], *, label: str
     >>> apply_overrides({}, ["physics.friction=0.9", "physics.model=heightfield"], label="s")
     {'physics': {'friction': 0.9, 'model': 'heightfield'}}
     """
-    out = _deep_copy(raw)
+    values: dict[str, Any] = {}
     for item in overrides:
         key, sep, text = item.partition("=")
         key = key.strip()
         if not sep or not key:
             raise SceneError(f"{label}: --set {item}: expected dotted.key=value")
         try:
-            value = tomllib.loads(f"v = {text}")["v"]
+            values[key] = tomllib.loads(f"v = {text}")["v"]
         except tomllib.TOMLDecodeError:
-            value = text.strip()
+            values[key] = text.strip()
+    return with_values(raw, values, label=label)
+
+
+def with_values(raw: dict[str, Any], values: Mapping[str, Any], *, label: str) -> dict[str, Any]:
+    """A copy of the raw scene tree with each dotted key of ``values`` set (the keys of
+    ``--set`` and of sweep axes; a number in a key indexes a list).
+
+    Examples
+    --------
+    >>> with_values({"seed": 1}, {"window.width": 300}, label="s")
+    {'seed': 1, 'window': {'width': 300}}
+    """
+    out = _deep_copy(raw)
+    for key, value in values.items():
         parts = key.split(".")
         node: Any = out
         for depth, part in enumerate(parts[:-1]):
             node = _child(node, part, label, ".".join(parts[: depth + 1]))
         last = parts[-1]
         if isinstance(node, list):
-            node[_index(node, last, label, key)] = value
+            node[_index(node, last, label, key)] = _deep_copy(value)
         else:
-            node[last] = value
+            node[last] = _deep_copy(value)
     return out
 
 
@@ -661,6 +679,19 @@ def _deep_copy(v: Any) -> Any:
     return v
 
 
+def read_scene_file(path: str | Path) -> dict[str, Any]:
+    """The raw tree of a scene file; :class:`SceneError` if it cannot be read as TOML."""
+    label = str(path)
+    try:
+        return tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise SceneError(f"{label}: file not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SceneError(f"{label}: cannot read: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError(f"{label}: not valid TOML: {exc}") from None
+
+
 def load_scene(path: str | Path, overrides: Sequence[str] = ()) -> Scene:
     """Read, override and validate a scene file.
 
@@ -668,14 +699,6 @@ def load_scene(path: str | Path, overrides: Sequence[str] = ()) -> Scene:
     """
     path = Path(path)
     label = str(path)
-    try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise SceneError(f"{label}: file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SceneError(f"{label}: cannot read: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise SceneError(f"{label}: not valid TOML: {exc}") from None
-    raw = apply_overrides(raw, overrides, label=label)
+    raw = apply_overrides(read_scene_file(path), overrides, label=label)
     scene = parse_scene(raw, label=label, base=path.parent)
     return replace(scene, source=path)

@@ -12,10 +12,10 @@ import sys
 from collections.abc import Sequence
 
 from sandpic import __version__
-from sandpic.cli import render
+from sandpic.cli import render, sweep
 from sandpic.scene import SceneError
 
-SUBCOMMANDS = (render,)
+SUBCOMMANDS = (render, sweep)
 
 
 def build_parser() -> argparse.ArgumentParser:

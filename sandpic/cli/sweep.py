@@ -1,0 +1,135 @@
+"""``sandpic sweep plan|run|status``: plan a sweep file, run it on Dask, see what is stored."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from sandpic.scene import SceneError
+from sandpic.sweep.plan import Plan, plan_sweep
+from sandpic.sweep.spec import load_sweep
+from sandpic.sweep.store import Store
+
+
+def add_parser(subparsers: Any) -> None:
+    """Register the ``sweep`` subcommand and its own subcommands."""
+    p = subparsers.add_parser("sweep", help="plan, run and inspect parameter sweeps")
+    sub = p.add_subparsers(dest="sweep_command", required=True)
+    plan = sub.add_parser("plan", help="list a sweep's runs and their estimated cost; run nothing")
+    plan.add_argument("sweep", type=Path, help="sweep file (TOML)")
+    plan.set_defaults(run=run_plan)
+    run = sub.add_parser("run", help="run what is missing of a sweep on Dask")
+    run.add_argument("sweep", type=Path, help="sweep file (TOML)")
+    run.add_argument("--out", type=Path, help="results folder (default: results/<sweep name>)")
+    run.add_argument("--workers", type=int, help="worker processes of the embedded cluster")
+    run.add_argument("--scheduler", help="address of a running Dask scheduler to use instead")
+    run.add_argument("--retries", type=int, default=2, help="retries of a run whose worker died")
+    run.add_argument("-q", "--quiet", action="store_true", help="no progress output")
+    run.set_defaults(run=run_sweep)
+    status = sub.add_parser("status", help="what a results folder holds: done, failed, missing")
+    status.add_argument("results", type=Path, help="results folder of a sweep")
+    status.set_defaults(run=run_status)
+
+
+def run_plan(args: argparse.Namespace) -> int:
+    """Print the runs of a sweep with their ids and estimated cost."""
+    plan = plan_sweep(load_sweep(args.sweep))
+    keys = [k for axis in plan.sweep.axes for k in axis.keys]
+    rows = [
+        [r.id, *(json.dumps(r.values[k]) for k in keys), f"{r.grains:,}", f"{r.estimate:.1f}"]
+        for r in plan.runs
+    ]
+    _table(["id", *keys, "grains", "est. s"], rows)
+    cores = os.cpu_count() or 1
+    print(
+        f"{len(plan.runs)} runs; estimated {plan.estimate:,.0f} CPU-seconds "
+        f"(~{plan.estimate / cores / 60:.1f} min on {cores} workers)"
+    )
+    return 0
+
+
+def run_sweep(args: argparse.Namespace) -> int:
+    """Run the sweep's missing runs; exit status 1 if any failed."""
+    from sandpic.sweep.runner import run_plan as execute_plan
+
+    plan = plan_sweep(load_sweep(args.sweep))  # every check before anything is written
+    out = args.out if args.out is not None else Path("results") / plan.sweep.name
+    if out.exists() and not out.is_dir():
+        raise SceneError(f"{out}: --out: is not a folder")
+    if args.workers is not None and args.workers < 1:
+        raise SceneError(f"--workers: must be >= 1, got {args.workers}")
+    _check_plan_matches(Store(out), plan)
+    outcome = execute_plan(
+        plan,
+        Store(out),
+        workers=args.workers,
+        scheduler=args.scheduler,
+        retries=args.retries,
+        report=None if args.quiet else _Reporter(),
+    )
+    print(
+        f"{out}: {outcome.skipped + outcome.done} of {outcome.planned} runs stored, "
+        f"{outcome.failed} failed; dataset {Store(out).dataset}",
+        file=sys.stderr,
+    )
+    return 1 if outcome.failed else 0
+
+
+def run_status(args: argparse.Namespace) -> int:
+    """Print what a results folder holds."""
+    store = Store(args.results)
+    doc = store.read_plan()
+    status = store.status()
+    counts = {
+        s: sum(1 for v, _ in status.values() if v == s) for s in ("done", "failed", "missing")
+    }
+    keys = [k for axis in doc["axes"] for k in axis["keys"]]
+    rows = [
+        [r["id"], *(json.dumps(r["values"].get(k)) for k in keys), *status[r["id"]]]
+        for r in doc["runs"]
+    ]
+    _table(["id", *keys, "status", "error"], rows)
+    print(
+        f"{doc['sweep']}: {len(status)} runs: {counts['done']} done, {counts['failed']} failed, "
+        f"{counts['missing']} missing"
+    )
+    return 0
+
+
+def _check_plan_matches(store: Store, plan: Plan) -> None:
+    """A results folder belongs to one sweep file: refuse to mix another one's runs in."""
+    if not store.plan_file.exists():
+        return
+    recorded = store.read_plan()["sweep"]
+    if Path(recorded).resolve() != plan.sweep.path.resolve():
+        raise SceneError(f"{store.root}: --out: holds the results of another sweep ({recorded})")
+
+
+def _table(header: list[str], rows: list[list[str]]) -> None:
+    widths = [max(len(str(x)) for x in column) for column in zip(header, *rows, strict=True)]
+    for row in [header, *rows]:
+        print("  ".join(str(x).ljust(w) for x, w in zip(row, widths, strict=True)).rstrip())
+
+
+class _Reporter:
+    """Progress lines to standard error: redrawn on a terminal, every few seconds otherwise."""
+
+    def __init__(self) -> None:
+        self.tty = sys.stderr.isatty()
+        self.last = 0.0
+
+    def __call__(self, line: str, final: bool) -> None:
+        now = time.monotonic()
+        if self.tty:
+            sys.stderr.write("\r" + line + ("\n" if final else ""))
+        elif final or now - self.last >= 5.0:
+            sys.stderr.write(line + "\n")
+        else:
+            return
+        self.last = now
+        sys.stderr.flush()

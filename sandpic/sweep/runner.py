@@ -1,0 +1,141 @@
+"""Running a plan on Dask: one task per missing run, results stored as they arrive.
+
+Without a scheduler address, an embedded :class:`distributed.LocalCluster` (worker
+processes with one thread each, as many as cores, listening on 127.0.0.1); with one, a
+running Dask scheduler. Each run is a task keyed by its id (a run is never computed twice
+in one sweep) with ``retries`` (a worker lost mid-run puts its task back). The process
+that runs the sweep is the only writer of the results folder
+(:class:`~sandpic.sweep.store.Store`): runs are written as they finish and the
+consolidated dataset is rewritten every ``refresh`` seconds and at the end.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+
+from distributed import Client, LocalCluster, as_completed
+
+from sandpic.sweep.plan import Plan
+from sandpic.sweep.store import Store
+from sandpic.sweep.task import execute
+
+__all__ = ["Outcome", "run_plan"]
+
+#: ``report(line, final)``: progress and messages for the user.
+Report = Callable[[str, bool], None]
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What one ``sweep run`` did."""
+
+    planned: int
+    skipped: int  # already stored
+    done: int
+    failed: int
+
+
+def run_plan(
+    plan: Plan,
+    store: Store,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    retries: int = 2,
+    refresh: float = 10.0,
+    report: Report | None = None,
+) -> Outcome:
+    """Run every planned run that the store does not hold yet."""
+    say = report or (lambda line, final: None)
+    store.write_plan(plan)
+    todo = [r for r in plan.runs if store.read_run(r.id) is None]
+    skipped = len(plan.runs) - len(todo)
+    if skipped:
+        say(f"{skipped} of {len(plan.runs)} runs already stored; {len(todo)} to run", True)
+    if not todo:
+        store.write_dataset()
+        return Outcome(len(plan.runs), skipped, 0, 0)
+    with _client(workers, scheduler) as client:
+        say(f"Dask dashboard: {client.dashboard_link}", True)
+        futures = {
+            client.submit(
+                execute,
+                str(run.scene.source),
+                run.values,
+                run.id,
+                key=f"sandpic-run-{run.id}",
+                retries=retries,
+                pure=False,
+            ): run
+            for run in todo
+        }
+        progress = _Progress(len(todo), say)
+        last_refresh = time.monotonic()
+        for future in as_completed(futures):
+            run = futures[future]
+            if future.status == "finished":
+                store.write_run(future.result())
+                progress.done += 1
+            else:
+                exc = future.exception()
+                store.write_failure(run.id, f"{type(exc).__name__}: {exc}")
+                progress.failed += 1
+            future.release()
+            progress.show(_running(client))
+            if time.monotonic() - last_refresh > refresh:
+                store.write_dataset()
+                last_refresh = time.monotonic()
+        progress.show(0, final=True)
+    store.write_dataset()
+    return Outcome(len(plan.runs), skipped, progress.done, progress.failed)
+
+
+@contextmanager
+def _client(workers: int | None, scheduler: str | None) -> Iterator[Client]:
+    """A client of the scheduler at ``scheduler``, or of an embedded cluster."""
+    if scheduler is not None:
+        with Client(scheduler) as client:
+            yield client
+        return
+    with (
+        LocalCluster(
+            n_workers=workers or os.cpu_count() or 1,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address="127.0.0.1:0",
+        ) as cluster,
+        Client(cluster) as client,
+    ):
+        yield client
+
+
+def _running(client: Client) -> int:
+    """Runs in progress: tasks assigned to each worker, up to its threads (a worker is
+    given more than it can run at once)."""
+    threads = {w: info["nthreads"] for w, info in client.scheduler_info()["workers"].items()}
+    return sum(min(len(keys), threads.get(w, 1)) for w, keys in client.processing().items())
+
+
+class _Progress:
+    """Runs done, failed, running and remaining, and the time left at the rate so far."""
+
+    def __init__(self, total: int, say: Report) -> None:
+        self.total, self.say = total, say
+        self.done = self.failed = 0
+        self.start = time.monotonic()
+
+    def show(self, running: int, *, final: bool = False) -> None:
+        finished = self.done + self.failed
+        elapsed = time.monotonic() - self.start
+        left = elapsed / finished * (self.total - finished) if finished else float("nan")
+        bar = "#" * (30 * finished // self.total)
+        self.say(
+            f"runs [{bar:<30}] {self.done} done, {self.failed} failed, {running} running, "
+            f"{self.total - finished - running} remaining, {elapsed:.0f} s, ~{left:.0f} s left",
+            final,
+        )

@@ -1,0 +1,310 @@
+"""The results folder of a sweep: run files, failures, the plan and the consolidated dataset.
+
+::
+
+    DIR/plan.json             the sweep's axes and runs (ids, indices, values), JSON
+    DIR/runs/<id>.h5          one finished run (netCDF-4/HDF5, written through xarray)
+    DIR/runs/<id>.error.json  why the last attempt at a run failed
+    DIR/sweep.h5              every run on the sweep's axes, rebuilt from the run files
+
+One process writes a results folder: the one running the sweep (workers send their runs
+back to it, :mod:`sandpic.sweep.task`). Every file is written to a temporary name in the
+same folder and renamed when complete, so a reader sees a whole file or none. Files here
+are data: JSON and HDF5, never unpickled or evaluated; a run id is 16 hex digits, so it
+cannot name a path outside the folder.
+
+A run file holds the picture ``image (y, x, rgb)``; the grain states ``grain_x``,
+``grain_y``, ``grain_class``, ``grain_colour``, ``grain_layer``, ``release_index`` along
+``grain``; the pile height profile ``surface (column)``; the metrics ``wall_time``,
+``deposit_time``, ``steps``, ``body_steps``, ``grains``, ``peak_memory_mib``; and its
+provenance as attributes (``run_id``, ``values``, ``params``, ``seed``, ``model``,
+versions, commit, host, start and end times).
+
+The consolidated dataset has one dimension per sweep axis (a grid key, or a zip group
+with one coordinate per key), with ``image``, ``surface``, the metrics, ``status``
+(``done``, ``failed`` or ``missing``), ``error`` and ``run_id`` on them. Missing points
+are filled (black picture, NaN metrics), not dropped; pictures of different sizes are
+padded to the largest.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import dask
+import dask.array as da
+import h5py
+import numpy as np
+import xarray as xr
+
+from sandpic.scene import SceneError
+from sandpic.sweep.plan import Plan
+from sandpic.sweep.spec import label_of
+
+__all__ = ["METRICS", "RunFile", "Store"]
+
+#: Scalar metrics of a run, as stored.
+METRICS = ("wall_time", "deposit_time", "steps", "body_steps", "grains", "peak_memory_mib")
+_ID = re.compile(r"[0-9a-f]{16}")
+_COMPRESSED = {"zlib": True, "complevel": 1}
+
+
+@dataclass(frozen=True)
+class RunFile:
+    """What the consolidated dataset needs from a run file, read without the grains."""
+
+    path: Path
+    image_shape: tuple[int, int, int]
+    surface: np.ndarray
+    metrics: dict[str, float]
+
+
+class Store:
+    """A sweep's results folder (module docstring)."""
+
+    def __init__(self, root: str | Path) -> None:
+        self.root = Path(root)
+        self.runs = self.root / "runs"
+        self.dataset = self.root / "sweep.h5"
+        self.plan_file = self.root / "plan.json"
+
+    # ------------------------------------------------------------------ writing
+
+    def write_plan(self, plan: Plan) -> None:
+        """Record the plan (axes and runs) that the dataset and ``status`` lay out."""
+        sweep = plan.sweep
+        doc = {
+            "sweep": str(sweep.path),
+            "scene": str(sweep.scene),
+            "description": sweep.description,
+            "axes": [
+                {
+                    "name": a.name,
+                    "keys": list(a.keys),
+                    "values": [list(v) for v in a.values],
+                    "zipped": a.zipped,
+                }
+                for a in sweep.axes
+            ],
+            "runs": [{"id": r.id, "index": list(r.index), "values": r.values} for r in plan.runs],
+        }
+        self.runs.mkdir(parents=True, exist_ok=True)
+        _write_atomic(self.plan_file, lambda tmp: tmp.write_text(json.dumps(doc, indent=1)))
+
+    def write_run(self, ds: xr.Dataset) -> Path:
+        """Store a finished run (from :func:`sandpic.sweep.task.execute`); clears its
+        failure record."""
+        run_id = str(ds.attrs["run_id"])
+        path = self.run_path(run_id)
+        encoding = {name: _COMPRESSED for name in ds.data_vars if ds[name].ndim}
+        _write_atomic(path, lambda tmp: ds.to_netcdf(tmp, engine="h5netcdf", encoding=encoding))
+        self.error_path(run_id).unlink(missing_ok=True)
+        return path
+
+    def write_failure(self, run_id: str, error: str) -> None:
+        """Record why a run failed (it is tried again on the next ``sweep run``)."""
+        doc = {"id": run_id, "error": error, "time": datetime.now(UTC).isoformat()}
+        _write_atomic(self.error_path(run_id), lambda tmp: tmp.write_text(json.dumps(doc)))
+
+    def write_dataset(self) -> Path:
+        """Rebuild the consolidated dataset from the plan and the run files."""
+        ds = self.build_dataset()
+        encoding = (
+            {
+                "image": {
+                    **_COMPRESSED,
+                    "chunksizes": (1,) * (ds.image.ndim - 3) + ds.image.shape[-3:],
+                }
+            }
+            if ds.image.size
+            else {}
+        )
+        with dask.config.set(scheduler="synchronous"):  # not onto the sweep's cluster
+            _write_atomic(
+                self.dataset, lambda tmp: ds.to_netcdf(tmp, engine="h5netcdf", encoding=encoding)
+            )
+        return self.dataset
+
+    # ------------------------------------------------------------------ reading
+
+    def run_path(self, run_id: str) -> Path:
+        if not _ID.fullmatch(run_id):
+            raise SceneError(f"{self.plan_file}: not a run id: {run_id!r}")
+        return self.runs / f"{run_id}.h5"
+
+    def error_path(self, run_id: str) -> Path:
+        return self.run_path(run_id).with_suffix(".error.json")
+
+    def read_plan(self) -> dict[str, Any]:
+        """The recorded plan; :class:`SceneError` if the folder holds none."""
+        try:
+            doc: dict[str, Any] = json.loads(self.plan_file.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise SceneError(f"{self.root}: not a sweep results folder (no plan.json)") from None
+        except (OSError, ValueError) as exc:
+            raise SceneError(f"{self.plan_file}: unreadable: {exc}") from None
+        for run in doc.get("runs", []):
+            self.run_path(str(run.get("id")))  # every id must be one
+        return doc
+
+    def read_run(self, run_id: str) -> RunFile | None:
+        """The summary of a run file, or None if it is missing or not a whole, valid run
+        file of that id (a truncated or foreign file counts as missing)."""
+        path = self.run_path(run_id)
+        try:
+            with h5py.File(path, "r") as f:
+                if _text(f.attrs.get("run_id")) != run_id:
+                    return None
+                shape = f["image"].shape
+                surface = f["surface"][()]
+                metrics = {name: float(f[name][()]) for name in METRICS}
+        except (OSError, KeyError, ValueError):
+            return None
+        return RunFile(path, (int(shape[0]), int(shape[1]), int(shape[2])), surface, metrics)
+
+    def failures(self) -> dict[str, str]:
+        """The recorded error of every failed run, by id."""
+        out = {}
+        for path in sorted(self.runs.glob("*.error.json")):
+            try:
+                doc = json.loads(path.read_text(encoding="utf-8"))
+                out[str(doc["id"])] = str(doc["error"])
+            except (OSError, ValueError, KeyError, TypeError):
+                continue
+        return out
+
+    def status(self) -> dict[str, tuple[str, str]]:
+        """``(status, error)`` of every planned run, by id: done, failed or missing."""
+        failed = self.failures()
+        out = {}
+        for run in self.read_plan()["runs"]:
+            run_id = run["id"]
+            if self.read_run(run_id) is not None:
+                out[run_id] = ("done", "")
+            elif run_id in failed:
+                out[run_id] = ("failed", failed[run_id])
+            else:
+                out[run_id] = ("missing", "")
+        return out
+
+    def build_dataset(self) -> xr.Dataset:
+        """The consolidated dataset (module docstring); pictures are read lazily."""
+        doc = self.read_plan()
+        axes = doc["axes"]
+        shape = tuple(len(a["values"]) for a in axes)
+        dims = tuple(a["name"] for a in axes)
+        failed = self.failures()
+        found = {r["id"]: self.read_run(r["id"]) for r in doc["runs"]}
+        done = [f for f in found.values() if f is not None]
+        height = max((f.image_shape[0] for f in done), default=0)
+        width = max((f.image_shape[1] for f in done), default=0)
+        columns = max((f.surface.shape[0] for f in done), default=0)
+        status = np.full(shape, "missing", dtype=object)
+        error = np.full(shape, "", dtype=object)
+        run_ids = np.full(shape, "", dtype=object)
+        metrics = {name: np.full(shape, np.nan) for name in METRICS}
+        surface = np.full((*shape, columns), np.nan)
+        images = []
+        for run in doc["runs"]:
+            at, run_id, f = tuple(run["index"]), run["id"], found[run["id"]]
+            run_ids[at] = run_id
+            if f is None:
+                if run_id in failed:
+                    status[at], error[at] = "failed", failed[run_id]
+                images.append(da.zeros((1,) * len(shape) + (height, width, 3), dtype=np.uint8))
+                continue
+            status[at] = "done"
+            for name in METRICS:
+                metrics[name][at] = f.metrics[name]
+            surface[at][: f.surface.shape[0]] = f.surface
+            block = dask.delayed(_read_image)(f.path, height, width, len(shape))
+            images.append(
+                da.from_delayed(block, (1,) * len(shape) + (height, width, 3), dtype=np.uint8)
+            )
+        order = (
+            np.ravel_multi_index(np.array([r["index"] for r in doc["runs"]]).T, shape)
+            if shape
+            else np.zeros(1, np.int64)
+        )
+        ordered = [images[i] for i in np.argsort(order)]
+        image = _grid(ordered, shape) if ordered else da.zeros((*shape, height, width, 3), np.uint8)
+        data: dict[str, Any] = {
+            "image": ((*dims, "y", "x", "rgb"), image),
+            "surface": ((*dims, "column"), surface),
+            "status": (dims, status),
+            "error": (dims, error),
+            "run_id": (dims, run_ids),
+            **{name: (dims, values) for name, values in metrics.items()},
+        }
+        coords: dict[str, Any] = {"rgb": ["r", "g", "b"]}
+        for axis in axes:
+            coords.update(_axis_coords(axis))
+        return xr.Dataset(
+            data,
+            coords=coords,
+            attrs={"sweep": doc["sweep"], "scene": doc["scene"], "description": doc["description"]},
+        )
+
+
+def _axis_coords(axis: dict[str, Any]) -> dict[str, Any]:
+    """Coordinates of one axis: a grid axis is indexed by its values; a zip axis by
+    point number, with one coordinate per key."""
+    name, keys, points = axis["name"], axis["keys"], axis["values"]
+    columns = {key: _coordinate([p[k] for p in points]) for k, key in enumerate(keys)}
+    if not axis["zipped"]:
+        return {name: columns[keys[0]]}
+    return {name: np.arange(len(points)), **{key: (name, v) for key, v in columns.items()}}
+
+
+def _coordinate(values: list[Any]) -> np.ndarray:
+    """Numbers and strings as they are (ints with floats become floats); lists and
+    tables (ranges, colours) as their canonical JSON text."""
+    if all(isinstance(v, bool) for v in values):
+        return np.array(values, dtype=bool)
+    if all(isinstance(v, int | float) and not isinstance(v, bool) for v in values):
+        return np.array(values, dtype=float if any(isinstance(v, float) for v in values) else int)
+    if all(isinstance(v, str) for v in values):
+        return np.array(values, dtype=object)
+    return np.array([label_of(v) for v in values], dtype=object)
+
+
+def _grid(blocks: list[da.Array], shape: tuple[int, ...], axis: int = 0) -> da.Array:
+    """Concatenate row-major ``blocks`` (each 1 long on the axes) into ``shape``."""
+    if axis == len(shape):
+        return blocks[0]
+    step = math.prod(shape[axis + 1 :])
+    parts = [_grid(blocks[i * step : (i + 1) * step], shape, axis + 1) for i in range(shape[axis])]
+    return da.concatenate(parts, axis=axis)
+
+
+def _read_image(path: Path, height: int, width: int, leading: int) -> np.ndarray:
+    """A run's picture, padded with black to ``height x width``."""
+    out = np.zeros((height, width, 3), dtype=np.uint8)
+    with h5py.File(path, "r") as f:
+        image = f["image"][()]
+    out[: image.shape[0], : image.shape[1]] = image
+    return out.reshape((1,) * leading + out.shape)
+
+
+def _text(v: Any) -> str | None:
+    if isinstance(v, bytes):
+        return v.decode()
+    return None if v is None else str(v)
+
+
+def _write_atomic(path: Path, write: Any) -> None:
+    """``write(tmp)`` to a temporary name beside ``path``, then rename it into place."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)

@@ -1,0 +1,170 @@
+"""What a Dask worker does for one run: resolve its scene, simulate, measure, package.
+
+The worker returns the run as an in-memory :class:`xarray.Dataset` (the layout of
+:mod:`sandpic.sweep.store`) and writes nothing: the process that owns the results folder
+writes every file, so no HDF5 file is ever open for writing in two processes, and workers
+need no shared filesystem for their results.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import subprocess
+import threading
+import time
+from datetime import UTC, datetime
+from functools import cache
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import psutil
+import xarray as xr
+
+import sandpic
+from sandpic.pipeline import run_scene
+from sandpic.scene import scene_tree
+from sandpic.sweep.plan import file_digest, resolve, run_id
+
+__all__ = ["LIBRARIES", "execute", "provenance"]
+
+#: Libraries whose versions every run records.
+LIBRARIES = (
+    "numpy",
+    "scipy",
+    "pymunk",
+    "pillow",
+    "xarray",
+    "h5netcdf",
+    "h5py",
+    "dask",
+    "distributed",
+)
+
+
+def execute(scene_path: str, values: dict[str, Any], expected_id: str) -> xr.Dataset:
+    """Run one point of a sweep and return its dataset.
+
+    The scene is resolved again here from the base scene file and the run's values, and
+    its id checked against the plan's: a run whose inputs changed since planning fails
+    rather than being stored under the wrong id.
+    """
+    path = Path(scene_path)
+    scene = resolve(path, values, label=f"{path} (run {expected_id})")
+    actual = run_id(scene)
+    if actual != expected_id:
+        raise RuntimeError(
+            f"run {expected_id}: its inputs changed since planning (now {actual}); plan again"
+        )
+    start = datetime.now(UTC)
+    with _PeakMemory() as memory:
+        t0 = time.perf_counter()
+        result = run_scene(scene)
+        wall = time.perf_counter() - t0
+    end = datetime.now(UTC)
+    d, g = result.deposit, result.grains
+    height, width = result.picture.shape[:2]
+    ds = xr.Dataset(
+        {
+            "image": (("y", "x", "rgb"), result.picture),
+            "grain_x": ("grain", d.x),
+            "grain_y": ("grain", d.y),
+            "grain_class": ("grain", g.cls),
+            "grain_colour": ("grain", g.colour),
+            "grain_layer": ("grain", d.layer),
+            "release_index": ("grain", d.release_index.astype(np.int32)),
+            "surface": ("column", d.surface),
+            "wall_time": ((), wall),
+            "deposit_time": ((), d.wall_time),
+            "steps": ((), np.int64(d.steps)),
+            "body_steps": ((), np.int64(d.body_steps)),
+            "grains": ((), np.int64(len(g))),
+            "peak_memory_mib": ((), memory.peak / 2**20),
+        },
+        coords={"y": np.arange(height), "x": np.arange(width), "rgb": ["r", "g", "b"]},
+        attrs={
+            "run_id": expected_id,
+            "values": json.dumps(values, sort_keys=True),
+            "params": json.dumps(scene_tree(scene, path=_described), sort_keys=True),
+            "seed": scene.seed,
+            "model": d.model,
+            "start_time": start.isoformat(),
+            "end_time": end.isoformat(),
+            **provenance(),
+        },
+    )
+    ds["surface"].attrs["description"] = "pile surface height per pixel column, px above floor"
+    ds["peak_memory_mib"].attrs["description"] = "peak resident memory of the worker process"
+    return ds
+
+
+def _described(path: Path) -> dict[str, str]:
+    return {"path": str(path), "sha256": file_digest(path)}
+
+
+@cache
+def provenance() -> dict[str, str]:
+    """Version, commit, libraries and host of this process (the same for all its runs)."""
+    return {
+        "sandpic_version": sandpic.__version__,
+        "git_commit": _git_commit(),
+        "libraries": json.dumps({name: _version(name) for name in LIBRARIES}),
+        "python": platform.python_version(),
+        "host": platform.node(),
+    }
+
+
+def _version(name: str) -> str:
+    try:
+        return metadata.version(name)
+    except metadata.PackageNotFoundError:
+        return "not installed"
+
+
+def _git_commit() -> str:
+    """Commit of the sandpic checkout in use, ``+dirty`` with uncommitted changes;
+    ``unknown`` outside a git checkout."""
+    where = Path(sandpic.__file__).parent
+    try:
+        head = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=where, capture_output=True, text=True, timeout=10
+        )
+        if head.returncode != 0:
+            return "unknown"
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--", "."],
+            cwd=where,
+            capture_output=True,
+            text=True,
+            timeout=10,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return head.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
+
+
+class _PeakMemory:
+    """Samples this process's resident memory every few ms while the block runs."""
+
+    INTERVAL = 0.02
+
+    def __init__(self) -> None:
+        self.process = psutil.Process()
+        self.peak = self.process.memory_info().rss
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._sample, daemon=True)
+
+    def _sample(self) -> None:
+        while not self._stop.wait(self.INTERVAL):
+            self.peak = max(self.peak, self.process.memory_info().rss)
+
+    def __enter__(self) -> _PeakMemory:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join()
+        self.peak = max(self.peak, self.process.memory_info().rss)
