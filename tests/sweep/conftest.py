@@ -1,0 +1,66 @@
+"""Tiny scenes and sweeps on disk, and one real Dask cluster (worker processes) per module."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from distributed import LocalCluster
+
+#: A 60 x 40 window, 1,200 grains: a run takes a fraction of a second.
+TINY = """
+seed = 3
+[window]
+width = 60
+height = 40
+init_height = 20
+[initialization]
+cell_width = [8, 20]
+cell_height = [3, 8]
+[segmentation]
+semi_major = [8, 16]
+"""
+
+SWEEP = """
+scene = "tiny.toml"
+description = "friction against seed"
+[grid]
+"physics.friction" = [0.2, 0.9]
+seed = [1, 2]
+"""
+
+
+@pytest.fixture
+def sweep_file(tmp_path: Path) -> Path:
+    """A 2 x 2 sweep over the tiny scene."""
+    (tmp_path / "tiny.toml").write_text(TINY)
+    path = tmp_path / "sweep.toml"
+    path.write_text(SWEEP)
+    return path
+
+
+@pytest.fixture(scope="module")
+def scheduler() -> Iterator[str]:
+    """Address of a real scheduler with two single-threaded worker processes."""
+    with LocalCluster(
+        n_workers=2,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address=None,
+    ) as cluster:
+        yield cluster.scheduler_address
+
+
+def sandpic(*args: str | Path, cwd: Path) -> subprocess.CompletedProcess[str]:
+    """The ``sandpic`` command in a subprocess."""
+    return subprocess.run(
+        [sys.executable, "-m", "sandpic", *map(str, args)],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )

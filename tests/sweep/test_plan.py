@@ -1,0 +1,82 @@
+"""Run ids: pinned, independent of key order, sensitive to every resolved input."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+from sandpic.sweep.plan import plan_sweep, run_id
+from sandpic.sweep.spec import load_sweep
+from tests.sweep.conftest import TINY
+
+ASSETS = Path(__file__).parents[2] / "sweeps" / "scenes" / "assets"
+
+
+def ids(path: Path) -> list[str]:
+    return [r.id for r in plan_sweep(load_sweep(path)).runs]
+
+
+def test_golden_ids(sweep_file: Path) -> None:
+    # Pinned: a change here means every stored run of every sweep would be redone.
+    # Change them only with a change of the resolved parameters (a new default, say).
+    assert ids(sweep_file) == [
+        "cd8c80d4a6eac8ee",
+        "28aec579c1b61e16",
+        "a1f82d6dcd362f4e",
+        "fbf273478d1e0285",
+    ]
+
+
+def test_reordering_keys_changes_no_id(tmp_path: Path) -> None:
+    (tmp_path / "tiny.toml").write_text(TINY)
+    (tmp_path / "reordered.toml").write_text(  # TINY with its tables and keys reordered
+        "seed = 3\n[segmentation]\nsemi_major = [8, 16]\n"
+        "[initialization]\ncell_height = [3, 8]\ncell_width = [8, 20]\n"
+        "[window]\ninit_height = 20\nheight = 40\nwidth = 60\n"
+    )
+    a = tmp_path / "a.toml"
+    a.write_text('scene = "tiny.toml"\n[grid]\n"physics.friction" = [0.2, 0.9]\nseed = [1, 2]\n')
+    b = tmp_path / "b.toml"
+    b.write_text(
+        'scene = "reordered.toml"\n[grid]\nseed = [1, 2]\n[grid.physics]\nfriction = [0.2, 0.9]\n'
+    )
+    assert sorted(ids(a)) == sorted(ids(b))
+    # the same point reached through set or an axis has the same id
+    c = tmp_path / "c.toml"
+    c.write_text('scene = "tiny.toml"\n[set]\n"physics.friction" = 0.2\n[grid]\nseed = [1]\n')
+    assert ids(c) == ids(a)[:1]
+
+
+def test_ids_follow_the_resolved_parameters(tmp_path: Path) -> None:
+    (tmp_path / "tiny.toml").write_text(TINY)
+    s = tmp_path / "s.toml"
+    s.write_text('scene = "tiny.toml"\n[grid]\nseed = [1, 2]\n"physics.model" = ["heightfield"]\n')
+    first = ids(s)
+    assert len(set(first)) == 2  # the seed is part of the id
+    s.write_text('scene = "tiny.toml"\n[grid]\nseed = [1, 2]\n')
+    assert ids(s) == first  # heightfield is the default: the same runs
+    s.write_text('scene = "tiny.toml"\n[grid]\nseed = [1, 2]\n"physics.cycle" = [41]\n')
+    assert not set(ids(s)) & set(first)  # any resolved parameter counts
+
+
+def test_ids_hash_input_file_contents_not_names(tmp_path: Path) -> None:
+    image = tmp_path / "picture.png"
+    shutil.copy(ASSETS / "fig16-desert.png", image)
+    scene = tmp_path / "tiny.toml"
+    scene.write_text(TINY + '[rendering]\nbackground_image = "picture.png"\n')
+    s = tmp_path / "s.toml"
+    s.write_text('scene = "tiny.toml"\n[grid]\nseed = [1]\n')
+    before = ids(s)
+    moved = tmp_path / "elsewhere"
+    moved.mkdir()
+    shutil.copy(image, moved / "picture.png")
+    scene.write_text(TINY + '[rendering]\nbackground_image = "elsewhere/picture.png"\n')
+    assert ids(s) == before  # same bytes under another name: the same run
+    shutil.copy(ASSETS / "fig15-source.png", moved / "picture.png")
+    assert ids(s) != before  # other bytes: another run
+
+
+def test_run_id_is_short_hex(sweep_file: Path) -> None:
+    run = plan_sweep(load_sweep(sweep_file)).runs[0]
+    assert run_id(run.scene) == run.id
+    assert len(run.id) == 16 and int(run.id, 16) >= 0

@@ -1,0 +1,90 @@
+"""Sweep files: structure, and one clear line for every kind of bad file."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from sandpic.scene import SceneError
+from sandpic.sweep.plan import plan_sweep
+from sandpic.sweep.spec import load_sweep
+from tests.sweep.conftest import TINY
+
+
+def write(tmp_path: Path, text: str) -> Path:
+    (tmp_path / "tiny.toml").write_text(TINY)
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    return path
+
+
+def test_grid_and_zip_axes_in_file_order(tmp_path: Path) -> None:
+    path = write(
+        tmp_path,
+        'scene = "tiny.toml"\n[set]\n"physics.restitution" = 0.2\n'
+        "[grid]\nphysics.friction = [0.1, 0.4]\n"
+        '[zip.size]\n"window.width" = [50, 70]\n"window.height" = [40, 50]\n',
+    )
+    sweep = load_sweep(path)
+    assert [(a.name, a.keys, a.zipped) for a in sweep.axes] == [
+        ("physics.friction", ("physics.friction",), False),
+        ("size", ("window.width", "window.height"), True),
+    ]
+    assert sweep.axes[1].values == ((50, 40), (70, 50))
+    assert sweep.fixed == {"physics.restitution": 0.2}
+    plan = plan_sweep(sweep)
+    assert plan.shape == (2, 2)
+    assert [r.index for r in plan.runs] == [(0, 0), (0, 1), (1, 0), (1, 1)]
+    last = plan.runs[-1].scene
+    assert (last.physics.friction, last.window.width, last.window.height) == (0.4, 70, 50)
+    assert last.physics.restitution == 0.2
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("[grid]\nseed = [1]\n", "s.toml: scene: missing"),
+        ('scene = "nowhere.toml"\n', "s.toml: scene: file not found"),
+        ("scene = 3\n", "s.toml: scene: must be a file path string, got 3"),
+        ('scene = "tiny.toml"\nbogus = 1\n', "s.toml: bogus: unknown key"),
+        ('scene = "tiny.toml"\n[grid]\nseed = []\n', "s.toml: grid.seed: empty"),
+        ('scene = "tiny.toml"\n[grid]\nseed = 1\n', "s.toml: grid.seed: must be a list of values"),
+        (
+            'scene = "tiny.toml"\n[grid]\n"physics.friction" = [0.1, 0.4, 0.1]\n',
+            "s.toml: grid.physics.friction[2]: duplicate value 0.1",
+        ),
+        (
+            'scene = "tiny.toml"\n[grid]\n"physics.friction" = [0.1, -1]\n',
+            "s.toml: grid.physics.friction[1]: physics.friction: must be >= 0.0, got -1",
+        ),
+        (
+            'scene = "tiny.toml"\n[grid]\n"physics.frictoin" = [0.1]\n',
+            "s.toml: grid.physics.frictoin[0]: physics.frictoin: unknown key",
+        ),
+        (
+            'scene = "tiny.toml"\n[grid]\n"physics.friction" = ["high"]\n',
+            "s.toml: grid.physics.friction[0]: physics.friction: must be a number",
+        ),
+        (
+            'scene = "tiny.toml"\n[set]\n"physics.friction" = 0.2\n[grid]\n"physics.friction" = [0.1]\n',
+            "s.toml: grid.physics.friction: also in set",
+        ),
+        (
+            'scene = "tiny.toml"\n[zip.size]\n"window.width" = [50, 60]\n"window.height" = [40]\n',
+            "s.toml: zip.size: keys must have as many values each: window.width has 2, "
+            "window.height has 1",
+        ),
+        (
+            'scene = "tiny.toml"\n[grid]\n"window.height" = [40, 15]\n',
+            "s.toml: grid.window.height[1]: window.init_height: must be < window.height (15)",
+        ),
+        ('scene = "tiny.toml"\n[grid\n', "s.toml: sweep file not valid TOML"),
+    ],
+)
+def test_bad_sweep_files_name_the_place(tmp_path: Path, text: str, message: str) -> None:
+    path = write(tmp_path, text)
+    with pytest.raises(SceneError) as caught:
+        plan_sweep(load_sweep(path))
+    assert message in str(caught.value)
+    assert "\n" not in str(caught.value)
