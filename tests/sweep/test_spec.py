@@ -67,7 +67,8 @@ def test_grid_and_zip_axes_in_file_order(tmp_path: Path) -> None:
             "s.toml: grid.physics.friction[0]: physics.friction: must be a number",
         ),
         (
-            'scene = "tiny.toml"\n[set]\n"physics.friction" = 0.2\n[grid]\n"physics.friction" = [0.1]\n',
+            'scene = "tiny.toml"\n[set]\n"physics.friction" = 0.2\n'
+            '[grid]\n"physics.friction" = [0.1]\n',
             "s.toml: grid.physics.friction: also in set",
         ),
         (
