@@ -6,7 +6,8 @@ running Dask scheduler. Each run is a task keyed by its id (a run is never compu
 in one sweep) with ``retries`` (a worker lost mid-run puts its task back). The process
 that runs the sweep is the only writer of the results folder
 (:class:`~sandpic.sweep.store.Store`): runs are written as they finish and the
-consolidated dataset is rewritten every ``refresh`` seconds and at the end.
+consolidated dataset is rewritten every ``refresh`` seconds (less often when rebuilding
+it takes longer than a tenth of that: 9 s for 1,000 run files) and at the end.
 """
 
 from __future__ import annotations
@@ -74,7 +75,7 @@ def run_plan(
             for run in todo
         }
         progress = _Progress(len(todo), say)
-        last_refresh = time.monotonic()
+        next_refresh = time.monotonic() + refresh
         for future in as_completed(futures):
             run = futures[future]
             if future.status == "finished":
@@ -86,9 +87,10 @@ def run_plan(
                 progress.failed += 1
             future.release()
             progress.show(_running(client))
-            if time.monotonic() - last_refresh > refresh:
+            if time.monotonic() > next_refresh:  # at most a tenth of the time rebuilding
+                began = time.monotonic()
                 store.write_dataset()
-                last_refresh = time.monotonic()
+                next_refresh = time.monotonic() + max(refresh, 9 * (time.monotonic() - began))
         progress.show(0, final=True)
     store.write_dataset()
     return Outcome(len(plan.runs), skipped, progress.done, progress.failed)

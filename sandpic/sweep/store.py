@@ -265,14 +265,12 @@ def _axis_coords(axis: dict[str, Any]) -> dict[str, Any]:
 
 def _coordinate(values: list[Any]) -> np.ndarray:
     """Numbers and strings as they are (ints with floats become floats); lists and
-    tables (ranges, colours) as their canonical JSON text."""
+    tables (ranges, colours) as their canonical JSON text, ``[0.45,0.65]``."""
     if all(isinstance(v, bool) for v in values):
         return np.array(values, dtype=bool)
     if all(isinstance(v, int | float) and not isinstance(v, bool) for v in values):
         return np.array(values, dtype=float if any(isinstance(v, float) for v in values) else int)
-    if all(isinstance(v, str) for v in values):
-        return np.array(values, dtype=object)
-    return np.array([label_of(v) for v in values], dtype=object)
+    return np.array([v if isinstance(v, str) else label_of(v) for v in values], dtype=object)
 
 
 def _grid(blocks: list[da.Array], shape: tuple[int, ...], axis: int = 0) -> da.Array:

@@ -1,0 +1,166 @@
+"""The sweep service's costs: its overhead over bare Dask, scaling with workers, and
+consolidating many run files.
+
+- ``overhead``: 64 short runs on 2 workers through ``run_plan`` (store, progress, dataset)
+  against a bare ``client.map`` of the same task function, in the same cluster, measured
+  alternately (bare, service, bare, service); goal: the service within 5 %.
+- ``scaling``: the same CPU-bound runs on 1 worker and on 2 (a fresh embedded cluster
+  each); goal: at least 1.85 times the throughput.
+- ``consolidate``: 1,000 run files on a 10 x 100 grid, rebuilt into the dataset; goal:
+  under 30 s.
+
+Results go to ``benchmarks/results/sweep.json``. Run from the repository root::
+
+    PYTHONPATH=. python benchmarks/bench_sweep.py [overhead] [scaling] [consolidate]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import shlex
+import shutil
+import sys
+import tempfile
+import time
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+from distributed import Client, LocalCluster, wait
+
+from sandpic.sweep.plan import Plan, plan_sweep
+from sandpic.sweep.runner import run_plan
+from sandpic.sweep.spec import load_sweep
+from sandpic.sweep.store import Store
+from sandpic.sweep.task import execute
+
+RESULTS = Path(__file__).parent / "results"
+
+#: The short runs of ``overhead``: 400 x 280 heightfield scenes, about 0.5 s each.
+SHORT = """
+[window]
+width = 400
+height = 280
+init_height = 140
+[segmentation]
+semi_major = [30, 60]
+"""
+#: The CPU-bound runs of ``scaling``: the default 1000 x 700 scene (350,000 grains).
+LONG = "[window]\nwidth = 1000\n"
+
+
+def make_sweep(folder: Path, scene: str, runs: int) -> Plan:
+    """A sweep of ``runs`` seeds over ``scene``, planned."""
+    (folder / "scene.toml").write_text(scene)
+    path = folder / "sweep.toml"
+    path.write_text(f'scene = "scene.toml"\n[grid]\nseed = {list(range(runs))}\n')
+    return plan_sweep(load_sweep(path))
+
+
+def bare(client: Client, plan: Plan) -> float:
+    """Wall time of a plain ``client.map`` of the task function over the plan's runs."""
+    start = time.perf_counter()
+    futures = client.map(
+        execute,
+        [str(r.scene.source) for r in plan.runs],
+        [r.values for r in plan.runs],
+        [r.id for r in plan.runs],
+        pure=False,
+    )
+    wait(futures)
+    client.gather(futures)
+    return time.perf_counter() - start
+
+
+def service(address: str, plan: Plan, out: Path) -> float:
+    """Wall time of ``run_plan`` into an empty results folder."""
+    shutil.rmtree(out, ignore_errors=True)
+    start = time.perf_counter()
+    run_plan(plan, Store(out), scheduler=address)
+    return time.perf_counter() - start
+
+
+def overhead(work: Path) -> dict[str, Any]:
+    plan = make_sweep(work, SHORT, 64)
+    times: dict[str, list[float]] = {"bare": [], "service": []}
+    with (
+        LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1") as cluster,
+        Client(cluster) as client,
+    ):
+        bare(client, plan)  # warm the workers' imports
+        for _ in range(2):
+            times["bare"].append(bare(client, plan))
+            times["service"].append(service(cluster.scheduler_address, plan, work / "out"))
+    ratio = sum(times["service"]) / sum(times["bare"])
+    return {"runs": 64, "workers": 2, "seconds": times, "service_over_bare": ratio}
+
+
+def scaling(work: Path) -> dict[str, Any]:
+    plan = make_sweep(work, LONG, 16)
+    seconds = {}
+    for workers in (1, 2):
+        with LocalCluster(n_workers=workers, threads_per_worker=1, host="127.0.0.1") as cluster:
+            with Client(cluster) as client:
+                bare(client, make_sweep(work, LONG, 1))  # warm-up run, not timed
+            seconds[workers] = service(cluster.scheduler_address, plan, work / f"out{workers}")
+    return {
+        "runs": 16,
+        "seconds": seconds,
+        "throughput_runs_per_s": {w: 16 / s for w, s in seconds.items()},
+        "speedup_2_over_1": seconds[1] / seconds[2],
+    }
+
+
+def consolidate(work: Path) -> dict[str, Any]:
+    """1,000 run files (copies of one real run under each planned id), then the rebuild."""
+    (work / "scene.toml").write_text(SHORT)
+    path = work / "sweep.toml"
+    path.write_text(
+        'scene = "scene.toml"\n[grid]\n'
+        f'"physics.friction" = {[round(0.1 * k, 1) for k in range(1, 11)]}\n'
+        f"seed = {list(range(100))}\n"
+    )
+    plan = plan_sweep(load_sweep(path))
+    store = Store(work / "out")
+    store.write_plan(plan)
+    first = execute(str(plan.runs[0].scene.source), plan.runs[0].values, plan.runs[0].id)
+    for run in plan.runs:  # the same content, each file stamped with its own id
+        first.attrs["run_id"] = run.id
+        store.write_run(first)
+    start = time.perf_counter()
+    store.write_dataset()
+    seconds = time.perf_counter() - start
+    return {
+        "run_files": len(plan.runs),
+        "image_shape": list(first.image.shape),
+        "seconds": seconds,
+        "dataset_mib": store.dataset.stat().st_size / 2**20,
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("parts", nargs="*", default=["overhead", "scaling", "consolidate"])
+    args = parser.parse_args()
+    RESULTS.mkdir(exist_ok=True)
+    out = RESULTS / "sweep.json"
+    results: dict[str, Any] = json.loads(out.read_text()) if out.exists() else {}
+    for part in args.parts:
+        with tempfile.TemporaryDirectory() as tmp:
+            print(f"{part} ...", flush=True)
+            measured = {"overhead": overhead, "scaling": scaling, "consolidate": consolidate}[part](
+                Path(tmp)
+            )
+        measured["measured_at"] = datetime.now(UTC).isoformat(timespec="seconds")
+        results[part] = measured
+        print(json.dumps(measured, indent=1), flush=True)
+    results["command"] = "PYTHONPATH=. python " + shlex.join(sys.argv)
+    results["machine"] = {"cpus": os.cpu_count(), "python": platform.python_version()}
+    out.write_text(json.dumps(results, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()
