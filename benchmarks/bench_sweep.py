@@ -2,8 +2,9 @@
 consolidating many run files.
 
 - ``overhead``: 64 short runs on 2 workers through ``run_plan`` (store, progress, dataset)
-  against a bare ``client.map`` of the same task function, in the same cluster, measured
-  alternately (bare, service, bare, service); goal: the service within 5 %.
+  against a bare ``client.map`` of the same task function (which computes a run and writes
+  its file), in the same cluster, measured alternately (bare, service, bare, service);
+  goal: the service within 5 %.
 - ``scaling``: the same CPU-bound runs on 1 worker and on 2 (a fresh embedded cluster
   each); goal: at least 1.85 times the throughput.
 - ``consolidate``: 1,000 run files on a 10 x 100 grid, rebuilt into the dataset; goal:
@@ -35,7 +36,7 @@ from sandpic.sweep.plan import Plan, plan_sweep
 from sandpic.sweep.runner import run_plan
 from sandpic.sweep.spec import load_sweep
 from sandpic.sweep.store import Store
-from sandpic.sweep.task import execute
+from sandpic.sweep.task import compute, execute
 
 RESULTS = Path(__file__).parent / "results"
 
@@ -60,11 +61,14 @@ def make_sweep(folder: Path, scene: str, runs: int) -> Plan:
     return plan_sweep(load_sweep(path))
 
 
-def bare(client: Client, plan: Plan) -> float:
-    """Wall time of a plain ``client.map`` of the task function over the plan's runs."""
+def bare(client: Client, plan: Plan, out: Path) -> float:
+    """Wall time of a plain ``client.map`` of the task function over the plan's runs
+    (which writes each run file into ``out``)."""
+    shutil.rmtree(out, ignore_errors=True)
     start = time.perf_counter()
     futures = client.map(
         execute,
+        [str(out)] * len(plan.runs),
         [str(r.scene.source) for r in plan.runs],
         [r.values for r in plan.runs],
         [r.id for r in plan.runs],
@@ -90,9 +94,9 @@ def overhead(work: Path) -> dict[str, Any]:
         LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1") as cluster,
         Client(cluster) as client,
     ):
-        bare(client, plan)  # warm the workers' imports
+        bare(client, plan, work / "bare")  # warm the workers' imports
         for _ in range(2):
-            times["bare"].append(bare(client, plan))
+            times["bare"].append(bare(client, plan, work / "bare"))
             times["service"].append(service(cluster.scheduler_address, plan, work / "out"))
     ratio = sum(times["service"]) / sum(times["bare"])
     return {"runs": 64, "workers": 2, "seconds": times, "service_over_bare": ratio}
@@ -104,7 +108,7 @@ def scaling(work: Path) -> dict[str, Any]:
     for workers in (1, 2):
         with LocalCluster(n_workers=workers, threads_per_worker=1, host="127.0.0.1") as cluster:
             with Client(cluster) as client:
-                bare(client, make_sweep(work, LONG, 1))  # warm-up run, not timed
+                bare(client, make_sweep(work, LONG, 1), work / "warm")  # not timed
             seconds[workers] = service(cluster.scheduler_address, plan, work / f"out{workers}")
     return {
         "runs": 16,
@@ -126,7 +130,7 @@ def consolidate(work: Path) -> dict[str, Any]:
     plan = plan_sweep(load_sweep(path))
     store = Store(work / "out")
     store.write_plan(plan)
-    first = execute(str(plan.runs[0].scene.source), plan.runs[0].values, plan.runs[0].id)
+    first = compute(str(plan.runs[0].scene.source), plan.runs[0].values, plan.runs[0].id)
     for run in plan.runs:  # the same content, each file stamped with its own id
         first.attrs["run_id"] = run.id
         store.write_run(first)

@@ -3,15 +3,16 @@
 Without a scheduler address, an embedded :class:`distributed.LocalCluster` (worker
 processes with one thread each, as many as cores, listening on 127.0.0.1); with one, a
 running Dask scheduler. Each run is a task keyed by its id (a run is never computed twice
-in one sweep) with ``retries`` (a worker lost mid-run puts its task back). The process
-that runs the sweep is the only writer of the results folder
-(:class:`~sandpic.sweep.store.Store`): runs are written as they finish and the
-consolidated dataset is rewritten every ``refresh`` seconds (less often when rebuilding
-it takes longer than a tenth of that: 9 s for 1,000 run files) and at the end.
+in one sweep) with ``retries`` (a worker lost mid-run puts its task back). Each worker
+writes the run files of its runs (:mod:`sandpic.sweep.task`); the process running the
+sweep writes the plan, the failure records and the consolidated dataset, rebuilt every
+``refresh`` seconds (less often when rebuilding takes over a tenth of that: 8 s for
+1,000 run files) and at the end.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import time
 from collections.abc import Callable, Iterator
@@ -47,7 +48,7 @@ def run_plan(
     workers: int | None = None,
     scheduler: str | None = None,
     retries: int = 2,
-    refresh: float = 10.0,
+    refresh: float = 30.0,
     report: Report | None = None,
 ) -> Outcome:
     """Run every planned run that the store does not hold yet."""
@@ -62,36 +63,39 @@ def run_plan(
         return Outcome(len(plan.runs), skipped, 0, 0)
     with _client(workers, scheduler) as client:
         say(f"Dask dashboard: {client.dashboard_link}", True)
-        futures = {
-            client.submit(
-                execute,
-                str(run.scene.source),
-                run.values,
-                run.id,
-                key=f"sandpic-run-{run.id}",
-                retries=retries,
-                pure=False,
-            ): run
-            for run in todo
-        }
-        progress = _Progress(len(todo), say)
+        futures = dict(
+            zip(
+                client.map(
+                    execute,
+                    [str(store.root.resolve())] * len(todo),
+                    [str(run.scene.source) for run in todo],
+                    [run.values for run in todo],
+                    [run.id for run in todo],
+                    key=[f"sandpic-run-{run.id}" for run in todo],
+                    retries=retries,
+                    pure=False,
+                ),
+                todo,
+                strict=True,
+            )
+        )
+        progress = _Progress(len(todo), say, _Running(client))
         next_refresh = time.monotonic() + refresh
         for future in as_completed(futures):
             run = futures[future]
-            if future.status == "finished":
-                store.write_run(future.result())
+            if future.status == "finished":  # the worker stored it
                 progress.done += 1
             else:
                 exc = future.exception()
                 store.write_failure(run.id, f"{type(exc).__name__}: {exc}")
                 progress.failed += 1
             future.release()
-            progress.show(_running(client))
+            progress.show()
             if time.monotonic() > next_refresh:  # at most a tenth of the time rebuilding
                 began = time.monotonic()
                 store.write_dataset()
                 next_refresh = time.monotonic() + max(refresh, 9 * (time.monotonic() - began))
-        progress.show(0, final=True)
+        progress.show(final=True)
     store.write_dataset()
     return Outcome(len(plan.runs), skipped, progress.done, progress.failed)
 
@@ -116,23 +120,36 @@ def _client(workers: int | None, scheduler: str | None) -> Iterator[Client]:
         yield client
 
 
-def _running(client: Client) -> int:
+class _Running:
     """Runs in progress: tasks assigned to each worker, up to its threads (a worker is
-    given more than it can run at once)."""
-    threads = {w: info["nthreads"] for w, info in client.scheduler_info()["workers"].items()}
-    return sum(min(len(keys), threads.get(w, 1)) for w, keys in client.processing().items())
+    given more than it can run at once); asked of the scheduler at most once a second."""
+
+    def __init__(self, client: Client) -> None:
+        self.client = client
+        self.asked = -math.inf
+        self.count = 0
+
+    def __call__(self) -> int:
+        if time.monotonic() - self.asked >= 1.0:
+            workers = self.client.scheduler_info()["workers"]
+            threads = {w: info["nthreads"] for w, info in workers.items()}
+            processing = self.client.processing().items()
+            self.count = sum(min(len(keys), threads.get(w, 1)) for w, keys in processing)
+            self.asked = time.monotonic()
+        return self.count
 
 
 class _Progress:
     """Runs done, failed, running and remaining, and the time left at the rate so far."""
 
-    def __init__(self, total: int, say: Report) -> None:
-        self.total, self.say = total, say
+    def __init__(self, total: int, say: Report, running: _Running) -> None:
+        self.total, self.say, self.running = total, say, running
         self.done = self.failed = 0
         self.start = time.monotonic()
 
-    def show(self, running: int, *, final: bool = False) -> None:
+    def show(self, *, final: bool = False) -> None:
         finished = self.done + self.failed
+        running = 0 if final else min(self.running(), self.total - finished)
         elapsed = time.monotonic() - self.start
         left = elapsed / finished * (self.total - finished) if finished else float("nan")
         bar = "#" * (30 * finished // self.total)

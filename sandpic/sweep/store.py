@@ -7,9 +7,11 @@
     DIR/runs/<id>.error.json  why the last attempt at a run failed
     DIR/sweep.h5              every run on the sweep's axes, rebuilt from the run files
 
-One process writes a results folder: the one running the sweep (workers send their runs
-back to it, :mod:`sandpic.sweep.task`). Every file is written to a temporary name in the
-same folder and renamed when complete, so a reader sees a whole file or none. Files here
+Every file has one writer: a run file the worker process that ran it
+(:mod:`sandpic.sweep.task`), the others the process running the sweep. Every file is
+written to a temporary name of its writer's in the same folder and renamed when
+complete, so a reader sees a whole file or none, and no HDF5 file is ever open for
+writing in two processes. Files here
 are data: JSON and HDF5, never unpickled or evaluated; a run id is 16 hex digits, so it
 cannot name a path outside the folder.
 
@@ -33,6 +35,7 @@ import json
 import math
 import os
 import re
+import threading
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
@@ -300,7 +303,7 @@ def _text(v: Any) -> str | None:
 def _write_atomic(path: Path, write: Any) -> None:
     """``write(tmp)`` to a temporary name beside ``path``, then rename it into place."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{threading.get_ident()}.tmp")
     try:
         write(tmp)
         os.replace(tmp, path)

@@ -1,9 +1,13 @@
-"""What a Dask worker does for one run: resolve its scene, simulate, measure, package.
+"""What a Dask worker does for one run: resolve its scene, simulate, measure, store.
 
-The worker returns the run as an in-memory :class:`xarray.Dataset` (the layout of
-:mod:`sandpic.sweep.store`) and writes nothing: the process that owns the results folder
-writes every file, so no HDF5 file is ever open for writing in two processes, and workers
-need no shared filesystem for their results.
+:func:`compute` makes the run's :class:`xarray.Dataset` (the layout of
+:mod:`sandpic.sweep.store`); :func:`execute`, the task, also writes it as the run's file
+and returns only a small summary. Each run file is written by the one process that ran
+it, under a temporary name of its own, and renamed when complete; runs are written in
+parallel on the workers and never shipped whole to the process running the sweep, which
+measured 0.1 s of its CPU per 56,000-grain run when it wrote them itself (a third of a
+short run's time, taken from the workers on a 2-core machine). The results folder must
+therefore be one the workers can write (on one machine, always).
 """
 
 from __future__ import annotations
@@ -27,8 +31,9 @@ import sandpic
 from sandpic.pipeline import run_scene
 from sandpic.scene import scene_tree
 from sandpic.sweep.plan import file_digest, resolve, run_id
+from sandpic.sweep.store import Store
 
-__all__ = ["LIBRARIES", "execute", "provenance"]
+__all__ = ["LIBRARIES", "compute", "execute", "provenance"]
 
 #: Libraries whose versions every run records.
 LIBRARIES = (
@@ -44,7 +49,14 @@ LIBRARIES = (
 )
 
 
-def execute(scene_path: str, values: dict[str, Any], expected_id: str) -> xr.Dataset:
+def execute(results: str, scene_path: str, values: dict[str, Any], expected_id: str) -> str:
+    """The task of one run: compute it and store it in the results folder ``results``;
+    returns the run id."""
+    Store(results).write_run(compute(scene_path, values, expected_id))
+    return expected_id
+
+
+def compute(scene_path: str, values: dict[str, Any], expected_id: str) -> xr.Dataset:
     """Run one point of a sweep and return its dataset.
 
     The scene is resolved again here from the base scene file and the run's values, and

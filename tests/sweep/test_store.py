@@ -14,7 +14,7 @@ from sandpic.scene import SceneError
 from sandpic.sweep.plan import plan_sweep
 from sandpic.sweep.spec import load_sweep
 from sandpic.sweep.store import Store
-from sandpic.sweep.task import execute
+from sandpic.sweep.task import compute
 
 
 @pytest.fixture
@@ -24,7 +24,7 @@ def stored(sweep_file: Path, tmp_path: Path) -> tuple[Store, list]:
     store = Store(tmp_path / "out")
     store.write_plan(plan)
     for run in (plan.runs[0], plan.runs[3]):
-        store.write_run(execute(str(run.scene.source), run.values, run.id))
+        store.write_run(compute(str(run.scene.source), run.values, run.id))
     return store, list(plan.runs)
 
 
