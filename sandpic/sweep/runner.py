@@ -19,9 +19,9 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 
-from distributed import Client, LocalCluster, as_completed
+from distributed import Client, Future, LocalCluster, as_completed
 
-from sandpic.sweep.plan import Plan
+from sandpic.sweep.plan import Plan, Run
 from sandpic.sweep.store import Store
 from sandpic.sweep.task import execute
 
@@ -80,24 +80,33 @@ def run_plan(
             )
         )
         progress = _Progress(len(todo), say, _Running(client))
-        next_refresh = time.monotonic() + refresh
-        for future in as_completed(futures):
-            run = futures[future]
-            if future.status == "finished":  # the worker stored it
-                progress.done += 1
-            else:
-                exc = future.exception()
-                store.write_failure(run.id, f"{type(exc).__name__}: {exc}")
-                progress.failed += 1
-            future.release()
-            progress.show()
-            if time.monotonic() > next_refresh:  # at most a tenth of the time rebuilding
-                began = time.monotonic()
-                store.write_dataset()
-                next_refresh = time.monotonic() + max(refresh, 9 * (time.monotonic() - began))
+        try:
+            _collect(futures, store, progress, refresh)
+        except KeyboardInterrupt:  # keep what is stored, laid out, for the next run
+            store.write_dataset()
+            raise
         progress.show(final=True)
     store.write_dataset()
     return Outcome(len(plan.runs), skipped, progress.done, progress.failed)
+
+
+def _collect(futures: dict[Future, Run], store: Store, progress: _Progress, refresh: float) -> None:
+    """Record each run as it ends; rebuild the dataset now and then."""
+    next_refresh = time.monotonic() + refresh
+    for future in as_completed(futures):
+        run = futures[future]
+        if future.status == "finished":  # the worker stored it
+            progress.done += 1
+        else:
+            exc = future.exception()
+            store.write_failure(run.id, f"{type(exc).__name__}: {exc}")
+            progress.failed += 1
+        future.release()
+        progress.show()
+        if time.monotonic() > next_refresh:  # at most a tenth of the time rebuilding
+            began = time.monotonic()
+            store.write_dataset()
+            next_refresh = time.monotonic() + max(refresh, 9 * (time.monotonic() - began))
 
 
 @contextmanager
