@@ -3,7 +3,7 @@ consolidating many run files.
 
 - ``overhead``: 64 short runs on 2 workers through ``run_plan`` (store, progress, dataset)
   against a bare ``client.map`` of the same task function (which computes a run and writes
-  its file), in the same cluster, measured alternately (bare, service, bare, service);
+  its file), in the same cluster, measured alternately (bare, service, four times each);
   goal: the service within 5 %.
 - ``scaling``: the same CPU-bound runs on 1 worker and on 2 (a fresh embedded cluster
   each); goal: at least 1.85 times the throughput.
@@ -51,6 +51,9 @@ semi_major = [30, 60]
 """
 #: The CPU-bound runs of ``scaling``: the default 1000 x 700 scene (350,000 grains).
 LONG = "[window]\nwidth = 1000\n"
+#: Alternations of bare and service runs in ``overhead`` (the machine's noise between two
+#: runs of the same thing is several per cent).
+REPEATS = 4
 
 
 def make_sweep(folder: Path, scene: str, runs: int) -> Plan:
@@ -95,11 +98,17 @@ def overhead(work: Path) -> dict[str, Any]:
         Client(cluster) as client,
     ):
         bare(client, plan, work / "bare")  # warm the workers' imports
-        for _ in range(2):
+        for _ in range(REPEATS):
             times["bare"].append(bare(client, plan, work / "bare"))
             times["service"].append(service(cluster.scheduler_address, plan, work / "out"))
-    ratio = sum(times["service"]) / sum(times["bare"])
-    return {"runs": 64, "workers": 2, "seconds": times, "service_over_bare": ratio}
+    pairs = [s / b for s, b in zip(times["service"], times["bare"], strict=True)]
+    return {
+        "runs": 64,
+        "workers": 2,
+        "seconds": times,
+        "service_over_bare": sum(times["service"]) / sum(times["bare"]),
+        "pair_ratios": pairs,
+    }
 
 
 def scaling(work: Path) -> dict[str, Any]:
@@ -159,9 +168,9 @@ def main() -> None:
                 Path(tmp)
             )
         measured["measured_at"] = datetime.now(UTC).isoformat(timespec="seconds")
+        measured["command"] = "PYTHONPATH=. python " + shlex.join(sys.argv)
         results[part] = measured
         print(json.dumps(measured, indent=1), flush=True)
-    results["command"] = "PYTHONPATH=. python " + shlex.join(sys.argv)
     results["machine"] = {"cpus": os.cpu_count(), "python": platform.python_version()}
     out.write_text(json.dumps(results, indent=1) + "\n")
 
