@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -53,14 +51,3 @@ def scheduler() -> Iterator[str]:
         dashboard_address=None,
     ) as cluster:
         yield cluster.scheduler_address
-
-
-def sandpic(*args: str | Path, cwd: Path) -> subprocess.CompletedProcess[str]:
-    """The ``sandpic`` command in a subprocess."""
-    return subprocess.run(
-        [sys.executable, "-m", "sandpic", *map(str, args)],
-        cwd=cwd,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )

@@ -8,7 +8,7 @@ import h5py
 import pytest
 import xarray as xr
 
-from tests.sweep.conftest import sandpic
+from tests.helpers import sandpic
 
 
 def test_plan_run_status(sweep_file: Path, tmp_path: Path) -> None:

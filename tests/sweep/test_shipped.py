@@ -12,7 +12,7 @@ import xarray as xr
 
 from sandpic.sweep.plan import plan_sweep
 from sandpic.sweep.spec import load_sweep
-from tests.sweep.conftest import sandpic
+from tests.helpers import sandpic
 
 ROOT = Path(__file__).parents[2]
 SWEEPS = sorted((ROOT / "sweeps").glob("*.toml"))
