@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from sandpic.cli.table import print_table
 from sandpic.scene import SceneError
 from sandpic.sweep.plan import Plan, plan_sweep
 from sandpic.sweep.spec import load_sweep
@@ -44,7 +45,7 @@ def run_plan(args: argparse.Namespace) -> int:
         [r.id, *(json.dumps(r.values[k]) for k in keys), f"{r.grains:,}", f"{r.estimate:.1f}"]
         for r in plan.runs
     ]
-    _table(["id", *keys, "grains", "est. s"], rows)
+    print_table(["id", *keys, "grains", "est. s"], rows)
     cores = os.cpu_count() or 1
     print(
         f"{len(plan.runs)} runs; estimated {plan.estimate:,.0f} CPU-seconds "
@@ -93,7 +94,7 @@ def run_status(args: argparse.Namespace) -> int:
         [r["id"], *(json.dumps(r["values"].get(k)) for k in keys), *status[r["id"]]]
         for r in doc["runs"]
     ]
-    _table(["id", *keys, "status", "error"], rows)
+    print_table(["id", *keys, "status", "error"], rows)
     print(
         f"{doc['sweep']}: {len(status)} runs: {counts['done']} done, {counts['failed']} failed, "
         f"{counts['missing']} missing"
@@ -108,12 +109,6 @@ def _check_plan_matches(store: Store, plan: Plan) -> None:
     recorded = store.read_plan()["sweep"]
     if Path(recorded).resolve() != plan.sweep.path.resolve():
         raise SceneError(f"{store.root}: --out: holds the results of another sweep ({recorded})")
-
-
-def _table(header: list[str], rows: list[list[str]]) -> None:
-    widths = [max(len(str(x)) for x in column) for column in zip(header, *rows, strict=True)]
-    for row in [header, *rows]:
-        print("  ".join(str(x).ljust(w) for x, w in zip(row, widths, strict=True)).rstrip())
 
 
 class _Reporter:

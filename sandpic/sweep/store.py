@@ -61,12 +61,13 @@ _COMPRESSED = {"zlib": True, "complevel": 1}
 
 @dataclass(frozen=True)
 class RunFile:
-    """What the consolidated dataset needs from a run file, read without the grains."""
+    """What the dataset and the run table need from a run file, read without the grains."""
 
     path: Path
     image_shape: tuple[int, int, int]
     surface: np.ndarray
     metrics: dict[str, float]
+    model: str
 
 
 class Store:
@@ -168,9 +169,10 @@ class Store:
                 shape = f["image"].shape
                 surface = f["surface"][()]
                 metrics = {name: float(f[name][()]) for name in METRICS}
+                model = _text(f.attrs.get("model")) or ""
         except (OSError, KeyError, ValueError):
             return None
-        return RunFile(path, (int(shape[0]), int(shape[1]), int(shape[2])), surface, metrics)
+        return RunFile(path, (shape[0], shape[1], shape[2]), surface, metrics, model)
 
     def failures(self) -> dict[str, str]:
         """The recorded error of every failed run, by id."""

@@ -1,0 +1,69 @@
+"""``sandpic show RUN -o PICTURE.png``: one stored run's picture, grain summary, provenance."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import xarray as xr
+
+from sandpic.render import save_png
+from sandpic.scene import SceneError
+from sandpic.sweep.browse import find_run, results_folders
+from sandpic.sweep.compare import summary
+
+
+def add_parser(subparsers: Any) -> None:
+    """Register the ``show`` subcommand."""
+    p = subparsers.add_parser("show", help="export a stored run's picture and what it holds")
+    p.add_argument("run_id", metavar="RUN", help="run id or an unambiguous prefix of one")
+    p.add_argument("-o", "--output", type=Path, required=True, help="picture to write (PNG)")
+    add_results_option(p)
+    p.set_defaults(run=run)
+
+
+def add_results_option(p: argparse.ArgumentParser) -> None:
+    """``--results DIR`` (repeatable): where to look for runs."""
+    p.add_argument(
+        "--results",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="results folder to look in (repeatable; default: every one under ./results)",
+    )
+
+
+def open_run(prefix: str, given: list[Path]) -> xr.Dataset:
+    """The stored run an id prefix names, loaded (the file is closed again)."""
+    store, run_id = find_run(prefix, results_folders(given))
+    path = store.run_path(run_id)
+    try:
+        with xr.open_dataset(path, engine="h5netcdf") as ds:
+            return ds.load()
+    except (OSError, ValueError) as exc:
+        raise SceneError(f"{path}: unreadable run file: {exc}") from None
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.output.suffix.lower() != ".png":
+        raise SceneError(f"{args.output}: output must be a .png file")
+    ds = open_run(args.run_id, args.results)
+    info = summary(ds)
+    sidecar = args.output.with_suffix(".json")
+    try:
+        save_png(ds.image.values, args.output)
+        sidecar.write_text(json.dumps(info, indent=1) + "\n")
+    except OSError as exc:
+        raise SceneError(f"cannot write output: {exc}") from None
+    g = info["grains"]
+    print(f"run {info['id']}: {json.dumps(info['values'])}")
+    print(f"  grains {g['count']:,}: {g['by_layer']}, by class {g['by_class']}")
+    m = info["metrics"]
+    wall, peak = m["wall_time"], m["peak_memory_mib"]
+    print(f"  wall time {wall:.2f} s, steps {m['steps']:,}, peak memory {peak:.0f} MiB")
+    print(f"  {args.output}, {sidecar} (grain summary, metrics, provenance)", file=sys.stderr)
+    return 0
