@@ -8,6 +8,11 @@ from pathlib import Path
 import pytest
 from distributed import LocalCluster
 
+from sandpic.sweep.plan import plan_sweep
+from sandpic.sweep.spec import load_sweep
+from sandpic.sweep.store import Store
+from sandpic.sweep.task import compute
+
 #: A 60 x 40 window, 1,200 grains: a run takes a fraction of a second.
 TINY = """
 seed = 3
@@ -51,3 +56,16 @@ def scheduler() -> Iterator[str]:
         dashboard_address=None,
     ) as cluster:
         yield cluster.scheduler_address
+
+
+@pytest.fixture
+def results(sweep_file: Path, tmp_path: Path) -> Store:
+    """The 2 x 2 sweep with three runs stored and one failed."""
+    plan = plan_sweep(load_sweep(sweep_file))
+    store = Store(tmp_path / "results" / "sweep")
+    store.write_plan(plan)
+    for run in plan.runs[:3]:
+        store.write_run(compute(str(run.scene.source), run.values, run.id))
+    store.write_failure(plan.runs[3].id, "RuntimeError: boom")
+    store.write_dataset()
+    return store

@@ -1,0 +1,51 @@
+"""Records, filters, sorting and id prefixes over a real results folder."""
+
+from __future__ import annotations
+
+import shutil
+
+import pytest
+
+from sandpic.scene import SceneError
+from sandpic.sweep.browse import find_run, open_results, parse_filter, records, select
+from sandpic.sweep.store import Store
+
+
+def test_records_hold_values_status_and_metrics(results: Store) -> None:
+    rows = records(open_results(results.dataset))  # the dataset file names its folder
+    assert [r["status"] for r in rows] == ["done", "done", "done", "failed"]
+    assert rows[3]["error"] == "RuntimeError: boom" and rows[3]["wall_time"] is None
+    assert rows[0]["physics.friction"] == 0.2 and rows[0]["seed"] == 1
+    assert rows[0]["grains"] == 1200 and rows[0]["model"] == "heightfield"
+
+
+def test_filters_and_sorting(results: Store) -> None:
+    rows = records(results)
+    keys = list(rows[0])
+    high = select(rows, [parse_filter("physics.friction=0.5..", keys)])
+    assert [r["physics.friction"] for r in high] == [0.9, 0.9]
+    one = select(rows, [parse_filter("physics.friction=0.9", keys), parse_filter("seed=1", keys)])
+    assert len(one) == 1 and one[0]["seed"] == 1
+    assert [r["status"] for r in select(rows, [parse_filter("status=failed", keys)])] == ["failed"]
+    ordered = select(rows, [], "wall_time", reverse=True)
+    times = [r["wall_time"] for r in ordered[:3]]
+    assert times == sorted(times, reverse=True) and ordered[3]["wall_time"] is None
+    with pytest.raises(SceneError, match="unknown key 'frction'"):
+        parse_filter("frction=1", keys)
+    with pytest.raises(SceneError, match="a range needs numbers"):
+        parse_filter("seed=a..b", keys)
+
+
+def test_find_run_by_prefix(results: Store) -> None:
+    full = records(results)[0]["id"]
+    store, found = find_run(full[:6], [results.root])
+    assert found == full and store.root == results.root
+    with pytest.raises(SceneError, match="unknown run id"):
+        find_run("ffffffffffffffff"[: len(full)], [results.root])
+    with pytest.raises(SceneError, match="not a run id"):
+        find_run("../x", [results.root])
+    twin = full[:15] + ("0" if full[15] != "0" else "1")  # shares 15 digits with it
+    shutil.copy(results.run_path(full), results.run_path(twin))
+    with pytest.raises(SceneError, match=f"ambiguous prefix: {min(full, twin)}, {max(full, twin)}"):
+        find_run(full[:15], [results.root])
+    assert find_run(full, [results.root])[1] == full  # a whole id is never ambiguous
