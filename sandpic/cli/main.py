@@ -12,10 +12,10 @@ import sys
 from collections.abc import Sequence
 
 from sandpic import __version__
-from sandpic.cli import browse, compare, render, show, sweep
+from sandpic.cli import browse, catalog, compare, render, show, sweep
 from sandpic.scene import SceneError
 
-SUBCOMMANDS = (render, sweep, browse, show, compare)
+SUBCOMMANDS = (render, sweep, browse, show, compare, catalog)
 
 
 def build_parser() -> argparse.ArgumentParser:

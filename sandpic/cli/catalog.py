@@ -1,0 +1,52 @@
+"""``sandpic catalog DIR -o OUT``: a contact sheet, an offline HTML catalog, pattern tiles."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from sandpic.scene import SceneError
+from sandpic.sweep.browse import open_results, parse_filter, records, select
+from sandpic.sweep.catalog import layout, write_catalog
+
+
+def add_parser(subparsers: Any) -> None:
+    """Register the ``catalog`` subcommand."""
+    p = subparsers.add_parser("catalog", help="make a catalog of a sweep's pictures")
+    p.add_argument("results", type=Path, help="a sweep's results folder or its sweep.h5")
+    p.add_argument("-o", "--output", type=Path, required=True, help="folder to write into")
+    p.add_argument("--rows", metavar="AXIS", help="axis along the contact sheet's rows")
+    p.add_argument("--cols", metavar="AXIS", help="axis along its columns (default: the last)")
+    p.add_argument(
+        "--where",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="only runs with this value, or in this range: key=lo..hi (repeatable)",
+    )
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    store = open_results(args.results)
+    if args.output.exists() and not args.output.is_dir():
+        raise SceneError(f"{args.output}: -o: is not a folder")
+    if args.output.resolve().is_relative_to(store.root.resolve()):
+        raise SceneError(f"{args.output}: -o: must be outside the results folder {store.root}")
+    rows = records(store)
+    known = list(dict.fromkeys(k for row in rows for k in row))
+    rows = select(rows, [parse_filter(text, known) for text in args.where])
+    if not rows:
+        raise SceneError(f"{args.results}: no run matches {' '.join(args.where)}")
+    axes = [k for axis in store.read_plan()["axes"] for k in axis["keys"]]
+    grid = layout(rows, axes, row=args.rows, col=args.cols)
+    made = write_catalog(store, rows, grid, args.output)
+    print(
+        f"{args.output}: index.html, contact-sheet.png ({len(grid.row_labels)} x "
+        f"{len(grid.col_labels)}); {made['pictures']} of {made['runs']} runs pictured, "
+        f"{made['tiles']} pattern tiles",
+        file=sys.stderr,
+    )
+    return 0

@@ -1,0 +1,323 @@
+"""Pattern catalogs of a sweep: a contact sheet, an offline HTML catalog, seamless tiles.
+
+:func:`layout` puts the chosen runs on a grid: one column per value of the column axis,
+one row per combination of the other axes that vary (the row axis first). The contact
+sheet (:func:`contact_sheet`) draws the pictures on that grid with labelled rows and
+columns, like scikit-image's ``montage`` (equal cells, a padding, a fill colour for
+missing cells). The HTML catalog is plain files with its CSS and script inline: it works
+offline, from ``file://``, with no network, no external script and no font to fetch.
+Runs of regular patterns (the paper's Fig. 18) also get a tile that repeats seamlessly
+along x (:func:`seamless_tile`).
+"""
+
+from __future__ import annotations
+
+import html
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import xarray as xr
+from numpy.typing import NDArray
+from PIL import Image, ImageDraw, ImageFont
+
+from sandpic.render import save_png
+from sandpic.scene import SceneError
+from sandpic.sweep.compare import flatten, summary
+from sandpic.sweep.store import Store
+
+__all__ = ["Grid", "contact_sheet", "layout", "seamless_tile", "write_catalog"]
+
+#: Width of a contact-sheet cell and of an HTML thumbnail, px.
+THUMB_WIDTH = 240
+#: Padding between contact-sheet cells, px, and the colours of the sheet.
+PADDING = 8
+SHEET_FILL = (255, 255, 255)
+MISSING_FILL = (200, 200, 200)
+TEXT = (30, 30, 30)
+
+
+@dataclass(frozen=True)
+class Grid:
+    """Runs on a grid: ``cells[r][c]`` is a record (see :mod:`sandpic.sweep.browse`) or
+    None; rows and columns carry their labels."""
+
+    row_labels: list[str]
+    col_labels: list[str]
+    cells: list[list[dict[str, Any] | None]]
+    col_key: str | None
+    row_keys: list[str]
+
+
+def layout(
+    rows: list[dict[str, Any]], axes: Sequence[str], *, row: str | None, col: str | None
+) -> Grid:
+    """The grid of ``rows`` (records of one sweep, filtered): column axis ``col`` (default:
+    the last axis that varies), row axes ``row`` and then the other axes that vary."""
+    varying = [k for k in axes if len({json.dumps(r.get(k)) for r in rows}) > 1]
+    for given, flag in ((row, "--rows"), (col, "--cols")):
+        if given is not None and given not in axes:
+            raise SceneError(f"{flag} {given}: not an axis of this sweep (axes: {', '.join(axes)})")
+    col_key = col if col is not None else (varying[-1] if varying else None)
+    row_keys = [k for k in ([row] if row else []) + varying if k != col_key]
+    row_keys = list(dict.fromkeys(row_keys))
+
+    def values(keys: list[str]) -> list[str]:
+        return list(dict.fromkeys(_label(r, keys) for r in rows))
+
+    col_labels = values([col_key]) if col_key else [""]
+    row_labels = values(row_keys) if row_keys else [""]
+    cells: list[list[dict[str, Any] | None]] = [[None] * len(col_labels) for _ in row_labels]
+    for r in rows:
+        i = row_labels.index(_label(r, row_keys)) if row_keys else 0
+        j = col_labels.index(_label(r, [col_key])) if col_key else 0
+        cells[i][j] = r
+    return Grid(row_labels, col_labels, cells, col_key, row_keys)
+
+
+def _label(record: dict[str, Any], keys: list[str]) -> str:
+    return ", ".join(f"{k}={_show(record.get(k))}" for k in keys)
+
+
+def _show(v: Any) -> str:
+    return v if isinstance(v, str) else json.dumps(v)
+
+
+def contact_sheet(grid: Grid, pictures: dict[str, NDArray[np.uint8]]) -> NDArray[np.uint8]:
+    """The pictures of the grid's runs in equal cells, rows and columns labelled."""
+    shapes = [p.shape for p in pictures.values()] or [(THUMB_WIDTH, THUMB_WIDTH, 3)]
+    aspect = max(s[0] / s[1] for s in shapes)
+    cell_w, cell_h = THUMB_WIDTH, max(1, round(THUMB_WIDTH * aspect))
+    font = ImageFont.load_default()
+    line = 14
+    left = max((_text_width(font, t) for t in grid.row_labels), default=0) + 2 * PADDING
+    top = (line + PADDING) if any(grid.col_labels) else PADDING
+    width = left + len(grid.col_labels) * (cell_w + PADDING)
+    height = top + len(grid.row_labels) * (cell_h + PADDING)
+    sheet = Image.new("RGB", (width, height), SHEET_FILL)
+    draw = ImageDraw.Draw(sheet)
+    for j, label in enumerate(grid.col_labels):
+        draw.text((left + j * (cell_w + PADDING), PADDING // 2), label, fill=TEXT, font=font)
+    for i, label in enumerate(grid.row_labels):
+        y = top + i * (cell_h + PADDING)
+        draw.text((PADDING, y + cell_h // 2 - line // 2), label, fill=TEXT, font=font)
+        for j, record in enumerate(grid.cells[i]):
+            x = left + j * (cell_w + PADDING)
+            picture = pictures.get(record["id"]) if record else None
+            if picture is None:
+                draw.rectangle([x, y, x + cell_w - 1, y + cell_h - 1], fill=MISSING_FILL)
+                status = record["status"] if record else "no run"
+                draw.text((x + PADDING, y + PADDING), status, fill=TEXT, font=font)
+                continue
+            sheet.paste(_thumbnail(picture, cell_w, cell_h), (x, y))
+    return np.asarray(sheet)
+
+
+def _text_width(font: Any, text: str) -> int:
+    box = font.getbbox(text)
+    return int(box[2] - box[0])
+
+
+def _thumbnail(picture: NDArray[np.uint8], width: int, height: int) -> Image.Image:
+    """The picture scaled to fit ``width x height``, top-left aligned on the sheet fill."""
+    image = Image.fromarray(picture)
+    scale = min(width / image.width, height / image.height)
+    size = (max(1, round(image.width * scale)), max(1, round(image.height * scale)))
+    cell = Image.new("RGB", (width, height), SHEET_FILL)
+    cell.paste(image.resize(size, Image.Resampling.LANCZOS), (0, 0))
+    return cell
+
+
+def seamless_tile(picture: NDArray[np.uint8], overlap: int | None = None) -> NDArray[np.uint8]:
+    """A tile of the picture that repeats along x without a visible seam.
+
+    The tile is the picture, less a fiftieth of its width at each wall and ``overlap``
+    columns; its first ``overlap`` columns are
+    quilted (Efros and Freeman's minimum-error boundary cut): each row switches, at the
+    column where the two differ least (moving at most one column from row to row), from
+    the picture's columns just past the tile's end, which continue the tile's last
+    column, to its own first columns, which lead into the rest of the tile. Placed side
+    by side, the tiles continue each other along every row.
+    """
+    margin = picture.shape[1] // 50  # the walls shape the pile's ends: leave them out
+    picture = picture[:, margin : picture.shape[1] - margin]
+    width = picture.shape[1]
+    overlap = overlap if overlap is not None else max(2, min(64, width // 8))
+    if width < 2 * overlap:
+        raise ValueError(f"a picture {width} px wide is too narrow to tile")
+    period = width - overlap
+    after = picture[:, period:].astype(np.float64)  # continues column period - 1
+    start = picture[:, :overlap].astype(np.float64)  # leads into column overlap
+    cut = _min_cut(((after - start) ** 2).sum(axis=2))
+    columns = np.arange(overlap)
+    seam = np.where((columns[None, :] < cut[:, None])[..., None], after, start)
+    tile = picture[:, :period].copy()
+    tile[:, :overlap] = seam.astype(np.uint8)
+    return tile
+
+
+def _min_cut(error: NDArray[np.float64]) -> NDArray[np.int64]:
+    """Per row, the column where a path from top to bottom, moving at most one column a
+    row, crosses ``error`` at least total cost (dynamic programming)."""
+    rows, cols = error.shape
+    cost = error.copy()
+    for y in range(1, rows):
+        prev = cost[y - 1]
+        best = np.minimum(prev, np.minimum(np.r_[np.inf, prev[:-1]], np.r_[prev[1:], np.inf]))
+        cost[y] += best
+    cut = np.empty(rows, np.int64)
+    cut[-1] = int(np.argmin(cost[-1]))
+    for y in range(rows - 2, -1, -1):
+        c = cut[y + 1]
+        lo, hi = max(c - 1, 0), min(c + 2, cols)
+        cut[y] = lo + int(np.argmin(cost[y, lo:hi]))
+    return cut
+
+
+def is_pattern(params: dict[str, Any]) -> bool:
+    """Whether a run's scene is a regular pattern (pattern segmentation, Sec. 10)."""
+    regions = params.get("regions", [])
+    return any(r.get("segmentation", {}).get("method") == "pattern" for r in regions)
+
+
+def write_catalog(
+    store: Store, rows: list[dict[str, Any]], grid: Grid, out: Path
+) -> dict[str, Any]:
+    """Write the contact sheet, the HTML catalog and the pattern tiles into ``out``."""
+    pictures: dict[str, NDArray[np.uint8]] = {}
+    pages: list[dict[str, Any]] = []
+    for record in rows:
+        if record["status"] != "done":
+            continue
+        with xr.open_dataset(store.run_path(record["id"]), engine="h5netcdf") as ds:
+            ds.load()
+        picture = ds.image.values
+        pictures[record["id"]] = picture
+        info = summary(ds)
+        params = info["provenance"]["params"]
+        save_png(picture, out / "pictures" / f"{record['id']}.png")
+        thumb = _thumbnail(
+            picture, THUMB_WIDTH, max(1, round(THUMB_WIDTH * picture.shape[0] / picture.shape[1]))
+        )
+        save_png(np.asarray(thumb), out / "thumbs" / f"{record['id']}.png")
+        tile = None
+        if is_pattern(params) and picture.shape[1] >= 16:
+            tile = f"tiles/{record['id']}.png"
+            save_png(seamless_tile(picture), out / tile)
+        pages.append({"record": record, "info": info, "tile": tile})
+        _write_run_page(out / "runs" / f"{record['id']}.html", record, info, tile)
+    sheet = contact_sheet(grid, pictures)
+    save_png(sheet, out / "contact-sheet.png")
+    axes = [k for k in store.read_plan()["axes"] for k in k["keys"]]
+    _write_index(out / "index.html", store, axes, rows, pages)
+    return {
+        "runs": len(rows),
+        "pictures": len(pictures),
+        "tiles": sum(1 for p in pages if p["tile"]),
+    }
+
+
+_STYLE = """
+body { font-family: sans-serif; margin: 1.5em; color: #222; background: #fafafa; }
+h1 { font-size: 1.4em; } table { border-collapse: collapse; }
+td, th { border: 1px solid #ccc; padding: 2px 6px; text-align: left; font-size: 0.9em; }
+#filters label { margin-right: 1em; }
+#runs { display: flex; flex-wrap: wrap; gap: 12px; margin-top: 1em; }
+.run { background: #fff; border: 1px solid #ddd; padding: 6px; width: 240px; font-size: 0.8em; }
+.run img { display: block; width: 240px; }
+.run.hidden { display: none; }
+.missing { width: 240px; height: 120px; background: #ccc; }
+"""
+
+_SCRIPT = """
+const selects = document.querySelectorAll('#filters select');
+function apply() {
+  const wanted = {};
+  selects.forEach(s => { if (s.value !== '*') wanted[s.dataset.key] = s.value; });
+  let shown = 0;
+  document.querySelectorAll('.run').forEach(card => {
+    const values = JSON.parse(card.dataset.values);
+    const keep = Object.entries(wanted).every(([k, v]) => values[k] === v);
+    card.classList.toggle('hidden', !keep);
+    if (keep) shown += 1;
+  });
+  document.getElementById('count').textContent = shown + ' runs shown';
+}
+selects.forEach(s => s.addEventListener('change', apply));
+apply();
+"""
+
+
+def _write_index(
+    path: Path, store: Store, axes: list[str], rows: list[dict[str, Any]], pages: list[dict]
+) -> None:
+    doc = store.read_plan()
+    by_id = {p["record"]["id"]: p for p in pages}
+    filters = []
+    for key in axes:
+        options = list(dict.fromkeys(_show(r.get(key)) for r in rows))
+        choices = "".join(f"<option>{html.escape(o)}</option>" for o in options)
+        filters.append(
+            f'<label>{html.escape(key)} <select data-key="{html.escape(key)}">'
+            f'<option value="*">all</option>{choices}</select></label>'
+        )
+    cards = []
+    for record in rows:
+        values = {k: _show(record.get(k)) for k in axes}
+        caption = "<br>".join(f"{html.escape(k)} = {html.escape(v)}" for k, v in values.items())
+        if record["id"] in by_id:
+            body = (
+                f'<a href="runs/{record["id"]}.html"><img src="thumbs/{record["id"]}.png" '
+                f'alt="run {record["id"]}"></a>'
+            )
+        else:
+            body = f'<div class="missing">{html.escape(record["status"])}</div>'
+        cards.append(
+            f'<div class="run" data-id="{record["id"]}" '
+            f'data-values="{html.escape(json.dumps(values))}">{body}'
+            f"<div>{caption}</div><div>{record['id']} · {html.escape(record['status'])}</div></div>"
+        )
+    title = html.escape(Path(doc["sweep"]).stem)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(
+        f'<!doctype html>\n<html lang="en"><head><meta charset="utf-8">'
+        f"<title>{title}: sandpic catalog</title><style>{_STYLE}</style></head><body>"
+        f"<h1>{title}</h1><p>{html.escape(doc.get('description', ''))}</p>"
+        f'<p><a href="contact-sheet.png">contact sheet</a> · <span id="count"></span></p>'
+        f'<div id="filters">{"".join(filters)}</div><div id="runs">{"".join(cards)}</div>'
+        f"<script>{_SCRIPT}</script></body></html>\n",
+        encoding="utf-8",
+    )
+
+
+def _write_run_page(
+    path: Path, record: dict[str, Any], info: dict[str, Any], tile: str | None
+) -> None:
+    def table(items: dict[str, Any]) -> str:
+        rows = "".join(
+            f"<tr><th>{html.escape(str(k))}</th><td>{html.escape(_show(v))}</td></tr>"
+            for k, v in items.items()
+        )
+        return f"<table>{rows}</table>"
+
+    provenance = {k: v for k, v in info["provenance"].items() if k != "params"}
+    tile_html = (
+        f'<h2>Seamless tile</h2><p>Repeats along x.</p><img src="../{tile}" alt="tile">'
+        if tile
+        else ""
+    )
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(
+        f'<!doctype html>\n<html lang="en"><head><meta charset="utf-8">'
+        f"<title>run {record['id']}</title><style>{_STYLE}</style></head><body>"
+        f'<p><a href="../index.html">catalog</a></p><h1>run {record["id"]}</h1>'
+        f'<img src="../pictures/{record["id"]}.png" alt="picture of run {record["id"]}">'
+        f"{tile_html}<h2>Values</h2>{table(info['values'])}"
+        f"<h2>Metrics</h2>{table(info['metrics'])}<h2>Grains</h2>{table(info['grains'])}"
+        f"<h2>Parameters</h2>{table(flatten(info['provenance']['params']))}"
+        f"<h2>Provenance</h2>{table(provenance)}</body></html>\n",
+        encoding="utf-8",
+    )

@@ -1,0 +1,133 @@
+"""The catalog: grid layout, contact sheet, seamless tiles, and the HTML pages in a real
+headless browser (Debian's chromium through its chromedriver)."""
+
+from __future__ import annotations
+
+import re
+import shutil
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from sandpic.sweep.browse import records
+from sandpic.sweep.catalog import layout, seamless_tile
+from sandpic.sweep.store import Store
+from tests.helpers import sandpic
+
+CHROMIUM, CHROMEDRIVER = shutil.which("chromium"), shutil.which("chromedriver")
+
+
+@pytest.fixture
+def catalog(results: Store, tmp_path: Path) -> Path:
+    out = tmp_path / "catalog"
+    done = sandpic("catalog", results.root, "-o", out, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    return out
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Any]:
+    if CHROMIUM is None or CHROMEDRIVER is None:
+        pytest.fail("needs Debian's chromium and chromium-driver (.ci/run installs them)")
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    options = webdriver.ChromeOptions()
+    options.binary_location = CHROMIUM
+    for flag in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage"):
+        options.add_argument(flag)
+    options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    driver = webdriver.Chrome(service=Service(CHROMEDRIVER), options=options)
+    yield driver
+    driver.quit()
+
+
+def severe(driver: Any) -> list[dict[str, Any]]:
+    return [e for e in driver.get_log("browser") if e["level"] == "SEVERE"]
+
+
+def test_layout_puts_the_last_axis_on_columns(results: Store) -> None:
+    rows = records(results)
+    grid = layout(rows, ["physics.friction", "seed"], row=None, col=None)
+    assert grid.col_labels == ["seed=1", "seed=2"]
+    assert grid.row_labels == ["physics.friction=0.2", "physics.friction=0.9"]
+    assert [[c["id"] for c in row] for row in grid.cells] == [
+        [r["id"] for r in rows[:2]],
+        [r["id"] for r in rows[2:]],
+    ]
+    flipped = layout(rows, ["physics.friction", "seed"], row="seed", col="physics.friction")
+    assert flipped.row_labels == ["seed=1", "seed=2"] and flipped.cells[0][1] is rows[2]
+
+
+def test_contact_sheet_holds_every_picture(results: Store, catalog: Path) -> None:
+    sheet = np.asarray(Image.open(catalog / "contact-sheet.png"))
+    thumbs = sorted((catalog / "thumbs").glob("*.png"))
+    assert len(thumbs) == 3  # the failed run has none
+    assert sheet.shape[1] > 2 * 240 and sheet.shape[0] > 2 * 160
+    for thumb in thumbs:  # each thumbnail is in the sheet, pixel for pixel
+        t = np.asarray(Image.open(thumb))
+        ys, xs = np.nonzero((sheet == t[0, 0]).all(axis=2))
+        assert any(
+            sheet[y : y + t.shape[0], x : x + t.shape[1]].shape == t.shape
+            and (sheet[y : y + t.shape[0], x : x + t.shape[1]] == t).all()
+            for y, x in zip(ys.tolist(), xs.tolist(), strict=True)
+        ), thumb.name
+
+
+def test_seamless_tile_continues_itself() -> None:
+    rng = np.random.default_rng(0)
+    # slanted strata 37 px wide: the tile's period (896 px) is not a multiple of 37
+    x = np.arange(1000)
+    stripes = (x[None, :] + 2 * np.arange(200)[:, None]) // 37 % 3 * 100
+    noise = rng.integers(0, 5, (200, 1000))
+    picture = np.repeat((stripes + noise)[..., None], 3, axis=2).astype(np.uint8)
+    tile = seamless_tile(picture)
+    assert tile.shape == (200, 896, 3)
+
+    def jump(left: np.ndarray, right: np.ndarray) -> float:
+        return float(np.abs(left.astype(int) - right.astype(int)).mean())
+
+    inner = np.mean([jump(tile[:, j], tile[:, j + 1]) for j in range(tile.shape[1] - 1)])
+    naive = picture[:, 20:916]  # the same columns, cut straight
+    assert jump(naive[:, -1], naive[:, 0]) > 5 * inner  # a straight cut shows a seam
+    assert jump(tile[:, -1], tile[:, 0]) < 2 * inner  # the quilted one does not
+
+
+def test_catalog_is_offline(catalog: Path) -> None:
+    for page in [catalog / "index.html", *sorted((catalog / "runs").glob("*.html"))]:
+        text = page.read_text()
+        assert not re.search(r"""(src|href)=["']?(https?:)?//""", text), page
+        assert "<script src" not in text and "@import" not in text and "url(" not in text
+
+
+def test_catalog_in_a_real_browser(browser: Any, results: Store, catalog: Path) -> None:
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import Select
+
+    driver = browser
+    driver.get((catalog / "index.html").as_uri())
+    assert severe(driver) == []
+    cards = driver.find_elements(By.CSS_SELECTOR, ".run")
+    assert len(cards) == 4
+    thumbs = driver.find_elements(By.CSS_SELECTOR, ".run img")
+    assert len(thumbs) == 3  # one per stored run, the failed one shows its status
+    assert all(driver.execute_script("return arguments[0].naturalWidth", t) > 0 for t in thumbs)
+    select = Select(driver.find_element(By.CSS_SELECTOR, 'select[data-key="physics.friction"]'))
+    select.select_by_visible_text("0.9")
+    shown = [c for c in cards if c.is_displayed()]
+    assert len(shown) == 2
+    assert all('"physics.friction": "0.9"' in c.get_attribute("data-values") for c in shown)
+    assert "2 runs shown" in driver.find_element(By.ID, "count").text
+    select.select_by_visible_text("all")
+    assert sum(c.is_displayed() for c in cards) == 4
+
+    run_id = records(results)[0]["id"]
+    driver.get((catalog / "runs" / f"{run_id}.html").as_uri())
+    assert severe(driver) == []
+    picture = driver.find_element(By.CSS_SELECTOR, "img")
+    assert driver.execute_script("return arguments[0].naturalWidth", picture) == 60
+    assert "physics.friction" in driver.page_source and "git_commit" in driver.page_source
