@@ -147,6 +147,9 @@ class Deposit:
         Name of the deposit model that produced it.
     max_speed : float
         Fastest grain still simulated at the end, px per step (0 when none is).
+    frames : ndarray of uint8, shape (frames, height, width, 3), or None
+        The window during the run, when ``rendering.frame_cycles`` asks for frames
+        (:mod:`sandpic.frames`); the last frame is the final state.
     """
 
     x: NDArray[np.float64]
@@ -159,6 +162,7 @@ class Deposit:
     wall_time: float
     model: str
     max_speed: float = 0.0
+    frames: NDArray[np.uint8] | None = None
 
     def __len__(self) -> int:
         return int(self.x.shape[0])

@@ -57,7 +57,7 @@ def _read_image(scene: Scene, path: Path, mode: str, key: str) -> NDArray[np.uin
     return np.array(converted, dtype=np.uint8)
 
 
-def _background(scene: Scene) -> NDArray[np.uint8]:
+def background(scene: Scene) -> NDArray[np.uint8]:
     """Window-sized picture of what shows above the pile, shape (height, width, 3)."""
     rendering = scene.rendering
     if rendering.background_image is not None:
@@ -132,8 +132,8 @@ def render(
             f"expected {n} grains and surface ({width},)"
         )
     p = scene.rendering.figure_p
-    background = _background(scene)
-    picture = background.copy()
+    canvas = background(scene)
+    picture = canvas.copy()
     figure = _figure(scene)
     col = np.clip(np.floor(deposit.x), 0, width - 1).astype(np.intp)
     row = np.clip(np.floor(deposit.y), 0, height - 1).astype(np.intp)
@@ -169,7 +169,7 @@ def render(
     if scene.rendering.mirror and pile.any():
         band = picture[int(np.flatnonzero(pile.any(axis=1))[0]) :]
         stacked = np.vstack([band[::-1], band])[-height:]
-        out = background
+        out = canvas
         out[height - stacked.shape[0] :] = stacked
         picture = out
     return picture

@@ -186,6 +186,8 @@ class Rendering:
     it above the pile (Fig. 14g). ``figure_mask``: a picture of the window's size
     whose dark pixels are figures; grains there take C1 (p ``figure_p``) or C2
     (Fig. 16). ``mirror``: stack the pile band under its vertical mirror image (Fig. 18).
+    ``frame_cycles``: record a frame of the window every this many cycles while the
+    grains fall (0: none; :mod:`sandpic.frames`).
     """
 
     background: RGB = (222, 228, 232)
@@ -193,6 +195,7 @@ class Rendering:
     figure_mask: Path | None = None
     figure_p: float = 0.7
     mirror: bool = False
+    frame_cycles: int = 0
 
 
 @dataclass(frozen=True)
@@ -337,6 +340,7 @@ _RENDERING = {
     "figure_mask": _Key("path", optional=True),
     "figure_p": _Key("float", _UNIT),
     "mirror": _Key("bool"),
+    "frame_cycles": _Key("int", (_at_least(0),)),
 }
 _TOP_LEVEL = {
     "seed",

@@ -8,7 +8,10 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import xarray as xr
+from numpy.typing import NDArray
+from PIL import Image
 
 from sandpic.render import save_png
 from sandpic.scene import SceneError
@@ -21,6 +24,13 @@ def add_parser(subparsers: Any) -> None:
     p = subparsers.add_parser("show", help="export a stored run's picture and what it holds")
     p.add_argument("run_id", metavar="RUN", help="run id or an unambiguous prefix of one")
     p.add_argument("-o", "--output", type=Path, required=True, help="picture to write (PNG)")
+    p.add_argument(
+        "--animation",
+        type=Path,
+        metavar="FILE",
+        help="also write the run's frames as an animation (.gif or .webp)",
+    )
+    p.add_argument("--frame-ms", type=int, default=100, help="milliseconds a frame (default 100)")
     add_results_option(p)
     p.set_defaults(run=run)
 
@@ -48,15 +58,37 @@ def open_run(prefix: str, given: list[Path]) -> xr.Dataset:
         raise SceneError(f"{path}: unreadable run file: {exc}") from None
 
 
+def write_animation(frames: NDArray[np.uint8], path: Path, frame_ms: int) -> None:
+    """Frames as an animated GIF or WebP that loops, written atomically."""
+    images = [Image.fromarray(f) for f in frames]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp{path.suffix}")
+    try:
+        images[0].save(tmp, save_all=True, append_images=images[1:], duration=frame_ms, loop=0)
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
 def run(args: argparse.Namespace) -> int:
     if args.output.suffix.lower() != ".png":
         raise SceneError(f"{args.output}: output must be a .png file")
+    if args.animation is not None and args.animation.suffix.lower() not in (".gif", ".webp"):
+        raise SceneError(f"{args.animation}: --animation must be a .gif or .webp file")
+    if args.frame_ms < 1:
+        raise SceneError(f"--frame-ms: must be >= 1, got {args.frame_ms}")
     ds = open_run(args.run_id, args.results)
+    if args.animation is not None and "frames" not in ds:
+        raise SceneError(
+            f"run {ds.attrs['run_id']}: no frames recorded (set rendering.frame_cycles, e.g. 5)"
+        )
     info = summary(ds)
     sidecar = args.output.with_suffix(".json")
     try:
         save_png(ds.image.values, args.output)
         sidecar.write_text(json.dumps(info, indent=1) + "\n")
+        if args.animation is not None:
+            write_animation(ds.frames.values, args.animation, args.frame_ms)
     except OSError as exc:
         raise SceneError(f"cannot write output: {exc}") from None
     g = info["grains"]

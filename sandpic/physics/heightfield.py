@@ -42,6 +42,7 @@ import time
 import numpy as np
 from numpy.typing import NDArray
 
+from sandpic import frames
 from sandpic.grains import Cells, Deposit, GrainField, Layer, Progress, Schedule, ShapeKind
 from sandpic.scene import Physics, Scene
 
@@ -288,16 +289,18 @@ def simulate(
             if progress is not None and done * _REPORTS >= next_report * n:
                 progress("simulate", done, n)
                 next_report = done * _REPORTS // n + 1
+    release_index = schedule.release_index()
     return Deposit(
         x=x,
         y=y,
         layer=np.full(n, Layer.FIXED, dtype=np.uint8),
-        release_index=schedule.release_index(),
+        release_index=release_index,
         surface=h,
         steps=steps,
         body_steps=n,
         wall_time=time.perf_counter() - start,
         model="heightfield",
+        frames=frames.replay(scene, grains, x, y, release_index),
     )
 
 

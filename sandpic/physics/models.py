@@ -33,6 +33,7 @@ import time
 import numpy as np
 from numpy.typing import NDArray
 
+from sandpic import frames
 from sandpic.grains import Cells, Deposit, GrainField, Layer, Progress, Schedule
 from sandpic.physics.layers import Envelope, column_of, fixed_mask, raise_to, static_mask
 from sandpic.physics.release import Flights, launch_velocity
@@ -76,6 +77,9 @@ def run(
     alpha = math.radians(p.static_angle_deg)
     thickness = p.static_thickness_mm / scene.window.mm_per_px
     released = t = last_landing = 0
+    release_index = schedule.release_index()
+    every = scene.rendering.frame_cycles
+    shots = [frames.snapshot(scene, grains, grains.x, grains.y, release_index)] if every else []
     while True:
         if released < n:
             batch = order[released : released + p.release_rate]
@@ -93,6 +97,8 @@ def run(
         if t % p.cycle:
             continue
         g, x, y, ux, uy = world.state()
+        if every and (t // p.cycle) % every == 0:
+            shots.append(_snapshot(scene, grains, pile, flights, t, g, x, y, release_index))
         height, speed = H - y, np.hypot(ux, uy)
         pile.lift_out_of_hollows(g, x, height, speed)
         if model == "three_layer" and g.size:
@@ -128,18 +134,43 @@ def run(
     pile.layer[resting[pile.layer[resting] == Layer.DYNAMIC]] = Layer.STATIC
     surface = np.zeros(W)
     raise_to(surface, pile.x, H - pile.y + radius)
+    if every:
+        shots.append(frames.snapshot(scene, grains, pile.x, pile.y, release_index))
     return Deposit(
         x=pile.x,
         y=pile.y,
         layer=pile.layer,
-        release_index=schedule.release_index(),
+        release_index=release_index,
         surface=surface,
         steps=world.steps,
         body_steps=world.body_steps,
         wall_time=time.perf_counter() - start,
         model=model,
         max_speed=float(speed.max()) if speed.size else 0.0,
+        frames=frames.stack(shots),
     )
+
+
+def _snapshot(
+    scene: Scene,
+    grains: GrainField,
+    pile: _Pile,
+    flights: Flights | None,
+    t: int,
+    g: NDArray[np.int64],
+    x: NDArray[np.float64],
+    y: NDArray[np.float64],
+    release_index: NDArray[np.int64],
+) -> NDArray[np.uint8]:
+    """A frame of the window at step ``t``: grains not yet released where they started
+    and fixed ones where they stopped (``pile``), the solver's grains ``g`` at ``(x, y)``,
+    flying grains where their flight has taken them."""
+    fx, fy = pile.x.copy(), pile.y.copy()
+    fx[g], fy[g] = x, y
+    if flights is not None and len(flights):
+        ax, ay, _ = flights.at(t)
+        fx[flights.grain], fy[flights.grain] = ax, ay
+    return frames.snapshot(scene, grains, fx, fy, release_index)
 
 
 def _land(

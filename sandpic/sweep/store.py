@@ -17,7 +17,8 @@ cannot name a path outside the folder.
 
 A run file holds the picture ``image (y, x, rgb)``; the grain states ``grain_x``,
 ``grain_y``, ``grain_class``, ``grain_colour``, ``grain_layer``, ``release_index`` along
-``grain``; the pile height profile ``surface (column)``; the metrics ``wall_time``,
+``grain``; the pile height profile ``surface (column)``; ``frames (frame, y, x, rgb)`` of
+its formation when the scene records them (``rendering.frame_cycles``); the metrics ``wall_time``,
 ``deposit_time``, ``steps``, ``body_steps``, ``grains``, ``peak_memory_mib``; and its
 provenance as attributes (``run_id``, ``values``, ``params``, ``seed``, ``model``,
 versions, commit, host, start and end times).

@@ -107,6 +107,8 @@ def compute(scene_path: str, values: dict[str, Any], expected_id: str) -> xr.Dat
             **provenance(),
         },
     )
+    if d.frames is not None:
+        ds["frames"] = (("frame", "y", "x", "rgb"), d.frames)
     ds["surface"].attrs["description"] = "pile surface height per pixel column, px above floor"
     ds["peak_memory_mib"].attrs["description"] = "peak resident memory of the worker process"
     return ds

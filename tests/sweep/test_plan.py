@@ -20,10 +20,10 @@ def test_golden_ids(sweep_file: Path) -> None:
     # Pinned: a change here means every stored run of every sweep would be redone.
     # Change them only with a change of the resolved parameters (a new default, say).
     assert ids(sweep_file) == [
-        "cd8c80d4a6eac8ee",
-        "28aec579c1b61e16",
-        "a1f82d6dcd362f4e",
-        "fbf273478d1e0285",
+        "839559a6c9dd812d",
+        "c52e3727928d0027",
+        "4496dac18d4578df",
+        "0ccb8e3c8099ac18",
     ]
 
 

@@ -9,7 +9,10 @@ import numpy as np
 import xarray as xr
 from PIL import Image
 
+from sandpic.sweep.plan import plan_sweep
+from sandpic.sweep.spec import load_sweep
 from sandpic.sweep.store import Store
+from sandpic.sweep.task import compute
 from tests.helpers import sandpic
 
 
@@ -93,3 +96,46 @@ def test_unknown_and_unreadable_inputs_exit_2(results: Store, tmp_path: Path) ->
         assert done.returncode == 2, args
         assert done.stderr.count("\n") == 1 and "Traceback" not in done.stderr
     assert not (tmp_path / "x.png").exists() and not (tmp_path / "c").exists()
+
+
+def test_show_animation_writes_every_frame(
+    sweep_file: Path, results: Store, tmp_path: Path
+) -> None:
+    sweep_file.write_text(
+        sweep_file.read_text() + '[set]\n"rendering.frame_cycles" = 1\n"physics.release_rate" = 8\n'
+    )
+    plan = plan_sweep(load_sweep(sweep_file))
+    store = Store(tmp_path / "framed")
+    store.write_plan(plan)
+    run = plan.runs[0]
+    store.write_run(compute(str(run.scene.source), run.values, run.id))
+    frames = xr.open_dataset(store.run_path(run.id), engine="h5netcdf").frames.values
+    for name in ("a.gif", "a.webp"):
+        done = sandpic(
+            "show",
+            run.id,
+            "-o",
+            "p.png",
+            "--animation",
+            name,
+            "--results",
+            store.root,
+            cwd=tmp_path,
+        )
+        assert done.returncode == 0, done.stderr
+        with Image.open(tmp_path / name) as animation:
+            assert animation.n_frames == frames.shape[0] >= 3
+            assert animation.size == (60, 40)
+    plain = sandpic(
+        "show",
+        ids(results)[0],
+        "-o",
+        "q.png",
+        "--animation",
+        "b.gif",
+        "--results",
+        results.root,
+        cwd=tmp_path,
+    )
+    assert plain.returncode == 2 and "no frames recorded" in plain.stderr
+    assert not (tmp_path / "b.gif").exists() and not (tmp_path / "q.png").exists()
