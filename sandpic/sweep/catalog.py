@@ -159,6 +159,13 @@ def seamless_tile(picture: NDArray[np.uint8], overlap: int | None = None) -> NDA
     return tile
 
 
+def _without_sky(tile: NDArray[np.uint8]) -> NDArray[np.uint8]:
+    """The tile less the rows above the sand, all of the top-left pixel's colour."""
+    sky = (tile == tile[0, 0]).all(axis=(1, 2))
+    first = int(np.argmin(sky)) if not sky.all() else 0
+    return tile[first:]
+
+
 def _min_cut(error: NDArray[np.float64]) -> NDArray[np.int64]:
     """Per row, the column where a path from top to bottom, moving at most one column a
     row, crosses ``error`` at least total cost (dynamic programming)."""
@@ -206,7 +213,7 @@ def write_catalog(
         tile = None
         if is_pattern(params) and picture.shape[1] >= 16:
             tile = f"tiles/{record['id']}.png"
-            save_png(seamless_tile(picture), out / tile)
+            save_png(_without_sky(seamless_tile(picture)), out / tile)
         pages.append({"record": record, "info": info, "tile": tile})
         _write_run_page(out / "runs" / f"{record['id']}.html", record, info, tile)
     sheet = contact_sheet(grid, pictures)
