@@ -43,3 +43,10 @@ def test_readme_main_command_leaves_a_dataset(tmp_path: Path) -> None:
     assert picture.shape == (700, 1000, 3) and picture.values.any()
     with h5py.File(dataset, "r") as f:
         assert f["image"].shape == (3, 3, 700, 1000, 3)
+    # the two commands after it: browse, then a catalog
+    for line in re.findall(r"\.venv/bin/sandpic ((?:browse|catalog) [^\n]+)\n", readme):
+        done = sandpic(*line.split(), cwd=tmp_path)
+        assert done.returncode == 0, (line, done.stderr)
+    assert "9 runs" in sandpic("browse", "results/demo", cwd=tmp_path).stdout
+    catalog = tmp_path / "catalog" / "demo"
+    assert (catalog / "index.html").is_file() and len(list((catalog / "thumbs").glob("*"))) == 9
