@@ -32,7 +32,9 @@ def add_parser(subparsers: Any) -> None:
     run.add_argument("--retries", type=int, default=2, help="retries of a run whose worker died")
     run.add_argument("-q", "--quiet", action="store_true", help="no progress output")
     run.set_defaults(run=run_sweep)
-    status = sub.add_parser("status", help="what a results folder holds: done, failed, missing")
+    status = sub.add_parser(
+        "status", help="what a results folder holds: done, failed, corrupt, missing"
+    )
     status.add_argument("results", type=Path, help="results folder of a sweep")
     status.set_defaults(run=run_status)
 
@@ -86,9 +88,8 @@ def run_status(args: argparse.Namespace) -> int:
     store = Store(args.results)
     doc = store.read_plan()
     status = store.status()
-    counts = {
-        s: sum(1 for v, _ in status.values() if v == s) for s in ("done", "failed", "missing")
-    }
+    states = ("done", "failed", "corrupt", "missing")
+    counts = {s: sum(1 for v, _ in status.values() if v == s) for s in states}
     keys = [k for axis in doc["axes"] for k in axis["keys"]]
     rows = [
         [r["id"], *(json.dumps(r["values"].get(k)) for k in keys), *status[r["id"]]]
@@ -97,7 +98,7 @@ def run_status(args: argparse.Namespace) -> int:
     print_table(["id", *keys, "status", "error"], rows)
     print(
         f"{doc['sweep']}: {len(status)} runs: {counts['done']} done, {counts['failed']} failed, "
-        f"{counts['missing']} missing"
+        f"{counts['corrupt']} corrupt, {counts['missing']} missing"
     )
     return 0
 

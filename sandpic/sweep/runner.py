@@ -56,6 +56,9 @@ def run_plan(
     store.write_plan(plan)
     todo = [r for r in plan.runs if store.read_run(r.id) is None]
     skipped = len(plan.runs) - len(todo)
+    corrupt = [r.id for r in todo if store.run_path(r.id).exists()]
+    if corrupt:
+        say(f"{len(corrupt)} unreadable run files, run again: {', '.join(corrupt)}", True)
     if skipped:
         say(f"{skipped} of {len(plan.runs)} runs already stored; {len(todo)} to run", True)
     if not todo:
@@ -86,6 +89,7 @@ def run_plan(
             store.write_dataset()
             raise
         progress.show(final=True)
+    store.remove_leftovers(r.id for r in todo)
     store.write_dataset()
     return Outcome(len(plan.runs), skipped, progress.done, progress.failed)
 

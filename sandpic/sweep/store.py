@@ -25,7 +25,7 @@ versions, commit, host, start and end times).
 
 The consolidated dataset has one dimension per sweep axis (a grid key, or a zip group
 with one coordinate per key), with ``image``, ``surface``, the metrics, ``status``
-(``done``, ``failed`` or ``missing``), ``error`` and ``run_id`` on them. Missing points
+(``done``, ``failed``, ``corrupt`` or ``missing``), ``error`` and ``run_id`` on them. Missing points
 are filled (black picture, NaN metrics), not dropped; pictures of different sizes are
 padded to the largest.
 """
@@ -37,6 +37,7 @@ import math
 import os
 import re
 import threading
+from collections.abc import Iterable
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
@@ -187,18 +188,32 @@ class Store:
         return out
 
     def status(self) -> dict[str, tuple[str, str]]:
-        """``(status, error)`` of every planned run, by id: done, failed or missing."""
+        """``(status, error)`` of every planned run, by id: done, failed, corrupt (a run
+        file that is not a whole, valid one: it is run again) or missing."""
         failed = self.failures()
         out = {}
         for run in self.read_plan()["runs"]:
             run_id = run["id"]
             if self.read_run(run_id) is not None:
                 out[run_id] = ("done", "")
+            elif self.run_path(run_id).exists():
+                out[run_id] = ("corrupt", f"unreadable run file {self.run_path(run_id)}")
             elif run_id in failed:
                 out[run_id] = ("failed", failed[run_id])
             else:
                 out[run_id] = ("missing", "")
         return out
+
+    def remove_leftovers(self, run_ids: Iterable[str]) -> int:
+        """Delete the temporary files of these runs (their writer died before renaming:
+        a worker killed mid-write); returns how many there were. Call only for runs that
+        no process is writing any more."""
+        removed = 0
+        for run_id in run_ids:
+            for tmp in self.runs.glob(f".{run_id}.h5.*.tmp"):
+                tmp.unlink(missing_ok=True)
+                removed += 1
+        return removed
 
     def build_dataset(self) -> xr.Dataset:
         """The consolidated dataset (module docstring); pictures are read lazily."""
@@ -222,7 +237,9 @@ class Store:
             at, run_id, f = tuple(run["index"]), run["id"], found[run["id"]]
             run_ids[at] = run_id
             if f is None:
-                if run_id in failed:
+                if self.run_path(run_id).exists():
+                    status[at], error[at] = "corrupt", "unreadable run file"
+                elif run_id in failed:
                     status[at], error[at] = "failed", failed[run_id]
                 images.append(da.zeros((1,) * len(shape) + (height, width, 3), dtype=np.uint8))
                 continue

@@ -33,7 +33,7 @@ def test_plan_run_status(sweep_file: Path, tmp_path: Path) -> None:
 
     status = sandpic("sweep", "status", tmp_path / "results" / "sweep", cwd=tmp_path)
     assert status.returncode == 0, status.stderr
-    assert "4 runs: 4 done, 0 failed, 0 missing" in status.stdout
+    assert "4 runs: 4 done, 0 failed, 0 corrupt, 0 missing" in status.stdout
 
 
 @pytest.mark.parametrize(

@@ -84,7 +84,7 @@ def test_a_truncated_run_file_counts_as_missing(stored: tuple) -> None:
     path = store.run_path(runs[0].id)
     path.write_bytes(path.read_bytes()[:5000])
     assert store.read_run(runs[0].id) is None
-    assert store.status()[runs[0].id] == ("missing", "")
+    assert store.status()[runs[0].id][0] == "corrupt"
     assert store.status()[runs[3].id] == ("done", "")
 
 
