@@ -1,0 +1,61 @@
+"""``cluster/local.sh``: a scheduler and workers on 127.0.0.1 that a sweep can use."""
+
+from __future__ import annotations
+
+import os
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from sandpic.sweep.store import Store
+from tests.helpers import sandpic
+from tests.sweep.conftest import TINY
+
+LOCAL = Path(__file__).parents[2] / "cluster" / "local.sh"
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def test_local_cluster_runs_a_sweep(tmp_path: Path) -> None:
+    port = free_port()
+    env = {
+        **os.environ,
+        "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}",
+        "SCHEDULER_PORT": str(port),
+        "DASHBOARD_PORT": str(free_port()),
+        "MEMORY_LIMIT": "1GiB",
+    }
+    state = tmp_path / "state"
+    started = subprocess.run(
+        [str(LOCAL), "start", "1", str(state)], env=env, capture_output=True, text=True
+    )
+    assert started.returncode == 0, started.stderr
+    try:
+        deadline = time.monotonic() + 60
+        while True:  # the scheduler listens on 127.0.0.1 only
+            try:
+                socket.create_connection(("127.0.0.1", port), timeout=1).close()
+                break
+            except OSError:
+                assert time.monotonic() < deadline, (state / "scheduler.log").read_text()
+                time.sleep(0.3)
+        (tmp_path / "tiny.toml").write_text(TINY)
+        (tmp_path / "s.toml").write_text('scene = "tiny.toml"\n[grid]\nseed = [1, 2]\n')
+        done = sandpic(
+            "sweep", "run", "s.toml", "--scheduler", f"tcp://127.0.0.1:{port}", cwd=tmp_path
+        )
+        assert done.returncode == 0, done.stderr
+        status = Store(tmp_path / "results" / "s").status()
+        assert [s for s, _ in status.values()] == ["done", "done"]
+        log = (state / "scheduler.log").read_text()
+        assert "tcp://127.0.0.1:" in log and "0.0.0.0" not in log
+    finally:
+        stopped = subprocess.run([str(LOCAL), "stop", str(state)], env=env, capture_output=True)
+        assert stopped.returncode == 0
+    assert not list(state.glob("*.pid"))
