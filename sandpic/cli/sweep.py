@@ -29,7 +29,11 @@ def add_parser(subparsers: Any) -> None:
     run.add_argument("--out", type=Path, help="results folder (default: results/<sweep name>)")
     run.add_argument("--workers", type=int, help="worker processes of the embedded cluster")
     run.add_argument("--scheduler", help="address of a running Dask scheduler to use instead")
-    run.add_argument("--retries", type=int, default=2, help="retries of a run whose worker died")
+    run.add_argument(
+        "--retries", type=int, default=1, help="times a run that raised is tried again (default 1)"
+    )
+    run.add_argument("--timeout", type=float, help="seconds a run may take; then it is stopped")
+    run.add_argument("--memory-limit", type=float, metavar="MIB", help="memory a run may take, MiB")
     run.add_argument("-q", "--quiet", action="store_true", help="no progress output")
     run.set_defaults(run=run_sweep)
     status = sub.add_parser(
@@ -66,6 +70,11 @@ def run_sweep(args: argparse.Namespace) -> int:
         raise SceneError(f"{out}: --out: is not a folder")
     if args.workers is not None and args.workers < 1:
         raise SceneError(f"--workers: must be >= 1, got {args.workers}")
+    for flag, value in (("--timeout", args.timeout), ("--memory-limit", args.memory_limit)):
+        if value is not None and not value > 0:
+            raise SceneError(f"{flag}: must be > 0, got {value:g}")
+    if args.retries < 0:
+        raise SceneError(f"--retries: must be >= 0, got {args.retries}")
     _check_plan_matches(Store(out), plan)
     outcome = execute_plan(
         plan,
@@ -73,6 +82,8 @@ def run_sweep(args: argparse.Namespace) -> int:
         workers=args.workers,
         scheduler=args.scheduler,
         retries=args.retries,
+        timeout=args.timeout,
+        memory_mib=args.memory_limit,
         report=None if args.quiet else _Reporter(),
     )
     print(

@@ -2,8 +2,11 @@
 
 Without a scheduler address, an embedded :class:`distributed.LocalCluster` (worker
 processes with one thread each, as many as cores, listening on 127.0.0.1); with one, a
-running Dask scheduler. Each run is a task keyed by its id (a run is never computed twice
-in one sweep) with ``retries`` (a worker lost mid-run puts its task back). Each worker
+running Dask scheduler. Each run is a task keyed by its id (a run is computed once
+however many sweeps ask for it at a time); a run that raised is tried ``retries`` times
+more, and one whose worker died goes to another worker (up to Dask's
+``distributed.scheduler.allowed-failures``). ``timeout`` and ``memory_mib`` limit each run
+(:mod:`sandpic.sweep.limits`). Each worker
 writes the run files of its runs (:mod:`sandpic.sweep.task`); the process running the
 sweep writes the plan, the failure records and the consolidated dataset, rebuilt every
 ``refresh`` seconds (less often when rebuilding takes over a tenth of that: 8 s for
@@ -19,6 +22,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 
+import dask
 from distributed import Client, Future, LocalCluster, as_completed
 
 from sandpic.sweep.plan import Plan, Run
@@ -47,7 +51,9 @@ def run_plan(
     *,
     workers: int | None = None,
     scheduler: str | None = None,
-    retries: int = 2,
+    retries: int = 1,
+    timeout: float | None = None,
+    memory_mib: float | None = None,
     refresh: float = 30.0,
     report: Report | None = None,
 ) -> Outcome:
@@ -77,6 +83,8 @@ def run_plan(
                     key=[f"sandpic-run-{run.id}" for run in todo],
                     retries=retries,
                     pure=False,
+                    timeout=timeout,
+                    memory_mib=memory_mib,
                 ),
                 todo,
                 strict=True,
@@ -121,6 +129,7 @@ def _client(workers: int | None, scheduler: str | None) -> Iterator[Client]:
             yield client
         return
     with (
+        dask.config.set({"distributed.worker.daemon": False}),  # runs may have a process
         LocalCluster(
             n_workers=workers or os.cpu_count() or 1,
             threads_per_worker=1,

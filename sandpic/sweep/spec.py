@@ -108,7 +108,7 @@ def load_sweep(path: str | Path) -> Sweep:
         axes.append(Axis(key, (key,), tuple((v,) for v in values), zipped=False))
     for name, group in _table(raw.get("zip", {}), "zip", fail).items():
         where = f"zip.{name}"
-        columns = _flatten(_table(group, where, fail), where, fail, leaf=_values)
+        columns = _flatten(_table(group, where, fail), where, fail, leaf=_column)
         if not columns:
             raise fail(where, "empty: give at least one key and its values")
         lengths = {k: len(v) for k, v in columns.items()}
@@ -135,15 +135,23 @@ def _any(v: Any, where: str, fail: Any) -> Any:
     return v
 
 
-def _values(v: Any, where: str, fail: Any) -> list[Any]:
-    """An axis: a non-empty list of distinct values."""
+def _column(v: Any, where: str, fail: Any) -> list[Any]:
+    """One key of a zip axis: a non-empty list of values (its points must be distinct,
+    not each key's values)."""
     if not isinstance(v, list):
         raise fail(where, f"must be a list of values, got {v!r}")
     if not v:
         raise fail(where, "empty: give at least one value")
-    seen: set[str] = set()
     for i, x in enumerate(v):
         _finite(x, f"{where}[{i}]", fail)
+    return v
+
+
+def _values(v: Any, where: str, fail: Any) -> list[Any]:
+    """A grid axis: a non-empty list of distinct values."""
+    _column(v, where, fail)
+    seen: set[str] = set()
+    for i, x in enumerate(v):
         text = label_of(x)
         if text in seen:
             raise fail(f"{where}[{i}]", f"duplicate value {text}")

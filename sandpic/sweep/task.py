@@ -49,9 +49,27 @@ LIBRARIES = (
 )
 
 
-def execute(results: str, scene_path: str, values: dict[str, Any], expected_id: str) -> str:
+def execute(
+    results: str,
+    scene_path: str,
+    values: dict[str, Any],
+    expected_id: str,
+    *,
+    timeout: float | None = None,
+    memory_mib: float | None = None,
+) -> str:
     """The task of one run: compute it and store it in the results folder ``results``;
-    returns the run id."""
+    returns the run id. With a ``timeout`` or ``memory_mib``, the run has a process of
+    its own that enforces them (:mod:`sandpic.sweep.limits`)."""
+    if timeout is None and memory_mib is None:
+        return _store(results, scene_path, values, expected_id)
+    from sandpic.sweep.limits import run_limited
+
+    args = (results, scene_path, values, expected_id)
+    return str(run_limited(_store, args, timeout=timeout, memory_mib=memory_mib))
+
+
+def _store(results: str, scene_path: str, values: dict[str, Any], expected_id: str) -> str:
     Store(results).write_run(compute(scene_path, values, expected_id))
     return expected_id
 

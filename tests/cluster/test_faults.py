@@ -263,3 +263,40 @@ def test_corrupt_run_files_are_reported_and_redone(
         assert np.array_equal(
             xr.open_dataset(store.run_path(i), engine="h5netcdf").image.values, images[i]
         )
+
+
+def test_runs_that_raise_exceed_memory_or_hang_fail_alone(
+    cluster: DaskCluster, tmp_path: Path
+) -> None:
+    from PIL import Image
+
+    from sandpic.sweep.plan import plan_sweep
+    from sandpic.sweep.runner import run_plan
+    from sandpic.sweep.spec import load_sweep
+
+    for name, grey in (("a.png", 90), ("b.png", 160)):
+        Image.new("RGB", (60, 40), (grey, grey, grey)).save(tmp_path / name)
+    (tmp_path / "scene.toml").write_text(SCENE.replace("width = 80", "width = 60"))
+    (tmp_path / "sweep.toml").write_text(  # fine, fine too, raises, hangs, too big
+        'scene = "scene.toml"\n[zip.case]\n'
+        "seed = [1, 2, 3, 4, 5]\n"
+        '"window.width" = [60, 60, 60, 240, 4000]\n'
+        '"window.height" = [60, 60, 60, 180, 3000]\n'
+        '"window.init_height" = [25, 25, 25, 90, 1500]\n'
+        '"physics.model" = ["three_layer", "three_layer", "three_layer", "three_layer", '
+        '"heightfield"]\n'
+        '"rendering.background_image" = ["a.png", "a.png", "b.png", "a.png", "a.png"]\n'
+    )
+    plan = plan_sweep(load_sweep(tmp_path / "sweep.toml"))
+    Image.new("RGB", (60, 40), (200, 0, 0)).save(tmp_path / "b.png")  # changes after planning
+    store = Store(tmp_path / "out")
+    outcome = run_plan(
+        plan, store, scheduler=cluster.address, retries=0, timeout=10, memory_mib=400
+    )
+    assert (outcome.done, outcome.failed) == (2, 3)
+    status = [store.status()[r.id] for r in plan.runs]
+    assert [s for s, _ in status] == ["done", "done", "failed", "failed", "failed"]
+    assert "inputs changed since planning" in status[2][1]
+    assert "exceeded its timeout of 10 s" in status[3][1]
+    assert "MemoryError: the run exceeded its memory limit of 400 MiB" in status[4][1]
+    assert every_visible_file_is_whole(store)

@@ -89,3 +89,16 @@ def test_bad_sweep_files_name_the_place(tmp_path: Path, text: str, message: str)
         plan_sweep(load_sweep(path))
     assert message in str(caught.value)
     assert "\n" not in str(caught.value)
+
+
+def test_zip_keys_may_repeat_values_but_points_may_not(tmp_path: Path) -> None:
+    path = write(
+        tmp_path,
+        'scene = "tiny.toml"\n[zip.size]\n"window.width" = [50, 50]\n"window.height" = [40, 50]\n',
+    )
+    assert len(load_sweep(path).axes[0]) == 2
+    path.write_text(
+        'scene = "tiny.toml"\n[zip.size]\n"window.width" = [50, 50]\n"window.height" = [40, 40]\n'
+    )
+    with pytest.raises(SceneError, match=r"zip.size\[1\]: duplicate point \[50,40\]"):
+        load_sweep(path)
