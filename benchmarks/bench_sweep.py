@@ -7,12 +7,14 @@ consolidating many run files.
   goal: the service within 5 %.
 - ``scaling``: the same CPU-bound runs on 1 worker and on 2 (a fresh embedded cluster
   each); goal: at least 1.85 times the throughput.
+- ``throughput``: the same 16 runs per second on 1 to 4 workers of a cluster started with
+  ``cluster/local.sh`` (real ``dask scheduler`` and ``dask worker`` processes).
 - ``consolidate``: 1,000 run files on a 10 x 100 grid, rebuilt into the dataset; goal:
   under 30 s.
 
 Results go to ``benchmarks/results/sweep.json``. Run from the repository root::
 
-    PYTHONPATH=. python benchmarks/bench_sweep.py [overhead] [scaling] [consolidate]
+    PYTHONPATH=. python benchmarks/bench_sweep.py [overhead] [scaling] [throughput] [consolidate]
 """
 
 from __future__ import annotations
@@ -23,6 +25,8 @@ import os
 import platform
 import shlex
 import shutil
+import socket
+import subprocess
 import sys
 import tempfile
 import time
@@ -127,6 +131,36 @@ def scaling(work: Path) -> dict[str, Any]:
     }
 
 
+def throughput(work: Path) -> dict[str, Any]:
+    """Runs per second against the number of workers of a cluster started with
+    ``cluster/local.sh`` (a scheduler and worker processes from the ``dask`` command line)."""
+    plan = make_sweep(work, LONG, 16)
+    local = Path(__file__).parents[1] / "cluster" / "local.sh"
+    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
+    rates = {}
+    for workers in (1, 2, 3, 4):
+        port = _free_port()
+        env.update(SCHEDULER_PORT=str(port), DASHBOARD_PORT=str(_free_port()))
+        state = work / f"state{workers}"
+        subprocess.run([str(local), "start", str(workers), str(state)], env=env, check=True)
+        try:
+            address = f"tcp://127.0.0.1:{port}"
+            with Client(address, timeout=60) as client:
+                client.wait_for_workers(workers, timeout=120)
+                bare(client, make_sweep(work, LONG, 1), work / "warm")  # not timed
+            seconds = service(address, plan, work / f"out{workers}")
+        finally:
+            subprocess.run([str(local), "stop", str(state)], env=env, check=True)
+        rates[workers] = 16 / seconds
+    return {"runs": 16, "cores": os.cpu_count(), "runs_per_s": rates}
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
 def consolidate(work: Path) -> dict[str, Any]:
     """1,000 run files (copies of one real run under each planned id), then the rebuild."""
     (work / "scene.toml").write_text(SHORT)
@@ -156,7 +190,9 @@ def consolidate(work: Path) -> dict[str, Any]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("parts", nargs="*", default=["overhead", "scaling", "consolidate"])
+    parser.add_argument(
+        "parts", nargs="*", default=["overhead", "scaling", "throughput", "consolidate"]
+    )
     args = parser.parse_args()
     RESULTS.mkdir(exist_ok=True)
     out = RESULTS / "sweep.json"
@@ -164,9 +200,13 @@ def main() -> None:
     for part in args.parts:
         with tempfile.TemporaryDirectory() as tmp:
             print(f"{part} ...", flush=True)
-            measured = {"overhead": overhead, "scaling": scaling, "consolidate": consolidate}[part](
-                Path(tmp)
-            )
+            parts = {
+                "overhead": overhead,
+                "scaling": scaling,
+                "throughput": throughput,
+                "consolidate": consolidate,
+            }
+            measured = parts[part](Path(tmp))
         measured["measured_at"] = datetime.now(UTC).isoformat(timespec="seconds")
         measured["command"] = "PYTHONPATH=. python " + shlex.join(sys.argv)
         results[part] = measured
