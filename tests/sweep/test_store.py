@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+import re
 from pathlib import Path
 
 import h5py
@@ -93,3 +95,14 @@ def test_run_ids_cannot_name_paths_outside_the_folder(tmp_path: Path) -> None:
     for bad in ("../../etc/passwd", "ABCDEF0123456789", "0123"):
         with pytest.raises(SceneError, match="not a run id"):
             store.run_path(bad)
+
+
+def test_a_plan_naming_paths_is_refused(stored: tuple) -> None:
+    store, _ = stored
+    doc = json.loads(store.plan_file.read_text())
+    doc["runs"][0]["id"] = "../../outside"
+    store.plan_file.write_text(json.dumps(doc))
+    with pytest.raises(SceneError, match=re.escape("not a run id: '../../outside'")):
+        store.read_plan()
+    with pytest.raises(SceneError, match="not a run id"):
+        store.status()
