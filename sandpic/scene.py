@@ -156,7 +156,8 @@ class Physics:
     grains released per step; Algorithm 2 every ``cycle`` steps with the static threshold
     ``static_speed`` (m/s), the slope limit ``static_angle_deg`` (the paper's alpha =
     pi/6) and the static layer's thickness ``static_thickness_mm``; ``settle_steps``, the
-    most steps spent settling after the last landing.
+    most steps spent settling after the last landing, and ``rest_fraction``, the share of
+    the grains that may still move when the run ends (a few always jitter).
     """
 
     model: str = "heightfield"
@@ -176,6 +177,7 @@ class Physics:
     static_angle_deg: float = 30.0
     static_thickness_mm: float = 2.0
     settle_steps: int = 4000
+    rest_fraction: float = 1e-4
 
 
 @dataclass(frozen=True)
@@ -333,6 +335,7 @@ _PHYSICS = {
     "static_angle_deg": _Key("float", (_above(0.0), _below(90.0))),
     "static_thickness_mm": _Key("float", (_above(0.0),)),
     "settle_steps": _Key("int", (_at_least(0),)),
+    "rest_fraction": _Key("float", _UNIT),
 }
 _RENDERING = {
     "background": _Key("rgb"),

@@ -18,8 +18,9 @@ solver:
 In ``bcre`` and ``three_layer`` a grain in free flight is advanced in closed form
 (:class:`~sandpic.physics.release.Flights`, the same update pymunk would apply) and handed
 to the solver a few pixels above the pile; flying grains do not collide with each other.
-A run ends when every grain is released and landed and every body is slower than the
-static threshold, or ``physics.settle_steps`` after the last landing.
+A run ends when every grain is released and landed and all but ``physics.rest_fraction``
+of the grains (rounded down: none in a small scene) are slower than the static
+threshold, or ``physics.settle_steps`` after the last landing.
 
 :func:`run` runs the model named; :data:`sandpic.physics.MODELS` registers it under
 each name of :data:`NAMES`.
@@ -78,6 +79,7 @@ def run(
     thickness = p.static_thickness_mm / scene.window.mm_per_px
     released = t = last_landing = 0
     release_index = schedule.release_index()
+    still_moving = int(p.rest_fraction * n)  # grains that may still move at the end
     every = scene.rendering.frame_cycles
     shots = [frames.snapshot(scene, grains, grains.x, grains.y, release_index)] if every else []
     while True:
@@ -120,7 +122,7 @@ def run(
             fixed = int((pile.layer == Layer.FIXED).sum())
             counts = f"{released:,} released, {fixed:,} fixed, {len(world):,} in the solver"
             progress(f"simulate: {counts}", released - flying - int(moving.sum()), n)
-        at_rest = not moving.any()
+        at_rest = int(moving.sum()) <= still_moving  # a few grains jitter for ever
         if released == n and not flying and (at_rest or t - last_landing > p.settle_steps):
             break
     if progress is not None:

@@ -218,7 +218,7 @@ def write_catalog(
         _write_run_page(out / "runs" / f"{record['id']}.html", record, info, tile)
     sheet = contact_sheet(grid, pictures)
     save_png(sheet, out / "contact-sheet.png")
-    axes = [k for k in store.read_plan()["axes"] for k in k["keys"]]
+    axes = [key for axis in store.read_plan()["axes"] for key in axis["keys"]]
     _write_index(out / "index.html", store, axes, rows, pages)
     return {
         "runs": len(rows),

@@ -20,10 +20,10 @@ def test_golden_ids(sweep_file: Path) -> None:
     # Pinned: a change here means every stored run of every sweep would be redone.
     # Change them only with a change of the resolved parameters (a new default, say).
     assert ids(sweep_file) == [
-        "839559a6c9dd812d",
-        "c52e3727928d0027",
-        "4496dac18d4578df",
-        "0ccb8e3c8099ac18",
+        "617a8465255e897e",
+        "c9ac73963a170f03",
+        "52d9dc2389bf247b",
+        "7f11417c8f8eb729",
     ]
 
 

@@ -1,0 +1,47 @@
+"""One run of a scene with whichever sandpic is first on ``PYTHONPATH``: for comparing two
+checkouts of the code side by side (same scene, same machine, one after the other).
+
+Prints the deposit's wall time, steps and body-steps as JSON and writes the run's dataset,
+to compare with :func:`sandpic.metrics.errors`::
+
+    PYTHONPATH=/path/to/old python benchmarks/bench_ab.py SCENE.toml old.h5 '{"seed": 2}'
+    PYTHONPATH=.             python benchmarks/bench_ab.py SCENE.toml new.h5 '{"seed": 2}'
+
+The third argument sets dotted scene keys, as a sweep's ``[set]`` does.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+import sandpic
+from sandpic.sweep.plan import resolve, run_id
+from sandpic.sweep.task import compute
+
+
+def main() -> None:
+    scene_path, out = Path(sys.argv[1]), sys.argv[2]
+    values = json.loads(sys.argv[3]) if len(sys.argv) > 3 else {}
+    scene = resolve(scene_path, values, label=str(scene_path))
+    start = time.perf_counter()
+    ds = compute(str(scene_path), values, run_id(scene))
+    wall = time.perf_counter() - start
+    ds.to_netcdf(out, engine="h5netcdf")
+    print(
+        json.dumps(
+            {
+                "code": sandpic.__file__,
+                "wall_s": wall,
+                "deposit_s": float(ds.deposit_time),
+                "steps": int(ds.steps),
+                "body_steps": int(ds.body_steps),
+            }
+        )
+    )
+
+
+if __name__ == "__main__":
+    main()
