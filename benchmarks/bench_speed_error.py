@@ -1,0 +1,172 @@
+"""Speed against error from a finished ``sweeps/speed-vs-error.toml`` sweep: a table and a plot.
+
+The sweep's ``variant`` axis lists models and settings, the reference (``full`` with its
+defaults) first; ``kind`` the kinds of scene; ``seed`` the seeds. For each variant and
+kind, every run is compared (:func:`sandpic.metrics.errors`) with the reference runs of
+the *other* seeds, and the reference's own spread is the same comparison between its
+runs of different seeds: so the reference itself sits exactly at its spread (ratio 1), and
+a variant whose ratio is at most 1 is as close to the reference as the reference is to
+itself. Writes ``speed_error.json``, ``speed_error.md`` and ``speed_error.png`` (deposit
+time against the mean error ratio, Pareto front marked, the spread at 1 and twice it at 2)::
+
+    PYTHONPATH=. python benchmarks/bench_speed_error.py results/speed-vs-error
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from sandpic.metrics import MEASURES, errors
+from sandpic.sweep.store import Store
+
+RESULTS = Path(__file__).parent / "results"
+
+
+def analyse(store: Store) -> dict[str, Any]:
+    """The table of the module docstring, as data."""
+    doc = store.read_plan()
+    names = [a["name"] for a in doc["axes"]]
+    variant_axis = next(a for a in doc["axes"] if a["name"] == "variant")
+    at = {name: names.index(name) for name in ("variant", "kind", "seed") if name in names}
+    runs: dict[tuple[int, int], dict[int, xr.Dataset]] = defaultdict(dict)
+    for run in doc["runs"]:
+        if store.read_run(run["id"]) is None:
+            continue
+        index = run["index"]
+        key = (index[at["variant"]], index[at["kind"]] if "kind" in at else 0)
+        with xr.open_dataset(store.run_path(run["id"]), engine="h5netcdf") as ds:
+            runs[key][index[at["seed"]]] = ds.load()
+    kinds = sorted({k for _, k in runs})
+    spread = {kind: _mean_errors(runs[(0, kind)], runs[(0, kind)]) for kind in kinds}
+    rows = []
+    for v, point in enumerate(variant_axis["values"]):
+        per_kind = {}
+        times = []
+        for kind in kinds:
+            if not runs.get((v, kind)):
+                continue
+            err = _mean_errors(runs[(v, kind)], runs[(0, kind)])
+            per_kind[kind] = {
+                m: {
+                    "error": err[m],
+                    "spread": spread[kind][m],
+                    "ratio": _ratio(err[m], spread[kind][m]),
+                }
+                for m in MEASURES
+            }
+            times += [float(ds.deposit_time) for ds in runs[(v, kind)].values()]
+        if not per_kind:
+            continue
+        ratios = [
+            c["ratio"] for k in per_kind.values() for c in k.values() if c["ratio"] is not None
+        ]
+        rows.append(
+            {
+                "variant": dict(zip(variant_axis["keys"], point, strict=True)),
+                "deposit_s": float(np.mean(times)),
+                "by_kind": per_kind,
+                "mean_ratio": float(np.mean(ratios)) if ratios else None,
+                "worst_ratio": float(np.max(ratios)) if ratios else None,
+            }
+        )
+    reference = rows[0]["deposit_s"]
+    for row in rows:
+        row["speedup"] = reference / row["deposit_s"] if row["deposit_s"] else None
+    front = _pareto([(r["deposit_s"], r["mean_ratio"]) for r in rows])
+    for i, row in enumerate(rows):
+        row["pareto"] = i in front
+    return {"sweep": doc["sweep"], "kinds": len(kinds), "rows": rows}
+
+
+def _mean_errors(runs: dict[int, xr.Dataset], reference: dict[int, xr.Dataset]) -> dict[str, float]:
+    """Mean error of each run against the reference runs of the other seeds."""
+    pairs = [errors(ds, reference[r]) for s, ds in runs.items() for r in reference if r != s]
+    if not pairs:
+        return dict.fromkeys(MEASURES, float("nan"))
+    return {m: float(np.mean([p[m] for p in pairs])) for m in MEASURES}
+
+
+def _ratio(error: float, spread: float) -> float | None:
+    return error / spread if spread > 0 else None
+
+
+def _pareto(points: list[tuple[float, float | None]]) -> set[int]:
+    """Indices of the points no other is both faster and closer than."""
+    out = set()
+    for i, (t, e) in enumerate(points):
+        if e is None:
+            continue
+        beaten = any(
+            t2 <= t and e2 is not None and e2 <= e and (t2, e2) != (t, e) for t2, e2 in points
+        )
+        if not beaten:
+            out.add(i)
+    return out
+
+
+def label(variant: dict[str, Any]) -> str:
+    return ", ".join(f"{k.removeprefix('physics.')}={v}" for k, v in variant.items())
+
+
+def write(report: dict[str, Any], out: Path) -> None:
+    """``speed_error.json``, ``.md`` and ``.png`` into ``out``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib import pyplot as plt
+
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "speed_error.json").write_text(json.dumps(report, indent=1) + "\n")
+    lines = [
+        "| variant | deposit s | speed-up | mean error / spread | worst | Pareto |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for r in report["rows"]:
+        lines.append(
+            f"| {label(r['variant'])} | {r['deposit_s']:.2f} | {r['speedup']:.1f} | "
+            f"{_num(r['mean_ratio'])} | {_num(r['worst_ratio'])} | {'yes' if r['pareto'] else ''} |"
+        )
+    (out / "speed_error.md").write_text("\n".join(lines) + "\n")
+    fig, ax = plt.subplots(figsize=(8, 5), dpi=100)
+    rows = [r for r in report["rows"] if r["mean_ratio"] is not None]
+    ax.scatter([r["deposit_s"] for r in rows], [r["mean_ratio"] for r in rows])
+    for r in rows:
+        ax.annotate(label(r["variant"]), (r["deposit_s"], r["mean_ratio"]), fontsize=6)
+    front = sorted((r["deposit_s"], r["mean_ratio"]) for r in rows if r["pareto"])
+    ax.plot(*zip(*front, strict=True), "g-", lw=1, label="Pareto front")
+    ax.axhline(1.0, color="k", ls="--", lw=1, label="reference's own seed spread")
+    ax.axhline(2.0, color="grey", ls=":", lw=1, label="twice the spread")
+    ax.set_xscale("log")
+    ax.set_xlabel("deposit time per run (s)")
+    ax.set_ylabel("error / reference spread (mean of measures and scene kinds)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "speed_error.png")
+    plt.close(fig)
+
+
+def _num(v: float | None) -> str:
+    return "" if v is None else f"{v:.2f}"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("results", type=Path, help="results folder of the speed-vs-error sweep")
+    parser.add_argument("--out", type=Path, default=RESULTS)
+    args = parser.parse_args()
+    report = analyse(Store(args.results))
+    report["command"] = "PYTHONPATH=. python " + " ".join(sys.argv)
+    write(report, args.out)
+    print((args.out / "speed_error.md").read_text())
+
+
+if __name__ == "__main__":
+    main()
