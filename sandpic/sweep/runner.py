@@ -25,12 +25,15 @@ from dataclasses import dataclass
 import dask
 from distributed import Client, Future, LocalCluster, as_completed
 
+from sandpic.scene import SceneError
 from sandpic.sweep.plan import Plan, Run
 from sandpic.sweep.store import Store
 from sandpic.sweep.task import execute
 
 __all__ = ["Outcome", "run_plan"]
 
+#: Seconds to reach a scheduler given by address before giving up.
+CONNECT_TIMEOUT = 10
 #: ``report(line, final)``: progress and messages for the user.
 Report = Callable[[str, bool], None]
 
@@ -59,7 +62,6 @@ def run_plan(
 ) -> Outcome:
     """Run every planned run that the store does not hold yet."""
     say = report or (lambda line, final: None)
-    store.write_plan(plan)
     todo = [r for r in plan.runs if store.read_run(r.id) is None]
     skipped = len(plan.runs) - len(todo)
     corrupt = [r.id for r in todo if store.run_path(r.id).exists()]
@@ -68,9 +70,11 @@ def run_plan(
     if skipped:
         say(f"{skipped} of {len(plan.runs)} runs already stored; {len(todo)} to run", True)
     if not todo:
+        store.write_plan(plan)
         store.write_dataset()
         return Outcome(len(plan.runs), skipped, 0, 0)
-    with _client(workers, scheduler) as client:
+    with _client(workers, scheduler) as client:  # connected: now the folder is written
+        store.write_plan(plan)
         say(f"Dask dashboard: {client.dashboard_link}", True)
         futures = dict(
             zip(
@@ -125,7 +129,11 @@ def _collect(futures: dict[Future, Run], store: Store, progress: _Progress, refr
 def _client(workers: int | None, scheduler: str | None) -> Iterator[Client]:
     """A client of the scheduler at ``scheduler``, or of an embedded cluster."""
     if scheduler is not None:
-        with Client(scheduler) as client:
+        try:
+            client = Client(scheduler, timeout=CONNECT_TIMEOUT)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise SceneError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
+        with client:
             yield client
         return
     with (

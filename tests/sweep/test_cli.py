@@ -61,3 +61,23 @@ def test_status_of_a_folder_that_is_not_a_sweep(tmp_path: Path) -> None:
     done = sandpic("sweep", "status", tmp_path, cwd=tmp_path)
     assert done.returncode == 2
     assert "not a sweep results folder" in done.stderr and done.stderr.count("\n") == 1
+
+
+def test_an_unreachable_scheduler_exits_2_and_writes_nothing(
+    sweep_file: Path, tmp_path: Path
+) -> None:
+    done = sandpic(
+        "sweep",
+        "run",
+        sweep_file,
+        "--out",
+        tmp_path / "out",
+        "--scheduler",
+        "tcp://127.0.0.1:9",
+        cwd=tmp_path,
+    )
+    assert done.returncode == 2
+    assert done.stderr.count("\n") == 1 and "--scheduler tcp://127.0.0.1:9: cannot connect" in (
+        done.stderr
+    )
+    assert not (tmp_path / "out").exists()
