@@ -70,6 +70,10 @@ def run_sweep(args: argparse.Namespace) -> int:
         raise SceneError(f"{out}: --out: is not a folder")
     if args.workers is not None and args.workers < 1:
         raise SceneError(f"--workers: must be >= 1, got {args.workers}")
+    if args.workers is not None and args.scheduler is not None:
+        raise SceneError(
+            "--workers: the embedded cluster's size; a --scheduler has its own workers"
+        )
     for flag, value in (("--timeout", args.timeout), ("--memory-limit", args.memory_limit)):
         if value is not None and not value > 0:
             raise SceneError(f"{flag}: must be > 0, got {value:g}")
