@@ -190,6 +190,7 @@ def test_a_worker_killed_mid_sweep(cluster: DaskCluster, sweep: Path, tmp_path: 
 def test_the_sweep_process_killed_then_run_again(
     cluster: DaskCluster, sweep: Path, tmp_path: Path
 ) -> None:
+    sweep.write_text(SWEEP.replace("[1, 2, 3, 4, 5, 6]", str(list(range(1, 11)))))
     store = Store(tmp_path / "out")
     process = start_sweep(sweep, store.root, cluster.address)
     wait_for_runs(store, 2)
@@ -199,13 +200,13 @@ def test_the_sweep_process_killed_then_run_again(
     settle(store)  # the workers finish and store the runs they had started
     assert every_visible_file_is_whole(store)
     before = {p.name: p.stat().st_mtime_ns for p in store.runs.glob("*.h5")}
-    assert 2 <= len(before) < 6
+    assert 2 <= len(before) < 10  # the scheduler dropped the dead client's queued runs
 
     again = sandpic(
         "sweep", "run", sweep, "--out", store.root, "--scheduler", cluster.address, cwd=tmp_path
     )
     assert again.returncode == 0, again.stderr
-    assert f"{len(before)} of 6 runs already stored" in again.stderr
+    assert f"{len(before)} of 10 runs already stored" in again.stderr
     assert {
         k: v
         for k, v in ((p.name, p.stat().st_mtime_ns) for p in store.runs.glob("*.h5"))
