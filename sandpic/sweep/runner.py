@@ -131,7 +131,7 @@ def _client(workers: int | None, scheduler: str | None) -> Iterator[Client]:
     if scheduler is not None:
         try:
             client = Client(scheduler, timeout=CONNECT_TIMEOUT)
-        except (OSError, TimeoutError, ValueError) as exc:
+        except (OSError, TimeoutError, ValueError, TypeError) as exc:  # TypeError: no TLS set up
             raise SceneError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
         with client:
             yield client
