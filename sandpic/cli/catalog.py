@@ -40,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
     rows = select(rows, [parse_filter(text, known) for text in args.where])
     if not rows:
         raise SceneError(f"{args.results}: no run matches {' '.join(args.where)}")
-    axes = [k for axis in store.read_plan()["axes"] for k in axis["keys"]]
+    axes = {axis["name"]: tuple(axis["keys"]) for axis in store.read_plan()["axes"]}
     grid = layout(rows, axes, row=args.rows, col=args.cols)
     made = write_catalog(store, rows, grid, args.output)
     print(

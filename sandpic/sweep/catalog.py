@@ -48,37 +48,41 @@ class Grid:
     row_labels: list[str]
     col_labels: list[str]
     cells: list[list[dict[str, Any] | None]]
-    col_key: str | None
-    row_keys: list[str]
+    col_axis: str | None
+    row_axes: list[str]
 
 
 def layout(
-    rows: list[dict[str, Any]], axes: Sequence[str], *, row: str | None, col: str | None
+    rows: list[dict[str, Any]],
+    axes: dict[str, tuple[str, ...]],
+    *,
+    row: str | None,
+    col: str | None,
 ) -> Grid:
-    """The grid of ``rows`` (records of one sweep, filtered): column axis ``col`` (default:
-    the last axis that varies), row axes ``row`` and then the other axes that vary."""
-    varying = [k for k in axes if len({json.dumps(r.get(k)) for r in rows}) > 1]
+    """The grid of ``rows`` (records of one sweep, filtered) on the sweep's ``axes`` (name:
+    keys; a zip axis moves several keys): column axis ``col`` (default: the last axis
+    that varies), row axis ``row`` and then the other axes that vary."""
+    varying = [name for name, keys in axes.items() if len({_label(r, keys) for r in rows}) > 1]
     for given, flag in ((row, "--rows"), (col, "--cols")):
         if given is not None and given not in axes:
-            raise SceneError(f"{flag} {given}: not an axis of this sweep (axes: {', '.join(axes)})")
-    col_key = col if col is not None else (varying[-1] if varying else None)
-    row_keys = [k for k in ([row] if row else []) + varying if k != col_key]
-    row_keys = list(dict.fromkeys(row_keys))
+            known = ", ".join(axes)
+            raise SceneError(f"{flag} {given}: not an axis of this sweep (axes: {known})")
+    col_axis = col if col is not None else (varying[-1] if varying else None)
+    row_axes = list(dict.fromkeys(a for a in ([row] if row else []) + varying if a != col_axis))
+    col_keys = list(axes[col_axis]) if col_axis else []
+    row_keys = [k for a in row_axes for k in axes[a]]
 
     def values(keys: list[str]) -> list[str]:
-        return list(dict.fromkeys(_label(r, keys) for r in rows))
+        return list(dict.fromkeys(_label(r, keys) for r in rows)) if keys else [""]
 
-    col_labels = values([col_key]) if col_key else [""]
-    row_labels = values(row_keys) if row_keys else [""]
+    col_labels, row_labels = values(col_keys), values(row_keys)
     cells: list[list[dict[str, Any] | None]] = [[None] * len(col_labels) for _ in row_labels]
     for r in rows:
-        i = row_labels.index(_label(r, row_keys)) if row_keys else 0
-        j = col_labels.index(_label(r, [col_key])) if col_key else 0
-        cells[i][j] = r
-    return Grid(row_labels, col_labels, cells, col_key, row_keys)
+        cells[row_labels.index(_label(r, row_keys))][col_labels.index(_label(r, col_keys))] = r
+    return Grid(row_labels, col_labels, cells, col_axis, row_axes)
 
 
-def _label(record: dict[str, Any], keys: list[str]) -> str:
+def _label(record: dict[str, Any], keys: Sequence[str]) -> str:
     return ", ".join(f"{k}={_show(record.get(k))}" for k in keys)
 
 
@@ -100,7 +104,8 @@ def contact_sheet(grid: Grid, pictures: dict[str, NDArray[np.uint8]]) -> NDArray
     sheet = Image.new("RGB", (width, height), SHEET_FILL)
     draw = ImageDraw.Draw(sheet)
     for j, label in enumerate(grid.col_labels):
-        draw.text((left + j * (cell_w + PADDING), PADDING // 2), label, fill=TEXT, font=font)
+        text = _fitted(font, label, cell_w)
+        draw.text((left + j * (cell_w + PADDING), PADDING // 2), text, fill=TEXT, font=font)
     for i, label in enumerate(grid.row_labels):
         y = top + i * (cell_h + PADDING)
         draw.text((PADDING, y + cell_h // 2 - line // 2), label, fill=TEXT, font=font)
@@ -114,6 +119,16 @@ def contact_sheet(grid: Grid, pictures: dict[str, NDArray[np.uint8]]) -> NDArray
                 continue
             sheet.paste(_thumbnail(picture, cell_w, cell_h), (x, y))
     return np.asarray(sheet)
+
+
+def _fitted(font: Any, text: str, width: int) -> str:
+    """``text``, cut short with an ellipsis to fit ``width`` px (labels of zip axes are long;
+    the HTML catalog shows them whole)."""
+    if _text_width(font, text) <= width:
+        return text
+    while text and _text_width(font, text + "...") > width:
+        text = text[:-1]
+    return text + "..."
 
 
 def _text_width(font: Any, text: str) -> int:

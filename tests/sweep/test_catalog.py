@@ -52,15 +52,19 @@ def severe(driver: Any) -> list[dict[str, Any]]:
 
 def test_layout_puts_the_last_axis_on_columns(results: Store) -> None:
     rows = records(results)
-    grid = layout(rows, ["physics.friction", "seed"], row=None, col=None)
+    axes = {"physics.friction": ("physics.friction",), "seed": ("seed",)}
+    grid = layout(rows, axes, row=None, col=None)
     assert grid.col_labels == ["seed=1", "seed=2"]
     assert grid.row_labels == ["physics.friction=0.2", "physics.friction=0.9"]
     assert [[c["id"] for c in row] for row in grid.cells] == [
         [r["id"] for r in rows[:2]],
         [r["id"] for r in rows[2:]],
     ]
-    flipped = layout(rows, ["physics.friction", "seed"], row="seed", col="physics.friction")
+    flipped = layout(rows, axes, row="seed", col="physics.friction")
     assert flipped.row_labels == ["seed=1", "seed=2"] and flipped.cells[0][1] is rows[2]
+    zipped = layout(rows, {"both": ("physics.friction", "seed")}, row=None, col="both")
+    assert zipped.row_labels == [""] and len(zipped.col_labels) == 4
+    assert zipped.col_labels[0] == "physics.friction=0.2, seed=1"
 
 
 def test_contact_sheet_holds_every_picture(results: Store, catalog: Path) -> None:
