@@ -18,14 +18,15 @@ import time
 from pathlib import Path
 
 import sandpic
-from sandpic.sweep.plan import resolve, run_id
+from sandpic.scene import resolve_scene
+from sandpic.sweep.plan import run_id
 from sandpic.sweep.task import compute
 
 
 def main() -> None:
     scene_path, out = Path(sys.argv[1]), sys.argv[2]
     values = json.loads(sys.argv[3]) if len(sys.argv) > 3 else {}
-    scene = resolve(scene_path, values, label=str(scene_path))
+    scene = resolve_scene(scene_path, values, label=str(scene_path))
     start = time.perf_counter()
     ds = compute(str(scene_path), values, run_id(scene))
     wall = time.perf_counter() - start

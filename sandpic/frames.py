@@ -27,12 +27,12 @@ def snapshot(
     grains: GrainField,
     x: NDArray[np.float64],
     y: NDArray[np.float64],
-    release_index: NDArray[np.int64],
+    order: NDArray[np.int64],
 ) -> NDArray[np.uint8]:
-    """The window with every grain at ``(x, y)``."""
+    """The window with every grain at ``(x, y)``, painted in release ``order``
+    (:attr:`~sandpic.grains.Schedule.grain_order`: later releases on top)."""
     w, h = scene.window.width, scene.window.height
     picture = background(scene)
-    order = np.argsort(release_index, kind="stable")
     col = np.clip(np.floor(x[order]), 0, w - 1).astype(np.intp)
     row = np.clip(np.floor(y[order]), 0, h - 1).astype(np.intp)
     palette = np.asarray(scene.colours, dtype=np.uint8)
@@ -45,10 +45,10 @@ def replay(
     grains: GrainField,
     x: NDArray[np.float64],
     y: NDArray[np.float64],
-    release_index: NDArray[np.int64],
+    order: NDArray[np.int64],
 ) -> NDArray[np.uint8] | None:
-    """Frames of a deposit without time: the grains released so far at their final
-    ``(x, y)``, the others where they started."""
+    """Frames of a deposit without time: the grains released so far (the first of
+    ``order``) at their final ``(x, y)``, the others where they started."""
     every = scene.rendering.frame_cycles
     if not every:
         return None
@@ -56,9 +56,10 @@ def replay(
     n = len(grains)
     frames = []
     for released in [*range(0, n, share), n]:
-        down = release_index < released
-        fx, fy = np.where(down, x, grains.x), np.where(down, y, grains.y)
-        frames.append(snapshot(scene, grains, fx, fy, release_index))
+        fx, fy = grains.x.copy(), grains.y.copy()
+        down = order[:released]
+        fx[down], fy[down] = x[down], y[down]
+        frames.append(snapshot(scene, grains, fx, fy, order))
     return stack(frames)
 
 

@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 from PIL import Image
 from scipy import ndimage
 
+from sandpic.files import write_atomic
 from sandpic.grains import Deposit, GrainField
 from sandpic.scene import Scene
 
@@ -194,13 +195,5 @@ def save_png(picture: NDArray[np.uint8], path: str | os.PathLike[str]) -> Path:
             f"picture must be uint8 of shape (height, width, 3), got {picture.dtype} "
             f"{picture.shape}"
         )
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    temporary = target.with_name(f".{target.name}.{os.getpid()}.tmp")
-    try:
-        Image.fromarray(np.ascontiguousarray(picture)).save(temporary, format="PNG")
-        os.replace(temporary, target)
-    except BaseException:
-        temporary.unlink(missing_ok=True)
-        raise
-    return target
+    image = Image.fromarray(np.ascontiguousarray(picture))
+    return write_atomic(Path(path), lambda tmp: image.save(tmp, format="PNG"))

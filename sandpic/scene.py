@@ -32,8 +32,10 @@ __all__ = [
     "Window",
     "apply_overrides",
     "load_scene",
+    "parse_overrides",
     "parse_scene",
     "read_scene_file",
+    "resolve_scene",
     "scene_tree",
     "with_values",
 ]
@@ -626,6 +628,11 @@ def apply_overrides(raw: dict[str, Any], overrides: Sequence[str], *, label: str
     >>> apply_overrides({}, ["physics.friction=0.9", "physics.model=heightfield"], label="s")
     {'physics': {'friction': 0.9, 'model': 'heightfield'}}
     """
+    return with_values(raw, parse_overrides(overrides, label=label), label=label)
+
+
+def parse_overrides(overrides: Sequence[str], *, label: str) -> dict[str, Any]:
+    """``dotted.key=value`` strings as values by key (TOML syntax; bare words are strings)."""
     values: dict[str, Any] = {}
     for item in overrides:
         key, sep, text = item.partition("=")
@@ -636,7 +643,7 @@ def apply_overrides(raw: dict[str, Any], overrides: Sequence[str], *, label: str
             values[key] = tomllib.loads(f"v = {text}")["v"]
         except tomllib.TOMLDecodeError:
             values[key] = text.strip()
-    return with_values(raw, values, label=label)
+    return values
 
 
 def with_values(raw: dict[str, Any], values: Mapping[str, Any], *, label: str) -> dict[str, Any]:
@@ -704,8 +711,21 @@ def load_scene(path: str | Path, overrides: Sequence[str] = ()) -> Scene:
 
     Raises :class:`SceneError` (one line: file, key, problem) on any bad input.
     """
+    return resolve_scene(path, parse_overrides(overrides, label=str(path)))
+
+
+def resolve_scene(
+    path: str | Path,
+    values: Mapping[str, Any],
+    *,
+    label: str | None = None,
+    raw: dict[str, Any] | None = None,
+) -> Scene:
+    """A scene file with its dotted keys set to ``values`` (``--set``, a sweep's run),
+    validated; ``raw`` is the file's tree when it was read already, ``label`` names the
+    source in error messages (default: the file)."""
     path = Path(path)
-    label = str(path)
-    raw = apply_overrides(read_scene_file(path), overrides, label=label)
-    scene = parse_scene(raw, label=label, base=path.parent)
+    label = str(path) if label is None else label
+    base = read_scene_file(path) if raw is None else raw
+    scene = parse_scene(with_values(base, values, label=label), label=label, base=path.parent)
     return replace(scene, source=path)

@@ -13,6 +13,7 @@ import xarray as xr
 from numpy.typing import NDArray
 from PIL import Image
 
+from sandpic.files import write_atomic
 from sandpic.render import save_png
 from sandpic.scene import SceneError
 from sandpic.sweep.browse import find_run, results_folders
@@ -61,13 +62,13 @@ def open_run(prefix: str, given: list[Path]) -> xr.Dataset:
 def write_animation(frames: NDArray[np.uint8], path: Path, frame_ms: int) -> None:
     """Frames as an animated GIF or WebP that loops, written atomically."""
     images = [Image.fromarray(f) for f in frames]
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp{path.suffix}")
-    try:
-        images[0].save(tmp, save_all=True, append_images=images[1:], duration=frame_ms, loop=0)
-        tmp.replace(path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    kind = "GIF" if path.suffix.lower() == ".gif" else "WEBP"
+    write_atomic(
+        path,
+        lambda tmp: images[0].save(
+            tmp, format=kind, save_all=True, append_images=images[1:], duration=frame_ms, loop=0
+        ),
+    )
 
 
 def run(args: argparse.Namespace) -> int:

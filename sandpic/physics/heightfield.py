@@ -289,18 +289,17 @@ def simulate(
             if progress is not None and done * _REPORTS >= next_report * n:
                 progress("simulate", done, n)
                 next_report = done * _REPORTS // n + 1
-    release_index = schedule.release_index()
     return Deposit(
         x=x,
         y=y,
         layer=np.full(n, Layer.FIXED, dtype=np.uint8),
-        release_index=release_index,
+        release_index=schedule.release_index(),
         surface=h,
         steps=steps,
         body_steps=n,
         wall_time=time.perf_counter() - start,
         model="heightfield",
-        frames=frames.replay(scene, grains, x, y, release_index),
+        frames=frames.replay(scene, grains, x, y, schedule.grain_order),
     )
 
 

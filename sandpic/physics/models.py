@@ -78,10 +78,9 @@ def run(
     alpha = math.radians(p.static_angle_deg)
     thickness = p.static_thickness_mm / scene.window.mm_per_px
     released = t = last_landing = 0
-    release_index = schedule.release_index()
     still_moving = int(p.rest_fraction * n)  # grains that may still move at the end
     every = scene.rendering.frame_cycles
-    shots = [frames.snapshot(scene, grains, grains.x, grains.y, release_index)] if every else []
+    shots = [frames.snapshot(scene, grains, grains.x, grains.y, order)] if every else []
     while True:
         if released < n:
             batch = order[released : released + p.release_rate]
@@ -100,7 +99,7 @@ def run(
             continue
         g, x, y, ux, uy = world.state()
         if every and (t // p.cycle) % every == 0:
-            shots.append(_snapshot(scene, grains, pile, flights, t, g, x, y, release_index))
+            shots.append(_snapshot(scene, grains, pile, flights, t, g, x, y, order))
         height, speed = H - y, np.hypot(ux, uy)
         pile.lift_out_of_hollows(g, x, height, speed)
         if model == "three_layer" and g.size:
@@ -137,12 +136,12 @@ def run(
     surface = np.zeros(W)
     raise_to(surface, pile.x, H - pile.y + radius)
     if every:
-        shots.append(frames.snapshot(scene, grains, pile.x, pile.y, release_index))
+        shots.append(frames.snapshot(scene, grains, pile.x, pile.y, order))
     return Deposit(
         x=pile.x,
         y=pile.y,
         layer=pile.layer,
-        release_index=release_index,
+        release_index=schedule.release_index(),
         surface=surface,
         steps=world.steps,
         body_steps=world.body_steps,
@@ -162,7 +161,7 @@ def _snapshot(
     g: NDArray[np.int64],
     x: NDArray[np.float64],
     y: NDArray[np.float64],
-    release_index: NDArray[np.int64],
+    order: NDArray[np.int64],
 ) -> NDArray[np.uint8]:
     """A frame of the window at step ``t``: grains not yet released where they started
     and fixed ones where they stopped (``pile``), the solver's grains ``g`` at ``(x, y)``,
@@ -172,7 +171,7 @@ def _snapshot(
     if flights is not None and len(flights):
         ax, ay, _ = flights.at(t)
         fx[flights.grain], fy[flights.grain] = ax, ay
-    return frames.snapshot(scene, grains, fx, fy, release_index)
+    return frames.snapshot(scene, grains, fx, fy, order)
 
 
 def _land(

@@ -13,12 +13,12 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
 from typing import Any
 
-from sandpic.scene import Scene, SceneError, parse_scene, read_scene_file, scene_tree, with_values
+from sandpic.scene import Scene, SceneError, read_scene_file, resolve_scene, scene_tree
 from sandpic.sweep.spec import Axis, Sweep
 
 __all__ = [
@@ -28,7 +28,6 @@ __all__ = [
     "estimate_seconds",
     "file_digest",
     "plan_sweep",
-    "resolve",
     "run_id",
 ]
 
@@ -92,18 +91,18 @@ def plan_sweep(sweep: Sweep) -> Plan:
     """Expand and resolve every run; a bad value raises :class:`SceneError` naming the
     place in the sweep file it came from."""
     raw = read_scene_file(sweep.scene)
-    resolve(sweep.scene, sweep.fixed, label=f"{sweep.path}: set", raw=raw)
+    resolve_scene(sweep.scene, sweep.fixed, label=f"{sweep.path}: set", raw=raw)
     for axis in sweep.axes:  # each value alone, so that an error names its place
         for i, point in enumerate(axis.values):
             values = {**sweep.fixed, **dict(zip(axis.keys, point, strict=True))}
-            resolve(sweep.scene, values, label=f"{sweep.path}: {axis.where(i)}", raw=raw)
+            resolve_scene(sweep.scene, values, label=f"{sweep.path}: {axis.where(i)}", raw=raw)
     runs = []
     for index in itertools.product(*(range(len(a)) for a in sweep.axes)):
         values = dict(sweep.fixed)
         for axis, i in zip(sweep.axes, index, strict=True):
             values.update(zip(axis.keys, axis.values[i], strict=True))
         place = ", ".join(_where(a, i) for a, i in zip(sweep.axes, index, strict=True))
-        scene = resolve(sweep.scene, values, label=f"{sweep.path}: run {place}", raw=raw)
+        scene = resolve_scene(sweep.scene, values, label=f"{sweep.path}: run {place}", raw=raw)
         runs.append(Run(run_id(scene), index, values, scene))
     return Plan(sweep, tuple(runs))
 
@@ -111,15 +110,6 @@ def plan_sweep(sweep: Sweep) -> Plan:
 def _where(axis: Axis, i: int) -> str:
     """``key=value`` of point ``i`` of ``axis``, for messages."""
     return ", ".join(f"{k}={json.dumps(v)}" for k, v in zip(axis.keys, axis.values[i], strict=True))
-
-
-def resolve(
-    scene_path: Path, values: dict[str, Any], *, label: str, raw: dict[str, Any] | None = None
-) -> Scene:
-    """The scene of one run: the base scene file with ``values`` set, validated."""
-    base = read_scene_file(scene_path) if raw is None else raw
-    scene = parse_scene(with_values(base, values, label=label), label=label, base=scene_path.parent)
-    return replace(scene, source=scene_path)
 
 
 def run_id(scene: Scene) -> str:

@@ -34,9 +34,7 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import re
-import threading
 from collections.abc import Iterable
 from dataclasses import dataclass
 from datetime import UTC, datetime
@@ -49,6 +47,7 @@ import h5py
 import numpy as np
 import xarray as xr
 
+from sandpic.files import write_atomic
 from sandpic.scene import SceneError
 from sandpic.sweep.plan import Plan
 from sandpic.sweep.spec import label_of
@@ -102,7 +101,7 @@ class Store:
             "runs": [{"id": r.id, "index": list(r.index), "values": r.values} for r in plan.runs],
         }
         self.runs.mkdir(parents=True, exist_ok=True)
-        _write_atomic(self.plan_file, lambda tmp: tmp.write_text(json.dumps(doc, indent=1)))
+        write_atomic(self.plan_file, lambda tmp: tmp.write_text(json.dumps(doc, indent=1)))
 
     def write_run(self, ds: xr.Dataset) -> Path:
         """Store a finished run (from :func:`sandpic.sweep.task.execute`); clears its
@@ -110,14 +109,14 @@ class Store:
         run_id = str(ds.attrs["run_id"])
         path = self.run_path(run_id)
         encoding = {name: _COMPRESSED for name in ds.data_vars if ds[name].ndim}
-        _write_atomic(path, lambda tmp: ds.to_netcdf(tmp, engine="h5netcdf", encoding=encoding))
+        write_atomic(path, lambda tmp: ds.to_netcdf(tmp, engine="h5netcdf", encoding=encoding))
         self.error_path(run_id).unlink(missing_ok=True)
         return path
 
     def write_failure(self, run_id: str, error: str) -> None:
         """Record why a run failed (it is tried again on the next ``sweep run``)."""
         doc = {"id": run_id, "error": error, "time": datetime.now(UTC).isoformat()}
-        _write_atomic(self.error_path(run_id), lambda tmp: tmp.write_text(json.dumps(doc)))
+        write_atomic(self.error_path(run_id), lambda tmp: tmp.write_text(json.dumps(doc)))
 
     def write_dataset(self) -> Path:
         """Rebuild the consolidated dataset from the plan and the run files."""
@@ -133,7 +132,7 @@ class Store:
             else {}
         )
         with dask.config.set(scheduler="synchronous"):  # not onto the sweep's cluster
-            _write_atomic(
+            write_atomic(
                 self.dataset, lambda tmp: ds.to_netcdf(tmp, engine="h5netcdf", encoding=encoding)
             )
         return self.dataset
@@ -318,14 +317,3 @@ def _text(v: Any) -> str | None:
     if isinstance(v, bytes):
         return v.decode()
     return None if v is None else str(v)
-
-
-def _write_atomic(path: Path, write: Any) -> None:
-    """``write(tmp)`` to a temporary name beside ``path``, then rename it into place."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{threading.get_ident()}.tmp")
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)

@@ -29,8 +29,8 @@ import xarray as xr
 
 import sandpic
 from sandpic.pipeline import run_scene
-from sandpic.scene import scene_tree
-from sandpic.sweep.plan import file_digest, resolve, run_id
+from sandpic.scene import resolve_scene, scene_tree
+from sandpic.sweep.plan import file_digest, run_id
 from sandpic.sweep.store import Store
 
 __all__ = ["LIBRARIES", "compute", "execute", "provenance"]
@@ -82,7 +82,7 @@ def compute(scene_path: str, values: dict[str, Any], expected_id: str) -> xr.Dat
     rather than being stored under the wrong id.
     """
     path = Path(scene_path)
-    scene = resolve(path, values, label=f"{path} (run {expected_id})")
+    scene = resolve_scene(path, values, label=f"{path} (run {expected_id})")
     actual = run_id(scene)
     if actual != expected_id:
         raise RuntimeError(
