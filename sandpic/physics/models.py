@@ -33,6 +33,7 @@ import time
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 
 from sandpic import frames
 from sandpic.grains import Cells, Deposit, GrainField, Layer, Progress, Schedule
@@ -49,6 +50,12 @@ NAMES = ("full", "bcre", "three_layer")
 LANDING_MARGIN = 3.0
 #: Landings are checked every this many steps (the margin covers the travel in between).
 LANDING_EVERY = 4
+#: A solver grain falling slower than this fraction of the terminal speed has landed.
+LANDED = 0.3
+#: Largest overlap, as a fraction of the touching distance, of a grain entering the solver.
+ENTRY_OVERLAP = 0.05
+#: Most rounds of lifting grains entering the solver clear of each other.
+LIFT_ROUNDS = 100
 
 
 def run(
@@ -72,7 +79,7 @@ def run(
     pile = _Pile(world, grains, radius, steps.static_speed)
     vx = launch_velocity(scene, grains, cells, steps)
     n, order = len(grains), schedule.grain_order
-    top = np.zeros(W)  # pile top seen by flying grains, refreshed once a cycle
+    settled_top = np.zeros(W)  # column tops of the grains that left the solver
     slow_before = np.zeros(n, dtype=bool)  # bcre: slow at the previous cycle's end
     flights = None if model == "full" else Flights(steps.gravity, steps.terminal)
     alpha = math.radians(p.static_angle_deg)
@@ -91,7 +98,7 @@ def run(
                 flights.launch(batch, grains.x[batch], grains.y[batch], vx[batch], t)
             last_landing = t
         if flights is not None and len(flights) and t % LANDING_EVERY == 0:
-            if _land(world, flights, t, top, radius, W, H):
+            if _land(world, flights, t, settled_top, radius, W, H):
                 last_landing = t
         world.step()
         t += 1
@@ -113,8 +120,7 @@ def run(
                 pile.settle(g, x, height, speed, rest)
         inside = pile.layer[g] != Layer.FIXED
         g, x, y, ux, uy = g[inside], x[inside], y[inside], ux[inside], uy[inside]
-        top = pile.settled.column_tops()
-        raise_to(top, x, H - y + radius[g])
+        settled_top = pile.settled.column_tops()
         moving = np.hypot(ux, uy) >= pile.threshold
         flying = len(flights) if flights is not None else 0
         if progress is not None:  # done: released, landed and at rest (or fixed)
@@ -178,26 +184,81 @@ def _land(
     world: World,
     flights: Flights,
     t: int,
-    top: NDArray[np.float64],
+    settled_top: NDArray[np.float64],
     radius: NDArray[np.float64],
     W: int,
     H: float,
 ) -> bool:
-    """Hand the flying grains that near the pile to the solver; ``top`` rises over them."""
+    """Hand the flying grains that near the pile to the solver, lifted clear of the grains
+    there and of each other (:func:`_clear_of`); a grain lifted out of the landing margin
+    stays in flight, as far behind as it was lifted: the stream queues above the pile.
+
+    The pile is the settled grains (``settled_top``, per column) and the solver's grains
+    that have been slowed (falling slower than ``LANDED`` of the terminal speed). Grains
+    still falling at the terminal speed do not count: a flight cannot catch up with them,
+    and counting them let the hand-over climb a falling stream, a margin above each grain
+    handed over, so that a cell's whole stream entered the solver in mid-air (Fig. 17:
+    29,000 bodies falling at the terminal speed 200 steps after the first landing)."""
+    g, x, y, _, vy = world.state()
+    slowed = vy < LANDED * world.terminal
+    top = settled_top.copy()
+    raise_to(top, x[slowed], H - y[slowed] + radius[g[slowed]])
     r = radius[flights.grain]
     fx, fy, fvy = flights.at(t)
     wall = (fx < r) | (fx > W - r)  # a grain thrown at a wall slides down it
     fx = np.clip(fx, r, W - r)
     j = column_of(fx, W)
     below = np.maximum(top[j], np.maximum(top[np.maximum(j - 1, 0)], top[np.minimum(j + 1, W - 1)]))
-    near = H - fy - r <= below + LANDING_MARGIN
-    if not near.any():
+    near = np.flatnonzero(H - fy - r <= below + LANDING_MARGIN)
+    if not near.size:
         return False
-    vx = np.where(wall, 0.0, flights.vx)[near]
-    landed = flights.land(near)
-    world.add(landed, fx[near], fy[near], vx, fvy[near])
-    raise_to(top, fx[near], H - fy[near] + r[near])  # later grains land on these
+    lifted = _clear_of(fx[near], fy[near], r[near], x, y, radius[g])
+    flights.lift(near, fy[near] - lifted)  # lifted above the margin: they land later
+    enter = H - lifted - r[near] <= below[near] + LANDING_MARGIN
+    hand = np.zeros(len(flights), dtype=bool)
+    hand[near[enter]] = True
+    vx = np.where(wall, 0.0, flights.vx)[hand]
+    landed = flights.land(hand)
+    world.add(landed, fx[hand], lifted[enter], vx, fvy[hand])
     return True
+
+
+def _clear_of(
+    x: NDArray[np.float64],
+    y: NDArray[np.float64],
+    r: NDArray[np.float64],
+    sx: NDArray[np.float64],
+    sy: NDArray[np.float64],
+    sr: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """The heights (window y) at which grains ``(x, y, r)`` entering the solver overlap
+    neither the grains there ``(sx, sy, sr)`` nor each other by more than ``ENTRY_OVERLAP``
+    of a diameter: in rounds, of every overlapping pair the grain entering higher up is
+    lifted straight up onto the other (a grain already in the solver stays put), until none
+    overlap or ``LIFT_ROUNDS`` rounds have passed (the solver then pushes the rest apart).
+
+    Flights pass through each other (Eq. 2 aims a cell's grains at one outlet), so grains
+    handed over together may lie inside one another; a few pixels above the pile the solver
+    has no time to push them apart before they are buried (overlaps of 0.3-0.5 diameter
+    were left in the hard cases)."""
+    y, n = y.copy(), y.shape[0]
+    reach = 2.0 * max(float(r.max()), float(sr.max()) if sr.size else 0.0)
+    for _ in range(LIFT_ROUNDS):
+        band = (sy > y.min() - reach) & (sy < y.max() + reach)
+        ax, ay = np.concatenate([x, sx[band]]), np.concatenate([y, sy[band]])
+        ar = np.concatenate([r, sr[band]])
+        i, j = cKDTree(np.column_stack([ax, ay])).query_pairs(reach, output_type="ndarray").T
+        touching = ar[i] + ar[j]
+        dx = np.abs(ax[i] - ax[j])
+        over = (i < n) & (np.hypot(dx, ay[i] - ay[j]) < touching * (1.0 - ENTRY_OVERLAP))
+        if not over.any():
+            break
+        i, j, touching, dx = i[over], j[over], touching[over], dx[over]
+        # query_pairs gives i < j, so i is new; lift it over j, or j over it if j is new and higher
+        swap = (j < n) & ((ay[j] < ay[i]) | ((ay[j] == ay[i]) & (j > i)))
+        upper, lower = np.where(swap, j, i), np.where(swap, i, j)
+        np.minimum.at(y, upper, ay[lower] - np.sqrt(touching**2 - dx**2))
+    return y
 
 
 class _Pile:
