@@ -56,6 +56,8 @@ LANDED = 0.3
 ENTRY_OVERLAP = 0.05
 #: Most rounds of lifting grains entering the solver clear of each other.
 LIFT_ROUNDS = 100
+#: Lift, px, after which the grains near a lifted grain are looked up again.
+LIFT_SLACK = 2.0
 
 
 def run(
@@ -189,9 +191,9 @@ def _land(
     W: int,
     H: float,
 ) -> bool:
-    """Hand the flying grains that near the pile to the solver, lifted clear of the grains
-    there and of each other (:func:`_clear_of`); a grain lifted out of the landing margin
-    stays in flight, as far behind as it was lifted: the stream queues above the pile.
+    """Hand the flying grains that near the pile, or reach a wall, to the solver, lifted
+    clear of the grains there and of each other (:func:`_clear_of`): the part of a stream
+    that overlapped in flight enters stacked, and queues in the solver.
 
     The pile is the settled grains (``settled_top``, per column) and the solver's grains
     that have been slowed (falling slower than ``LANDED`` of the terminal speed). Grains
@@ -205,21 +207,17 @@ def _land(
     raise_to(top, x[slowed], H - y[slowed] + radius[g[slowed]])
     r = radius[flights.grain]
     fx, fy, fvy = flights.at(t)
-    wall = (fx < r) | (fx > W - r)  # a grain thrown at a wall slides down it
+    wall = (fx < r) | (fx > W - r)  # a grain thrown at a wall enters there and slides down
     fx = np.clip(fx, r, W - r)
     j = column_of(fx, W)
     below = np.maximum(top[j], np.maximum(top[np.maximum(j - 1, 0)], top[np.minimum(j + 1, W - 1)]))
-    near = np.flatnonzero(H - fy - r <= below + LANDING_MARGIN)
-    if not near.size:
+    near = (H - fy - r <= below + LANDING_MARGIN) | wall
+    if not near.any():
         return False
+    vx = np.where(wall, 0.0, flights.vx)[near]
     lifted = _clear_of(fx[near], fy[near], r[near], x, y, radius[g])
-    flights.lift(near, fy[near] - lifted)  # lifted above the margin: they land later
-    enter = H - lifted - r[near] <= below[near] + LANDING_MARGIN
-    hand = np.zeros(len(flights), dtype=bool)
-    hand[near[enter]] = True
-    vx = np.where(wall, 0.0, flights.vx)[hand]
-    landed = flights.land(hand)
-    world.add(landed, fx[hand], lifted[enter], vx, fvy[hand])
+    landed = flights.land(near)
+    world.add(landed, fx[near], lifted, vx, fvy[near])
     return True
 
 
@@ -243,22 +241,41 @@ def _clear_of(
     were left in the hard cases)."""
     y, n = y.copy(), y.shape[0]
     reach = 2.0 * max(float(r.max()), float(sr.max()) if sr.size else 0.0)
+    ax, ar = np.concatenate([x, sx]), np.concatenate([r, sr])
+    solver = cKDTree(np.column_stack([sx, sy])) if sx.size else None
+    pairs_at = np.full(n, np.inf)  # heights the candidate pairs were found at
     for _ in range(LIFT_ROUNDS):
-        band = (sy > y.min() - reach) & (sy < y.max() + reach)
-        ax, ay = np.concatenate([x, sx[band]]), np.concatenate([y, sy[band]])
-        ar = np.concatenate([r, sr[band]])
-        i, j = cKDTree(np.column_stack([ax, ay])).query_pairs(reach, output_type="ndarray").T
+        if (pairs_at - y).max() > LIFT_SLACK:  # lifted past the candidates found: find again
+            i, j = _near_pairs(x, y, solver, reach + LIFT_SLACK)
+            pairs_at = y.copy()
+        ay = np.concatenate([y, sy])
         touching = ar[i] + ar[j]
         dx = np.abs(ax[i] - ax[j])
-        over = (i < n) & (np.hypot(dx, ay[i] - ay[j]) < touching * (1.0 - ENTRY_OVERLAP))
+        over = np.hypot(dx, ay[i] - ay[j]) < touching * (1.0 - ENTRY_OVERLAP)
         if not over.any():
             break
-        i, j, touching, dx = i[over], j[over], touching[over], dx[over]
-        # query_pairs gives i < j, so i is new; lift it over j, or j over it if j is new and higher
-        swap = (j < n) & ((ay[j] < ay[i]) | ((ay[j] == ay[i]) & (j > i)))
-        upper, lower = np.where(swap, j, i), np.where(swap, i, j)
+        oi, oj, touching, dx = i[over], j[over], touching[over], dx[over]
+        # i is new; lift it onto j, or j onto it if j is new and higher (ties: the later)
+        swap = (oj < n) & ((ay[oj] < ay[oi]) | ((ay[oj] == ay[oi]) & (oj > oi)))
+        upper, lower = np.where(swap, oj, oi), np.where(swap, oi, oj)
         np.minimum.at(y, upper, ay[lower] - np.sqrt(touching**2 - dx**2))
-    return y
+    return np.maximum(y, r)  # never above the window
+
+
+def _near_pairs(
+    x: NDArray[np.float64], y: NDArray[np.float64], solver: cKDTree | None, reach: float
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Pairs ``(i, j)`` within ``reach`` of each other, ``i`` one of the ``n`` grains at
+    ``(x, y)`` and ``j`` another of them (``j > i``) or ``n`` + a grain of ``solver``."""
+    n = x.shape[0]
+    points = np.column_stack([x, y])
+    i, j = cKDTree(points).query_pairs(reach, output_type="ndarray").T
+    if solver is None:
+        return i, j
+    hits = solver.query_ball_point(points, reach)
+    k = np.repeat(np.arange(n), [len(h) for h in hits])
+    found = np.concatenate([np.asarray(h, dtype=np.int64) for h in hits]) + n
+    return np.concatenate([i, k]), np.concatenate([j, found])
 
 
 class _Pile:

@@ -119,11 +119,6 @@ class Flights:
         fallen = g * k * (k + 1) / 2 + c * (n - k)
         return self.x0 + n * self.vx, self.y0 + fallen, np.minimum(g * n, c)
 
-    def lift(self, which: NDArray[np.int64], by: NDArray[np.float64]) -> None:
-        """Move grains ``which`` up by ``by`` px along their flight: at every later step
-        they are where they would have been, ``by`` higher."""
-        self.y0[which] -= by
-
     def land(self, mask: NDArray[np.bool_]) -> NDArray[np.int64]:
         """Remove the grains selected by ``mask`` from flight; returns their indices."""
         landed = self.grain[mask]

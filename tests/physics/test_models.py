@@ -12,29 +12,18 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from scipy.spatial import cKDTree
 
 from sandpic import parse_scene
 from sandpic.grains import Cells, Deposit, GrainField, Layer, Schedule, ShapeKind
 from sandpic.initialize import initialize
 from sandpic.order import schedule
 from sandpic.physics import simulate
-from sandpic.physics.world import stepping
+from sandpic.physics.stability import CASES, failures, small_scene
 from sandpic.scene import Scene
 from sandpic.segment import segment
 
 MODELS = ("full", "bcre", "three_layer", "heightfield")
 PHYSICS = ("full", "bcre", "three_layer")
-
-
-def small_scene(**physics: object) -> dict:
-    return {
-        "seed": 2,
-        "window": {"width": 60, "height": 70, "init_height": 16},
-        "initialization": {"cell_width": [6, 14], "cell_height": [3, 6]},
-        "segmentation": {"semi_major": [12, 24]},
-        "physics": physics,
-    }
 
 
 def prepare(raw: dict) -> tuple[Scene, GrainField, Cells, Schedule]:
@@ -66,44 +55,20 @@ def deposit_of(scene, grains, cells, order, model: str) -> Deposit:
 
 
 def check(scene: Scene, grains: GrainField, deposit: Deposit) -> None:
-    n, (w, h) = len(grains), (scene.window.width, scene.window.height)
-    assert len(deposit) == n
-    assert np.isfinite(deposit.x).all() and np.isfinite(deposit.y).all()
-    assert (deposit.x >= 0).all() and (deposit.x <= w).all()
-    assert (deposit.y >= 0).all() and (deposit.y <= h).all()
-    assert sorted(deposit.release_index.tolist()) == list(range(n))
-    assert set(np.unique(deposit.layer)) <= {Layer.DYNAMIC, Layer.STATIC, Layer.FIXED}
-    if deposit.model == "heightfield":
-        return
-    d = np.asarray(scene.diameter_px())[grains.cls]
-    tree = cKDTree(np.column_stack([deposit.x, deposit.y]))
-    pairs = tree.query_pairs(d.max(), output_type="ndarray")
-    i, j = pairs[:, 0], pairs[:, 1]
-    gap = np.hypot(deposit.x[i] - deposit.x[j], deposit.y[i] - deposit.y[j])
-    overlap = (d[i] + d[j]) / 2 - gap
-    assert (overlap < 0.3 * np.minimum(d[i], d[j])).all(), float(overlap.max())
-    assert deposit.max_speed < stepping(scene).static_speed, deposit.max_speed
-
-
-CASES = {
-    "friction 0": small_scene(friction=0.0),
-    "friction 1.5": small_scene(friction=1.5),
-    "restitution 0.9": small_scene(restitution=0.9),
-    "only small grains": {**small_scene(), "grains": {"fraction": [0, 0, 0.5, 0.5]}},
-    "only large grains": {**small_scene(), "grains": {"fraction": [0.5, 0.5, 0, 0]}},
-    "ellipse wider than the window": {
-        **small_scene(),
-        "segmentation": {"semi_major": [80, 120], "eccentricity": [0.9, 0.95]},
-    },
-    "largest time step": small_scene(step_fraction=0.45, terminal_fall_mm=1.0),
-}
+    assert failures(scene, grains, deposit) == []
 
 
 @pytest.mark.parametrize("model", MODELS)
 @pytest.mark.parametrize("case", list(CASES))
 def test_hard_case(case: str, model: str) -> None:
     scene, grains, cells, order = prepare(CASES[case])
-    check(scene, grains, deposit_of(scene, grains, cells, order, model))
+    deposit = deposit_of(scene, grains, cells, order, model)
+    check(scene, grains, deposit)
+    if case == "pile more than 100 grains deep":
+        assert len(np.unique(grains.cls)) == 4
+        if model != "heightfield":
+            mean_diameter = np.asarray(scene.diameter_px())[grains.cls].mean()
+            assert deposit.surface.min() > 100 * mean_diameter
 
 
 @pytest.mark.parametrize("model", MODELS)
@@ -128,22 +93,6 @@ def test_special_cells(model: str) -> None:
     )  # cell 4 holds no grain
     order = Schedule(np.array([0, 1, 2, 3, 4], np.int32), np.lexsort((y, cell)).astype(np.int64))
     check(scene, grains, deposit_of(scene, grains, cells, order, model))
-
-
-@pytest.mark.parametrize("model", PHYSICS)
-def test_a_mixed_pile_more_than_100_grains_deep(model: str) -> None:
-    """A column 12 px wide and 140 mean diameters deep. The solver needs 20 iterations
-    (not the default 10) for ``full`` to come to rest there within the settle limit: with
-    10 it still creeps at about 1.2 static thresholds after 8,000 steps."""
-    raw = small_scene(iterations=20)
-    raw["window"] = {"width": 12, "height": 200, "init_height": 140}
-    raw["segmentation"] = {"semi_major": [8, 12]}
-    scene, grains, cells, order = prepare(raw)
-    deposit = deposit_of(scene, grains, cells, order, model)
-    check(scene, grains, deposit)
-    mean_diameter = np.asarray(scene.diameter_px())[grains.cls].mean()
-    assert deposit.surface.min() > 100 * mean_diameter
-    assert len(np.unique(grains.cls)) == 4
 
 
 def test_three_layer_fixes_grains_and_leaves_a_static_skin() -> None:
