@@ -191,9 +191,10 @@ def _land(
     W: int,
     H: float,
 ) -> bool:
-    """Hand the flying grains that near the pile, or reach a wall, to the solver, lifted
-    clear of the grains there and of each other (:func:`_clear_of`): the part of a stream
-    that overlapped in flight enters stacked, and queues in the solver.
+    """Hand the flying grains that near the pile to the solver, lifted clear of the grains
+    there and of each other (:func:`_clear_of`): the part of a stream that overlapped in
+    flight enters stacked, and queues in the solver. A flight thrown at a wall slides down
+    it (its x held at the wall) and lands like the others.
 
     The pile is the settled grains (``settled_top``, per column) and the solver's grains
     that have been slowed (falling slower than ``LANDED`` of the terminal speed). Grains
@@ -207,11 +208,11 @@ def _land(
     raise_to(top, x[slowed], H - y[slowed] + radius[g[slowed]])
     r = radius[flights.grain]
     fx, fy, fvy = flights.at(t)
-    wall = (fx < r) | (fx > W - r)  # a grain thrown at a wall enters there and slides down
+    wall = (fx < r) | (fx > W - r)  # a grain thrown at a wall slides down it
     fx = np.clip(fx, r, W - r)
     j = column_of(fx, W)
     below = np.maximum(top[j], np.maximum(top[np.maximum(j - 1, 0)], top[np.minimum(j + 1, W - 1)]))
-    near = (H - fy - r <= below + LANDING_MARGIN) | wall
+    near = H - fy - r <= below + LANDING_MARGIN
     if not near.any():
         return False
     vx = np.where(wall, 0.0, flights.vx)[near]
