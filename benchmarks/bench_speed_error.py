@@ -83,7 +83,13 @@ def analyse(store: Store) -> dict[str, Any]:
     front = _pareto([(r["deposit_s"], r["mean_ratio"]) for r in rows])
     for i, row in enumerate(rows):
         row["pareto"] = i in front
-    return {"sweep": doc["sweep"], "kinds": len(kinds), "rows": rows}
+    kind_axis = next((a for a in doc["axes"] if a["name"] == "kind"), None)
+    names_of_kinds = ["scene"]
+    if kind_axis:  # each kind by the values in which the kinds differ
+        points = kind_axis["values"]
+        differ = [i for i in range(len(points[0])) if len({str(p[i]) for p in points}) > 1]
+        names_of_kinds = [" ".join(str(p[i]) for i in differ) for p in points]
+    return {"sweep": doc["sweep"], "kinds": len(kinds), "kind_names": names_of_kinds, "rows": rows}
 
 
 def _mean_errors(runs: dict[int, xr.Dataset], reference: dict[int, xr.Dataset]) -> dict[str, float]:
@@ -112,8 +118,15 @@ def _pareto(points: list[tuple[float, float | None]]) -> set[int]:
     return out
 
 
-def label(variant: dict[str, Any]) -> str:
-    return ", ".join(f"{k.removeprefix('physics.')}={v}" for k, v in variant.items())
+def label(variant: dict[str, Any], reference: dict[str, Any]) -> str:
+    """The variant's model and the settings in which it differs from the reference."""
+    model = variant.get("physics.model", "")
+    other = [
+        f"{k.removeprefix('physics.')}={v}"
+        for k, v in variant.items()
+        if k != "physics.model" and v != reference.get(k)
+    ]
+    return " ".join([model, *other]).strip() or "reference"
 
 
 def write(report: dict[str, Any], out: Path) -> None:
@@ -125,21 +138,30 @@ def write(report: dict[str, Any], out: Path) -> None:
 
     out.mkdir(parents=True, exist_ok=True)
     (out / "speed_error.json").write_text(json.dumps(report, indent=1) + "\n")
+    reference = report["rows"][0]["variant"]
+    kinds = report["kind_names"]
     lines = [
-        "| variant | deposit s | speed-up | mean error / spread | worst | Pareto |",
-        "| --- | --- | --- | --- | --- | --- |",
+        "| variant | deposit s | speed-up | mean error / spread | worst | "
+        + " | ".join(f"worst, {k}" for k in kinds)
+        + " | Pareto |",
+        "| --- | --- | --- | --- | --- |" + " --- |" * len(kinds) + " --- |",
     ]
     for r in report["rows"]:
+        per_kind = [
+            _num(_worst(r["by_kind"][k])) if k in r["by_kind"] else "" for k in range(len(kinds))
+        ]
         lines.append(
-            f"| {label(r['variant'])} | {r['deposit_s']:.2f} | {r['speedup']:.1f} | "
-            f"{_num(r['mean_ratio'])} | {_num(r['worst_ratio'])} | {'yes' if r['pareto'] else ''} |"
+            f"| {label(r['variant'], reference)} | {r['deposit_s']:.2f} | {r['speedup']:.1f} | "
+            f"{_num(r['mean_ratio'])} | {_num(r['worst_ratio'])} | "
+            + " | ".join(per_kind)
+            + f" | {'yes' if r['pareto'] else ''} |"
         )
     (out / "speed_error.md").write_text("\n".join(lines) + "\n")
     fig, ax = plt.subplots(figsize=(8, 5), dpi=100)
     rows = [r for r in report["rows"] if r["mean_ratio"] is not None]
     ax.scatter([r["deposit_s"] for r in rows], [r["mean_ratio"] for r in rows])
     for r in rows:
-        ax.annotate(label(r["variant"]), (r["deposit_s"], r["mean_ratio"]), fontsize=6)
+        ax.annotate(label(r["variant"], reference), (r["deposit_s"], r["mean_ratio"]), fontsize=6)
     front = sorted((r["deposit_s"], r["mean_ratio"]) for r in rows if r["pareto"])
     ax.plot(*zip(*front, strict=True), "g-", lw=1, label="Pareto front")
     ax.axhline(1.0, color="k", ls="--", lw=1, label="reference's own seed spread")
@@ -151,6 +173,11 @@ def write(report: dict[str, Any], out: Path) -> None:
     fig.tight_layout()
     fig.savefig(out / "speed_error.png")
     plt.close(fig)
+
+
+def _worst(by_measure: dict[str, dict[str, Any]]) -> float | None:
+    ratios = [c["ratio"] for c in by_measure.values() if c["ratio"] is not None]
+    return max(ratios) if ratios else None
 
 
 def _num(v: float | None) -> str:

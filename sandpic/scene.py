@@ -32,6 +32,7 @@ __all__ = [
     "Window",
     "apply_overrides",
     "load_scene",
+    "min_iterations",
     "parse_overrides",
     "parse_scene",
     "read_scene_file",
@@ -495,6 +496,14 @@ def parse_scene(
         raise r.fail(
             "physics.model", f"unknown model {physics.model!r} (known: {', '.join(MODELS)})"
         )
+    fewest = min_iterations(physics.step_fraction)
+    if physics.iterations < fewest:
+        raise r.fail(
+            "physics.iterations",
+            f"must be >= {fewest} with physics.step_fraction = {physics.step_fraction:g}, got "
+            f"{physics.iterations} (fewer leave grains overlapping on the hard cases: "
+            "benchmarks/results/stability.md)",
+        )
     rendering: Rendering = r.section(Rendering, _RENDERING, raw.get("rendering"), "rendering")
     for key, path in (
         ("rendering.background_image", rendering.background_image),
@@ -512,6 +521,21 @@ def parse_scene(
         source=None,
     )
     return replace(scene, params=scene_tree(scene))
+
+
+def min_iterations(step_fraction: float) -> int:
+    """The fewest solver iterations that stay stable at ``step_fraction`` (the largest move
+    a step, as a fraction of the smallest diameter), from the stability table of the hard
+    cases (``benchmarks/bench_stability.py``): 5 up to 0.2, 10 up to 0.45 (with 5 at 0.45,
+    friction 0 and 1.5 left overlaps of 0.36-0.45 diameter); beyond 0.45 nothing is stable
+    (grains start to pass through segments at 0.55), and ``step_fraction`` stops there.
+
+    Examples
+    --------
+    >>> min_iterations(0.2), min_iterations(0.45)
+    (5, 10)
+    """
+    return 5 if step_fraction <= 0.2 else 10
 
 
 def _read_regions(r: _Reader, raw: Mapping[str, Any], window: Window) -> tuple[Region, ...]:

@@ -79,6 +79,12 @@ def test_overrides_reach_any_key() -> None:
         ({"regions": [{"y": [0, 200]}, {"y": [100, 350]}]}, r"regions.1: overlaps regions.0"),
         ({"regions": [{"x": [0, 2000]}]}, r"regions.0.x: must be whole pixels within 0..1000"),
         ({"seed": -3}, r"seed: must be >= 0"),
+        ({"physics": {"step_fraction": 0.6}}, r"physics.step_fraction: must be <= 0.45"),
+        (
+            {"physics": {"iterations": 5}},
+            r"physics.iterations: must be >= 10 with physics.step_fraction = 0.45, got 5",
+        ),
+        ({"physics": {"iterations": 4, "step_fraction": 0.2}}, r"must be >= 5 with .* = 0.2"),
         ({"sead": 3}, r"sead: unknown key"),
     ],
 )
@@ -116,3 +122,7 @@ def test_bad_toml_is_one_line(tmp_path: Path) -> None:
 def test_shipped_scenes_are_valid(path: Path) -> None:
     scene = load_scene(path)
     assert scene.regions and scene.params["seed"] == scene.seed
+
+
+def test_fewer_iterations_are_accepted_with_a_smaller_step() -> None:
+    assert parse_scene({"physics": {"iterations": 5, "step_fraction": 0.2}}).physics.iterations == 5
