@@ -20,6 +20,7 @@ from typing import Any
 
 __all__ = [
     "PALETTES",
+    "STATIC_SPEED",
     "GrainClasses",
     "Initialization",
     "PatternRow",
@@ -161,6 +162,10 @@ class Physics:
     pi/6) and the static layer's thickness ``static_thickness_mm``; ``settle_steps``, the
     most steps spent settling after the last landing, and ``rest_fraction``, the share of
     the grains that may still move when the run ends (a few always jitter).
+
+    ``static_speed`` left out of a scene file takes the model's own default
+    (:data:`STATIC_SPEED`): the paper's 3e-5 m/s, but 1e-4 for ``three_layer``, the point
+    of its speed-against-error front (``benchmarks/results/speed_error.md``).
     """
 
     model: str = "heightfield"
@@ -496,6 +501,8 @@ def parse_scene(
         raise r.fail(
             "physics.model", f"unknown model {physics.model!r} (known: {', '.join(MODELS)})"
         )
+    if "static_speed" not in r.table(raw.get("physics"), "physics"):
+        physics = replace(physics, static_speed=STATIC_SPEED.get(physics.model, 3e-5))
     fewest = min_iterations(physics.step_fraction)
     if physics.iterations < fewest:
         raise r.fail(
@@ -521,6 +528,12 @@ def parse_scene(
         source=None,
     )
     return replace(scene, params=scene_tree(scene))
+
+
+#: ``physics.static_speed`` by model when a scene leaves it out, m/s: the paper's value,
+#: and for ``three_layer`` the point chosen from the speed-against-error study (1.33 times
+#: faster than 3e-5 at 20,000 grains and no further from ``full`` on any scene kind).
+STATIC_SPEED = {"full": 3e-5, "bcre": 3e-5, "three_layer": 1e-4}
 
 
 def min_iterations(step_fraction: float) -> int:
