@@ -31,11 +31,9 @@ from typing import Any
 
 import numpy as np
 
-from sandpic.initialize import initialize
-from sandpic.order import schedule
 from sandpic.physics import simulate
+from sandpic.pipeline import prepare
 from sandpic.scene import parse_scene
-from sandpic.segment import segment
 
 REGION_HEIGHT = 50
 RESULTS = Path(__file__).parent / "results"
@@ -54,12 +52,10 @@ def scene_for(grains: int, model: str, friction: float = 0.4) -> dict[str, Any]:
 def run(raw: dict[str, Any]) -> dict[str, Any]:
     """Simulate one scene; wall time of the deposit model alone."""
     scene = parse_scene(raw)
-    rng = np.random.default_rng(scene.seed)
-    grains = initialize(scene, rng=rng)
-    cells = segment(scene, grains, rng=rng)
-    order = schedule(scene, grains, cells, rng=rng)
+    p = prepare(scene)
+    grains = p.grains
     start = time.perf_counter()
-    deposit = simulate(scene, grains, cells, order, rng=rng)
+    deposit = simulate(scene, grains, p.cells, p.schedule, rng=p.rng)
     wall = time.perf_counter() - start
     return {
         "grains": len(grains),

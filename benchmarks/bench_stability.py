@@ -21,15 +21,11 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from sandpic.initialize import initialize
-from sandpic.order import schedule
 from sandpic.physics import simulate
 from sandpic.physics.models import NAMES
 from sandpic.physics.stability import CASES, failures
+from sandpic.pipeline import prepare
 from sandpic.scene import parse_scene
-from sandpic.segment import segment
 
 RESULTS = Path(__file__).parent / "results"
 
@@ -39,12 +35,10 @@ def run(case: str, model: str, step_fraction: float, iterations: int) -> dict[st
     scene = parse_scene(CASES[case])
     physics = replace(scene.physics, model=model, step_fraction=step_fraction)
     scene = replace(scene, physics=replace(physics, iterations=iterations))
-    rng = np.random.default_rng(scene.seed)
-    grains = initialize(scene, rng=rng)
-    cells = segment(scene, grains, rng=rng)
-    order = schedule(scene, grains, cells, rng=rng)
+    p = prepare(scene)
+    grains = p.grains
     start = time.perf_counter()
-    deposit = simulate(scene, grains, cells, order, rng=rng)
+    deposit = simulate(scene, grains, p.cells, p.schedule, rng=p.rng)
     return {
         "case": case,
         "model": model,

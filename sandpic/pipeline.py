@@ -21,10 +21,29 @@ from sandpic.render import render
 from sandpic.scene import Scene
 from sandpic.segment import segment
 
-__all__ = ["Progress", "Result", "run_scene"]
+__all__ = ["Prepared", "Progress", "Result", "prepare", "run_scene"]
 
 #: Progress callback: ``progress(stage, done, total)``.
 Progress = Callable[[str, int, int], None]
+
+
+@dataclass(frozen=True, eq=False)
+class Prepared:
+    """The stages before the simulation, and the generator they leave for the rest."""
+
+    grains: GrainField
+    cells: Cells
+    schedule: Schedule
+    rng: np.random.Generator
+
+
+def prepare(scene: Scene) -> Prepared:
+    """Initialize, segment and order a validated scene: the input of a deposit model
+    (benchmarks and tests time or vary the simulation alone from here)."""
+    rng = np.random.default_rng(scene.seed)
+    grains = initialize(scene, rng=rng)
+    cells = segment(scene, grains, rng=rng)
+    return Prepared(grains, cells, schedule(scene, grains, cells, rng=rng), rng)
 
 
 @dataclass(frozen=True, eq=False)
@@ -41,10 +60,7 @@ class Result:
 
 def run_scene(scene: Scene, *, progress: Progress | None = None) -> Result:
     """Run the pipeline on a validated scene; see the module docstring."""
-    rng = np.random.default_rng(scene.seed)
-    grains = initialize(scene, rng=rng)
-    cells = segment(scene, grains, rng=rng)
-    order = schedule(scene, grains, cells, rng=rng)
-    deposit = simulate(scene, grains, cells, order, rng=rng, progress=progress)
-    picture = render(scene, grains, deposit, rng=rng)
-    return Result(scene, grains, cells, order, deposit, picture)
+    p = prepare(scene)
+    deposit = simulate(scene, p.grains, p.cells, p.schedule, rng=p.rng, progress=progress)
+    picture = render(scene, p.grains, deposit, rng=p.rng)
+    return Result(scene, p.grains, p.cells, p.schedule, deposit, picture)

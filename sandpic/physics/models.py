@@ -269,14 +269,12 @@ def _near_pairs(
     """Pairs ``(i, j)`` within ``reach`` of each other, ``i`` one of the ``n`` grains at
     ``(x, y)`` and ``j`` another of them (``j > i``) or ``n`` + a grain of ``solver``."""
     n = x.shape[0]
-    points = np.column_stack([x, y])
-    i, j = cKDTree(points).query_pairs(reach, output_type="ndarray").T
+    tree = cKDTree(np.column_stack([x, y]))
+    i, j = tree.query_pairs(reach, output_type="ndarray").T
     if solver is None:
         return i, j
-    hits = solver.query_ball_point(points, reach)
-    k = np.repeat(np.arange(n), [len(h) for h in hits])
-    found = np.concatenate([np.asarray(h, dtype=np.int64) for h in hits]) + n
-    return np.concatenate([i, k]), np.concatenate([j, found])
+    near = tree.sparse_distance_matrix(solver, reach, output_type="ndarray")
+    return np.concatenate([i, near["i"]]), np.concatenate([j, near["j"] + n])
 
 
 class _Pile:

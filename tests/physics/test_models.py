@@ -13,14 +13,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from sandpic import parse_scene
+from sandpic import parse_scene, pipeline
 from sandpic.grains import Cells, Deposit, GrainField, Layer, Schedule, ShapeKind
-from sandpic.initialize import initialize
-from sandpic.order import schedule
 from sandpic.physics import simulate
 from sandpic.physics.stability import CASES, failures, small_scene
 from sandpic.scene import Scene
-from sandpic.segment import segment
 
 MODELS = ("full", "bcre", "three_layer", "heightfield")
 PHYSICS = ("full", "bcre", "three_layer")
@@ -28,10 +25,8 @@ PHYSICS = ("full", "bcre", "three_layer")
 
 def prepare(raw: dict) -> tuple[Scene, GrainField, Cells, Schedule]:
     scene = parse_scene(raw)
-    rng = np.random.default_rng(scene.seed)
-    grains = initialize(scene, rng=rng)
-    cells = segment(scene, grains, rng=rng)
-    return scene, grains, cells, schedule(scene, grains, cells, rng=rng)
+    p = pipeline.prepare(scene)
+    return scene, p.grains, p.cells, p.schedule
 
 
 def hand_cells(grains: GrainField, kinds, cx, cy, a, b, angle, ox, oy, grain_cell) -> Cells:

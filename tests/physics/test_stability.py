@@ -9,21 +9,17 @@ import pytest
 
 from sandpic import parse_scene
 from sandpic.initialize import initialize
-from sandpic.order import schedule
 from sandpic.physics import simulate
 from sandpic.physics.stability import CASES, failures, small_scene
 from sandpic.physics.world import stepping
-from sandpic.segment import segment
+from sandpic.pipeline import prepare
 
 
 @pytest.fixture(scope="module")
 def sound():
     scene = parse_scene(small_scene(model="bcre"))
-    rng = np.random.default_rng(scene.seed)
-    grains = initialize(scene, rng=rng)
-    cells = segment(scene, grains, rng=rng)
-    deposit = simulate(scene, grains, cells, schedule(scene, grains, cells, rng=rng), rng=rng)
-    return scene, grains, deposit
+    p = prepare(scene)
+    return scene, p.grains, simulate(scene, p.grains, p.cells, p.schedule, rng=p.rng)
 
 
 def test_a_sound_deposit_has_no_failures(sound) -> None:
