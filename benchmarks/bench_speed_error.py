@@ -46,7 +46,7 @@ def analyse(store: Store) -> dict[str, Any]:
             runs[key][index[at["seed"]]] = ds.load()
     kinds = sorted({k for _, k in runs})
     spread = {kind: _mean_errors(runs[(0, kind)], runs[(0, kind)]) for kind in kinds}
-    rows = []
+    rows: list[dict[str, Any]] = []
     for v, point in enumerate(variant_axis["values"]):
         per_kind = {}
         times = []
