@@ -502,7 +502,9 @@ def parse_scene(
             "physics.model", f"unknown model {physics.model!r} (known: {', '.join(MODELS)})"
         )
     if "static_speed" not in r.table(raw.get("physics"), "physics"):
-        physics = replace(physics, static_speed=STATIC_SPEED.get(physics.model, Physics.static_speed))
+        physics = replace(
+            physics, static_speed=STATIC_SPEED.get(physics.model, Physics.static_speed)
+        )
     fewest = min_iterations(physics.step_fraction)
     if physics.iterations < fewest:
         raise r.fail(
