@@ -66,6 +66,22 @@ def test_hard_case(case: str, model: str) -> None:
             assert deposit.surface.min() > 100 * mean_diameter
 
 
+KNOWN_OVERLAP = pytest.mark.xfail(
+    strict=True, reason="known defect: three_layer fixes grains at the floor 0.45 diameter deep"
+)
+
+
+@pytest.mark.parametrize(
+    "model", ["full", "bcre", pytest.param("three_layer", marks=KNOWN_OVERLAP)]
+)
+def test_a_tall_narrow_pile_keeps_its_grains_apart(model: str) -> None:
+    """A 40 px wide window with a 60 px region (2,400 grains), the hard cases' checks."""
+    raw = small_scene()
+    raw["window"] = {"width": 40, "height": 120, "init_height": 60}
+    scene, grains, cells, order = prepare(raw)
+    check(scene, grains, deposit_of(scene, grains, cells, order, model))
+
+
 @pytest.mark.parametrize("model", MODELS)
 def test_special_cells(model: str) -> None:
     """An outlet at the window's edge, a cell of one grain, a cell with none, and a very
