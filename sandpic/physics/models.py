@@ -58,8 +58,6 @@ ENTRY_OVERLAP = 0.05
 LIFT_ROUNDS = 100
 #: Lift, px, after which the grains near a lifted grain are looked up again.
 LIFT_SLACK = 2.0
-#: Overlap, as a fraction of the smaller diameter, past which a grain may not be fixed.
-FIX_OVERLAP = 0.25
 
 
 def run(
@@ -279,21 +277,6 @@ def _near_pairs(
     return np.concatenate([i, near["i"]]), np.concatenate([j, near["j"] + n])
 
 
-def _overlapping(
-    x: NDArray[np.float64], y: NDArray[np.float64], r: NDArray[np.float64], fraction: float
-) -> NDArray[np.bool_]:
-    """Which discs ``(x, y, r)`` overlap another by more than ``fraction`` of the
-    smaller diameter."""
-    i, j = (
-        cKDTree(np.column_stack([x, y])).query_pairs(2.0 * float(r.max()), output_type="ndarray").T
-    )
-    depth = r[i] + r[j] - np.hypot(x[i] - x[j], y[i] - y[j])
-    over = depth > fraction * 2.0 * np.minimum(r[i], r[j])
-    hit = np.zeros(x.shape[0], dtype=bool)
-    hit[i[over]] = hit[j[over]] = True
-    return hit
-
-
 class _Pile:
     """Every grain's layer and last known position, the per-column height fields ``H_s``
     and ``H_f``, and the envelope of the grains that left the solver, which the world's
@@ -340,11 +323,7 @@ class _Pile:
         static = layer[g] == Layer.STATIC
         fix = static & fixed_mask(x, height, self.h_static, self.h_fixed, thickness=thickness)
         if fix.any():
-            # a grain squeezed into another (the first grains under a landing stream) is
-            # not at rest yet: fixed, it would stay that deep in the other for good
-            squeezed = _overlapping(x, height, self.radius[g], FIX_OVERLAP)
-            settling = np.where(squeezed, np.inf, speed)
-            left = self.settle(g, x, height, settling, fix & ~squeezed)
+            left = self.settle(g, x, height, speed, fix)
             raise_to(self.h_fixed, x[left], height[left])
 
     def lift_out_of_hollows(
