@@ -25,12 +25,15 @@ from typing import Any
 import numpy as np
 import pymunk
 
+from sandpic.physics.world import DT, HASH_CELLS, stepping
+from sandpic.scene import Scene
+
 SETTLE, STEPS, ROUNDS = 60, 30, 4
 ROWS = 50  # the pile is this many grains deep, its width grains / ROWS
-GRAVITY = 1.27e-3  # px per step^2: sandpic.physics.world.stepping(Scene()).gravity
+GRAVITY = stepping(Scene()).gravity  # px per step^2, the default scene's
 #: (name, cell size px or None for pymunk's bounding-box tree, buckets)
 INDEXES = [
-    ("hash 2 px, 200k buckets (used)", 2.0, 200_000),
+    ("hash 2 px, 200k buckets (used)", 2.0, HASH_CELLS),
     ("hash 1 px, 200k buckets", 1.0, 200_000),
     ("hash 1.5 px, 400k buckets", 1.5, 400_000),
     ("hash 2 px, 1M buckets", 2.0, 1_000_000),
@@ -44,7 +47,7 @@ def pile(grains: int, cell: float | None, buckets: int) -> pymunk.Space:
     """The same pile in a space with the given index (positions from one seeded rng)."""
     rng = np.random.default_rng(1)
     space = pymunk.Space(threaded=False)
-    space.gravity, space.iterations = (0.0, GRAVITY * 3600.0), 10  # px/s^2 at 60 steps/s
+    space.gravity, space.iterations = (0.0, GRAVITY / DT**2), 10
     if cell is not None:
         space.use_spatial_hash(cell, buckets)
     width = grains // ROWS
@@ -59,7 +62,7 @@ def pile(grains: int, cell: float | None, buckets: int) -> pymunk.Space:
         shape.friction = 0.6
         space.add(body, shape)
     for _ in range(SETTLE):
-        space.step(1 / 60)
+        space.step(DT)
     return space
 
 
@@ -71,7 +74,7 @@ def compare(grains: int) -> list[dict[str, Any]]:
         for k, space in enumerate(spaces):
             start = time.perf_counter()
             for _ in range(STEPS):
-                space.step(1 / 60)
+                space.step(DT)
             times[k].append((time.perf_counter() - start) / STEPS)
     used = float(np.median(times[0]))
     return [

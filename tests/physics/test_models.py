@@ -49,6 +49,11 @@ def deposit_of(scene, grains, cells, order, model: str) -> Deposit:
     return simulate(scene, grains, cells, order, rng=np.random.default_rng(0))
 
 
+def tall_scene() -> dict:
+    """The small scene in a 40 x 120 window with a 60 px region (2,400 grains)."""
+    return {**small_scene(), "window": {"width": 40, "height": 120, "init_height": 60}}
+
+
 def check(scene: Scene, grains: GrainField, deposit: Deposit) -> None:
     assert failures(scene, grains, deposit) == []
 
@@ -75,10 +80,8 @@ KNOWN_OVERLAP = pytest.mark.xfail(
     "model", ["full", "bcre", pytest.param("three_layer", marks=KNOWN_OVERLAP)]
 )
 def test_a_tall_narrow_pile_keeps_its_grains_apart(model: str) -> None:
-    """A 40 px wide window with a 60 px region (2,400 grains), the hard cases' checks."""
-    raw = small_scene()
-    raw["window"] = {"width": 40, "height": 120, "init_height": 60}
-    scene, grains, cells, order = prepare(raw)
+    """The tall scene, with the hard cases' checks."""
+    scene, grains, cells, order = prepare(tall_scene())
     check(scene, grains, deposit_of(scene, grains, cells, order, model))
 
 
@@ -107,9 +110,7 @@ def test_special_cells(model: str) -> None:
 
 
 def test_three_layer_fixes_grains_and_leaves_a_static_skin() -> None:
-    raw = small_scene()
-    raw["window"] = {"width": 40, "height": 120, "init_height": 60}
-    scene, grains, cells, order = prepare(raw)
+    scene, grains, cells, order = prepare(tall_scene())
     deposit = deposit_of(scene, grains, cells, order, "three_layer")
     fixed, static = deposit.layer == Layer.FIXED, deposit.layer == Layer.STATIC
     assert fixed.sum() > 0.3 * len(grains) and static.any()
