@@ -14,13 +14,14 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from sandpic.grains import Deposit, GrainField, Layer
 from sandpic.physics.world import stepping
 from sandpic.scene import Scene
 
-__all__ = ["CASES", "MAX_OVERLAP", "failures", "small_scene"]
+__all__ = ["CASES", "MAX_OVERLAP", "failures", "overlaps", "small_scene"]
 
 #: Largest final overlap between two grains, as a fraction of the smaller diameter.
 MAX_OVERLAP = 0.3
@@ -77,14 +78,20 @@ def failures(scene: Scene, grains: GrainField, deposit: Deposit) -> list[str]:
         found.append("unknown layers")
     if deposit.model == "heightfield":
         return found
-    d = np.asarray(scene.diameter_px())[grains.cls]
-    tree = cKDTree(np.column_stack([deposit.x, deposit.y]))
-    i, j = tree.query_pairs(float(d.max()), output_type="ndarray").T
-    gap = np.hypot(deposit.x[i] - deposit.x[j], deposit.y[i] - deposit.y[j])
-    overlap = ((d[i] + d[j]) / 2 - gap) / np.minimum(d[i], d[j])
+    overlap = overlaps(scene, grains, deposit)
     if overlap.size and overlap.max() >= MAX_OVERLAP:
         found.append(f"overlap {overlap.max():.2f} diameter")
     threshold = stepping(scene).static_speed
     if deposit.max_speed >= threshold:
         found.append(f"not at rest ({deposit.max_speed / threshold:.1f} x the static speed)")
     return found
+
+
+def overlaps(scene: Scene, grains: GrainField, deposit: Deposit) -> NDArray[np.float64]:
+    """The overlap of every pair of grains within a large diameter of each other in
+    ``deposit``, as a fraction of the smaller diameter (negative: a gap)."""
+    d = np.asarray(scene.diameter_px())[grains.cls]
+    tree = cKDTree(np.column_stack([deposit.x, deposit.y]))
+    i, j = tree.query_pairs(float(d.max()), output_type="ndarray").T
+    gap = np.hypot(deposit.x[i] - deposit.x[j], deposit.y[i] - deposit.y[j])
+    return np.asarray(((d[i] + d[j]) / 2 - gap) / np.minimum(d[i], d[j]), dtype=np.float64)

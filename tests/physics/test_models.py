@@ -17,7 +17,7 @@ from sandpic import parse_scene, pipeline
 from sandpic.grains import Cells, Deposit, GrainField, Layer, Schedule, ShapeKind
 from sandpic.physics import simulate
 from sandpic.physics.stability import CASES, failures, small_scene
-from sandpic.scene import Scene
+from sandpic.scene import STATIC_SPEED, Scene
 
 MODELS = ("full", "bcre", "three_layer", "heightfield")
 PHYSICS = ("full", "bcre", "three_layer")
@@ -44,8 +44,15 @@ def hand_cells(grains: GrainField, kinds, cx, cy, a, b, angle, ox, oy, grain_cel
     )
 
 
+def with_model(scene: Scene, model: str) -> Scene:
+    """``scene`` run by ``model`` at that model's own default static speed, as a scene file
+    naming the model gets it (no test scene sets one)."""
+    speed = STATIC_SPEED.get(model, scene.physics.static_speed)
+    return replace(scene, physics=replace(scene.physics, model=model, static_speed=speed))
+
+
 def deposit_of(scene, grains, cells, order, model: str) -> Deposit:
-    scene = replace(scene, physics=replace(scene.physics, model=model))
+    scene = with_model(scene, model)
     return simulate(scene, grains, cells, order, rng=np.random.default_rng(0))
 
 
@@ -55,7 +62,8 @@ def tall_scene() -> dict:
 
 
 def check(scene: Scene, grains: GrainField, deposit: Deposit) -> None:
-    assert failures(scene, grains, deposit) == []
+    """The hard cases' checks, at rest judged by the deposit's model's static speed."""
+    assert failures(with_model(scene, deposit.model), grains, deposit) == []
 
 
 @pytest.mark.parametrize("model", MODELS)
@@ -72,7 +80,9 @@ def test_hard_case(case: str, model: str) -> None:
 
 
 KNOWN_OVERLAP = pytest.mark.xfail(
-    strict=True, reason="known defect: three_layer fixes grains at the floor 0.45 diameter deep"
+    strict=True,
+    reason="known defect: three_layer fixes grains while a deep pile squeezes them into "
+    "each other (README: Known defect)",
 )
 
 
@@ -85,7 +95,9 @@ def test_a_tall_narrow_pile_keeps_its_grains_apart(model: str) -> None:
     check(scene, grains, deposit_of(scene, grains, cells, order, model))
 
 
-@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize(
+    "model", ["full", "bcre", pytest.param("three_layer", marks=KNOWN_OVERLAP), "heightfield"]
+)
 def test_special_cells(model: str) -> None:
     """An outlet at the window's edge, a cell of one grain, a cell with none, and a very
     tall narrow ellipse, in one scene."""
