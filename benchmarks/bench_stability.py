@@ -32,9 +32,10 @@ RESULTS = Path(__file__).parent / "results"
 
 def run(case: str, model: str, step_fraction: float, iterations: int) -> dict[str, Any]:
     """One hard case with the given settings; what failed and how long it took."""
-    scene = parse_scene(CASES[case])
-    physics = replace(scene.physics, model=model, step_fraction=step_fraction)
-    scene = replace(scene, physics=replace(physics, iterations=iterations))
+    raw = CASES[case]
+    scene = parse_scene({**raw, "physics": {**raw.get("physics", {}), "model": model}})
+    physics = replace(scene.physics, step_fraction=step_fraction, iterations=iterations)
+    scene = replace(scene, physics=physics)
     p = prepare(scene)
     grains = p.grains
     start = time.perf_counter()

@@ -19,8 +19,8 @@ from pathlib import Path
 from typing import Any
 
 __all__ = [
+    "MODEL_DEFAULTS",
     "PALETTES",
-    "STATIC_SPEED",
     "GrainClasses",
     "Initialization",
     "PatternRow",
@@ -163,9 +163,9 @@ class Physics:
     most steps spent settling after the last landing, and ``rest_fraction``, the share of
     the grains that may still move when the run ends (a few always jitter).
 
-    ``static_speed`` left out of a scene file takes the model's own default
-    (:data:`STATIC_SPEED`): the paper's 3e-5 m/s, but 1e-4 for ``three_layer``, the point
-    of its speed-against-error front (``benchmarks/results/speed_error.md``).
+    ``static_speed`` and ``iterations`` left out of a scene file take the model's own
+    defaults (:data:`MODEL_DEFAULTS`): the paper's 3e-5 m/s and 10 iterations, but 1e-4
+    m/s and 30 iterations for ``three_layer``.
     """
 
     model: str = "heightfield"
@@ -501,10 +501,9 @@ def parse_scene(
         raise r.fail(
             "physics.model", f"unknown model {physics.model!r} (known: {', '.join(MODELS)})"
         )
-    if "static_speed" not in r.table(raw.get("physics"), "physics"):
-        physics = replace(
-            physics, static_speed=STATIC_SPEED.get(physics.model, Physics.static_speed)
-        )
+    given = r.table(raw.get("physics"), "physics")
+    own = MODEL_DEFAULTS.get(physics.model, {})
+    physics = replace(physics, **{key: v for key, v in own.items() if key not in given})
     fewest = min_iterations(physics.step_fraction)
     if physics.iterations < fewest:
         raise r.fail(
@@ -532,10 +531,15 @@ def parse_scene(
     return replace(scene, params=scene_tree(scene))
 
 
-#: ``physics.static_speed`` by model when a scene leaves it out, m/s: the paper's value,
-#: and for ``three_layer`` the point chosen from the speed-against-error study (1.33 times
-#: faster than 3e-5 at 20,000 grains and no further from ``full`` on any scene kind).
-STATIC_SPEED = {"full": 3e-5, "bcre": 3e-5, "three_layer": 1e-4}
+#: Physics keys whose default depends on the model, used when a scene leaves them out
+#: (the other models keep :class:`Physics`' defaults). ``three_layer``: the static speed
+#: chosen from the speed-against-error study (1e-4 m/s: 1.33 times faster than the paper's
+#: 3e-5 at 20,000 grains and no further from ``full`` on any scene kind), and 30 solver
+#: iterations, so that deep heaps in the solver rest unsqueezed and their grains can be
+#: fixed (``benchmarks/results/iterations-*.json``).
+MODEL_DEFAULTS: dict[str, dict[str, Any]] = {
+    "three_layer": {"static_speed": 1e-4, "iterations": 30}
+}
 
 
 def min_iterations(step_fraction: float) -> int:

@@ -126,3 +126,13 @@ def test_shipped_scenes_are_valid(path: Path) -> None:
 
 def test_fewer_iterations_are_accepted_with_a_smaller_step() -> None:
     assert parse_scene({"physics": {"iterations": 5, "step_fraction": 0.2}}).physics.iterations == 5
+
+
+def test_three_layer_takes_its_own_defaults_unless_the_scene_sets_them() -> None:
+    own = parse_scene({"physics": {"model": "three_layer"}}).physics
+    assert (own.static_speed, own.iterations) == (1e-4, 30)
+    paper = parse_scene({"physics": {"model": "full"}}).physics
+    assert (paper.static_speed, paper.iterations) == (3e-5, 10)
+    chosen = {"model": "three_layer", "static_speed": 3e-5, "iterations": 12}
+    set_ = parse_scene({"physics": chosen}).physics
+    assert (set_.static_speed, set_.iterations) == (3e-5, 12)

@@ -13,7 +13,10 @@ solver:
   dynamic (``C_d``); slow ones on gentle slopes become static (``C_s``, still bodies) and
   raise ``H_s``; static grains more than ``static_thickness_mm`` under ``H_s`` where the
   static layer is that thick become fixed (``C_f``): they leave the solver for good and
-  raise ``H_f``, whose top is the static polyline.
+  raise ``H_f``, whose top is the static polyline. A grain squeezed into another by more
+  than ``SQUEEZED`` of a diameter (the weight of a deep heap in the solver presses it) is
+  not at rest: it is neither made static nor fixed, nor covered by leaving grains, until the
+  solver has pushed it out; fixed, it would keep the overlap for good.
 
 In ``bcre`` and ``three_layer`` a grain in free flight is advanced in closed form
 (:class:`~sandpic.physics.release.Flights`, the same update pymunk would apply) and handed
@@ -56,6 +59,8 @@ LANDED = 0.3
 ENTRY_OVERLAP = 0.05
 #: Most rounds of lifting grains entering the solver clear of each other.
 LIFT_ROUNDS = 100
+#: Overlap, as a fraction of the smaller diameter, beyond which a grain is squeezed.
+SQUEEZED = 0.2
 #: Lift, px, after which the grains near a lifted grain are looked up again.
 LIFT_SLACK = 2.0
 
@@ -314,6 +319,8 @@ class _Pile:
     ) -> None:
         """One pass of Algorithm 2 over the grains in the solver."""
         layer = self.layer
+        squeezed = self._squeezed(g, x, height)
+        speed = np.where(squeezed, np.inf, speed)  # not at rest: not static, not covered
         dynamic = layer[g] == Layer.DYNAMIC
         joins = dynamic & static_mask(
             x, height, speed, self.h_static, threshold=self.threshold, alpha=alpha
@@ -321,10 +328,36 @@ class _Pile:
         layer[g[joins]] = Layer.STATIC
         raise_to(self.h_static, x[joins], height[joins])
         static = layer[g] == Layer.STATIC
-        fix = static & fixed_mask(x, height, self.h_static, self.h_fixed, thickness=thickness)
+        fix = (
+            static
+            & ~squeezed
+            & fixed_mask(x, height, self.h_static, self.h_fixed, thickness=thickness)
+        )
         if fix.any():
             left = self.settle(g, x, height, speed, fix)
             raise_to(self.h_fixed, x[left], height[left])
+
+    def _squeezed(
+        self, g: NDArray[np.int64], x: NDArray[np.float64], height: NDArray[np.float64]
+    ) -> NDArray[np.bool_]:
+        """Which solver grains overlap another grain (in the solver, or fixed at the top of
+        the settled pile) or the floor by more than ``SQUEEZED`` of the smaller diameter:
+        still pressed by the grains above, not yet at rest (fixed, they would keep the
+        overlap for good)."""
+        r = self.radius[g]
+        reach = 2.0 * float(self.radius.max())
+        fixed = np.flatnonzero(self.layer == Layer.FIXED)
+        fx, fh = self.x[fixed], self.world.height - self.y[fixed]
+        top = fh + self.radius[fixed] > self.settled.at(fx) - reach
+        fixed, fx, fh = fixed[top], fx[top], fh[top]
+        ax, ah = np.concatenate([x, fx]), np.concatenate([height, fh])
+        ar = np.concatenate([r, self.radius[fixed]])
+        i, j = cKDTree(np.column_stack([ax, ah])).query_pairs(reach, output_type="ndarray").T
+        over = ar[i] + ar[j] - np.hypot(ax[i] - ax[j], ah[i] - ah[j])
+        hard = over > SQUEEZED * 2.0 * np.minimum(ar[i], ar[j])
+        squeezed = np.zeros(ax.shape[0], dtype=bool)
+        squeezed[i[hard]] = squeezed[j[hard]] = True
+        return squeezed[: g.shape[0]] | (height < (1.0 - 2.0 * SQUEEZED) * r)
 
     def lift_out_of_hollows(
         self,

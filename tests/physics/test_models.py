@@ -8,8 +8,6 @@ suite stays fast.
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 import pytest
 
@@ -17,14 +15,16 @@ from sandpic import parse_scene, pipeline
 from sandpic.grains import Cells, Deposit, GrainField, Layer, Schedule, ShapeKind
 from sandpic.physics import simulate
 from sandpic.physics.stability import CASES, failures, small_scene
-from sandpic.scene import STATIC_SPEED, Scene
+from sandpic.scene import Scene
 
 MODELS = ("full", "bcre", "three_layer", "heightfield")
 PHYSICS = ("full", "bcre", "three_layer")
 
 
-def prepare(raw: dict) -> tuple[Scene, GrainField, Cells, Schedule]:
-    scene = parse_scene(raw)
+def prepare(raw: dict, model: str) -> tuple[Scene, GrainField, Cells, Schedule]:
+    """The raw scene run by ``model``, parsed as a scene file naming the model is (with
+    that model's own defaults), and its grains, cells and falling order."""
+    scene = parse_scene({**raw, "physics": {**raw.get("physics", {}), "model": model}})
     p = pipeline.prepare(scene)
     return scene, p.grains, p.cells, p.schedule
 
@@ -44,15 +44,7 @@ def hand_cells(grains: GrainField, kinds, cx, cy, a, b, angle, ox, oy, grain_cel
     )
 
 
-def with_model(scene: Scene, model: str) -> Scene:
-    """``scene`` run by ``model`` at that model's own default static speed, as a scene file
-    naming the model gets it (no test scene sets one)."""
-    speed = STATIC_SPEED.get(model, scene.physics.static_speed)
-    return replace(scene, physics=replace(scene.physics, model=model, static_speed=speed))
-
-
-def deposit_of(scene, grains, cells, order, model: str) -> Deposit:
-    scene = with_model(scene, model)
+def deposit_of(scene: Scene, grains: GrainField, cells: Cells, order: Schedule) -> Deposit:
     return simulate(scene, grains, cells, order, rng=np.random.default_rng(0))
 
 
@@ -62,15 +54,15 @@ def tall_scene() -> dict:
 
 
 def check(scene: Scene, grains: GrainField, deposit: Deposit) -> None:
-    """The hard cases' checks, at rest judged by the deposit's model's static speed."""
-    assert failures(with_model(scene, deposit.model), grains, deposit) == []
+    """The hard cases' checks."""
+    assert failures(scene, grains, deposit) == []
 
 
 @pytest.mark.parametrize("model", MODELS)
 @pytest.mark.parametrize("case", list(CASES))
 def test_hard_case(case: str, model: str) -> None:
-    scene, grains, cells, order = prepare(CASES[case])
-    deposit = deposit_of(scene, grains, cells, order, model)
+    scene, grains, cells, order = prepare(CASES[case], model)
+    deposit = deposit_of(scene, grains, cells, order)
     check(scene, grains, deposit)
     if case == "pile more than 100 grains deep":
         assert len(np.unique(grains.cls)) == 4
@@ -79,29 +71,18 @@ def test_hard_case(case: str, model: str) -> None:
             assert deposit.surface.min() > 100 * mean_diameter
 
 
-KNOWN_OVERLAP = pytest.mark.xfail(
-    strict=True,
-    reason="known defect: three_layer fixes grains while a deep pile squeezes them into "
-    "each other (README: Known defect)",
-)
-
-
-@pytest.mark.parametrize(
-    "model", ["full", "bcre", pytest.param("three_layer", marks=KNOWN_OVERLAP)]
-)
+@pytest.mark.parametrize("model", PHYSICS)
 def test_a_tall_narrow_pile_keeps_its_grains_apart(model: str) -> None:
     """The tall scene, with the hard cases' checks."""
-    scene, grains, cells, order = prepare(tall_scene())
-    check(scene, grains, deposit_of(scene, grains, cells, order, model))
+    scene, grains, cells, order = prepare(tall_scene(), model)
+    check(scene, grains, deposit_of(scene, grains, cells, order))
 
 
-@pytest.mark.parametrize(
-    "model", ["full", "bcre", pytest.param("three_layer", marks=KNOWN_OVERLAP), "heightfield"]
-)
+@pytest.mark.parametrize("model", MODELS)
 def test_special_cells(model: str) -> None:
     """An outlet at the window's edge, a cell of one grain, a cell with none, and a very
     tall narrow ellipse, in one scene."""
-    scene, grains, _, _ = prepare(small_scene())
+    scene, grains, _, _ = prepare(small_scene(), model)
     x, y = grains.x, grains.y
     cell = np.where(x < 20, 0, np.where(x < 26, 3, 1)).astype(np.int32)
     cell[np.argmin(np.hypot(x - 40, y - 8))] = 2  # a cell of one grain
@@ -118,25 +99,24 @@ def test_special_cells(model: str) -> None:
         cell,
     )  # cell 4 holds no grain
     order = Schedule(np.array([0, 1, 2, 3, 4], np.int32), np.lexsort((y, cell)).astype(np.int64))
-    check(scene, grains, deposit_of(scene, grains, cells, order, model))
+    check(scene, grains, deposit_of(scene, grains, cells, order))
 
 
 def test_three_layer_fixes_grains_and_leaves_a_static_skin() -> None:
-    scene, grains, cells, order = prepare(tall_scene())
-    deposit = deposit_of(scene, grains, cells, order, "three_layer")
+    scene, grains, cells, order = prepare(tall_scene(), "three_layer")
+    deposit = deposit_of(scene, grains, cells, order)
     fixed, static = deposit.layer == Layer.FIXED, deposit.layer == Layer.STATIC
     assert fixed.sum() > 0.3 * len(grains) and static.any()
     # fixed grains lie under the static ones: the static layer is the pile's skin
     assert np.median(deposit.y[fixed]) > np.median(deposit.y[static])
-    full = deposit_of(scene, grains, cells, order, "full")
+    full = deposit_of(*prepare(tall_scene(), "full"))
     assert deposit.body_steps < full.body_steps
 
 
 def test_same_seed_same_deposit_bit_for_bit() -> None:
-    scene, grains, cells, order = prepare(small_scene())
     for model in PHYSICS:
-        a = deposit_of(scene, grains, cells, order, model)
-        b = deposit_of(scene, grains, cells, order, model)
+        a = deposit_of(*prepare(small_scene(), model))
+        b = deposit_of(*prepare(small_scene(), model))
         assert a.x.tobytes() == b.x.tobytes() and a.y.tobytes() == b.y.tobytes()
 
 
@@ -147,16 +127,14 @@ def test_friction_steepens_the_pile() -> None:
         raw = small_scene(friction=friction)
         raw["window"] = {"width": 120, "height": 80, "init_height": 20}
         raw["segmentation"] = {"semi_major": [300, 300], "eccentricity": [0.9, 0.9]}
-        scene, grains, cells, order = prepare(raw)
-        surface = deposit_of(scene, grains, cells, order, "three_layer").surface
+        surface = deposit_of(*prepare(raw, "three_layer")).surface
         shape.append(np.ptp(surface[10:-10]))
     assert shape[1] > 1.5 * shape[0], shape
 
 
 @pytest.mark.parametrize("model", PHYSICS)
 def test_progress_counts_grains_at_rest_not_grains_released(model: str) -> None:
-    scene, grains, cells, order = prepare(small_scene())
-    scene = replace(scene, physics=replace(scene.physics, model=model))
+    scene, grains, cells, order = prepare(small_scene(), model)
     calls: list[tuple[str, int, int]] = []
     simulate(
         scene,
