@@ -156,8 +156,9 @@ def wait_for_runs(store: Store, n: int, timeout: float = 300) -> None:
         time.sleep(0.1)
 
 
-def settle(store: Store, quiet: float = 4.0) -> None:
-    """Wait until no run file has appeared for ``quiet`` seconds."""
+def settle(store: Store, quiet: float = 12.0) -> None:
+    """Wait until no run file has appeared for ``quiet`` seconds (several times a run's
+    length on a loaded machine: a run still going would be stored after the count)."""
     seen, since = -1, time.monotonic()
     while time.monotonic() - since < quiet:
         now = len(list(store.runs.iterdir()))
@@ -281,9 +282,9 @@ def test_runs_that_raise_exceed_memory_or_hang_fail_alone(
     (tmp_path / "sweep.toml").write_text(  # fine, fine too, raises, hangs, too big
         'scene = "scene.toml"\n[zip.case]\n'
         "seed = [1, 2, 3, 4, 5]\n"
-        '"window.width" = [60, 60, 60, 240, 4000]\n'
-        '"window.height" = [60, 60, 60, 180, 3000]\n'
-        '"window.init_height" = [25, 25, 25, 90, 1500]\n'
+        '"window.width" = [60, 60, 60, 480, 4000]\n'
+        '"window.height" = [60, 60, 60, 360, 3000]\n'
+        '"window.init_height" = [25, 25, 25, 180, 1500]\n'
         '"physics.model" = ["three_layer", "three_layer", "three_layer", "three_layer", '
         '"heightfield"]\n'
         '"rendering.background_image" = ["a.png", "a.png", "b.png", "a.png", "a.png"]\n'
@@ -292,12 +293,12 @@ def test_runs_that_raise_exceed_memory_or_hang_fail_alone(
     Image.new("RGB", (60, 40), (200, 0, 0)).save(tmp_path / "b.png")  # changes after planning
     store = Store(tmp_path / "out")
     outcome = run_plan(
-        plan, store, scheduler=cluster.address, retries=0, timeout=10, memory_mib=400
+        plan, store, scheduler=cluster.address, retries=0, timeout=30, memory_mib=400
     )
     assert (outcome.done, outcome.failed) == (2, 3)
     status = [store.status()[r.id] for r in plan.runs]
     assert [s for s, _ in status] == ["done", "done", "failed", "failed", "failed"]
     assert "inputs changed since planning" in status[2][1]
-    assert "exceeded its timeout of 10 s" in status[3][1]
+    assert "exceeded its timeout of 30 s" in status[3][1]
     assert "MemoryError: the run exceeded its memory limit of 400 MiB" in status[4][1]
     assert every_visible_file_is_whole(store)
