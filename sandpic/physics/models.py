@@ -350,9 +350,10 @@ class _Pile:
         fx, fh = self.x[fixed], self.world.height - self.y[fixed]
         top = fh + self.radius[fixed] > self.settled.at(fx) - reach
         fixed, fx, fh = fixed[top], fx[top], fh[top]
+        surface = cKDTree(np.column_stack([fx, fh])) if fixed.size else None
+        i, j = _near_pairs(x, height, surface, reach)  # j >= len(g): a fixed grain
         ax, ah = np.concatenate([x, fx]), np.concatenate([height, fh])
         ar = np.concatenate([r, self.radius[fixed]])
-        i, j = cKDTree(np.column_stack([ax, ah])).query_pairs(reach, output_type="ndarray").T
         over = ar[i] + ar[j] - np.hypot(ax[i] - ax[j], ah[i] - ah[j])
         hard = over > SQUEEZED * 2.0 * np.minimum(ar[i], ar[j])
         squeezed = np.zeros(ax.shape[0], dtype=bool)
