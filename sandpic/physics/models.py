@@ -15,8 +15,10 @@ solver:
   static layer is that thick become fixed (``C_f``): they leave the solver for good and
   raise ``H_f``, whose top is the static polyline. A grain squeezed into another by more
   than ``SQUEEZED`` of a diameter (the weight of a deep heap in the solver presses it) is
-  not at rest: it is neither made static nor fixed, nor covered by leaving grains, until the
-  solver has pushed it out; fixed, it would keep the overlap for good.
+  not at rest: it is not made static, nor covered by grains leaving the solver, until the
+  solver has pushed it out (fixed, it would keep the overlap for good). A static grain
+  squeezed later may still be fixed: holding those back too kept the heaps over them in the
+  solver and deepened the squeeze (README, "Squeezed grains").
 
 In ``bcre`` and ``three_layer`` a grain in free flight is advanced in closed form
 (:class:`~sandpic.physics.release.Flights`, the same update pymunk would apply) and handed
@@ -319,8 +321,8 @@ class _Pile:
     ) -> None:
         """One pass of Algorithm 2 over the grains in the solver."""
         layer = self.layer
-        squeezed = self._squeezed(g, x, height)
-        speed = np.where(squeezed, np.inf, speed)  # not at rest: not static, not covered
+        squeezed = self._squeezed(g, x, height)  # not at rest: not made static, not covered
+        speed = np.where(squeezed, np.inf, speed)
         dynamic = layer[g] == Layer.DYNAMIC
         joins = dynamic & static_mask(
             x, height, speed, self.h_static, threshold=self.threshold, alpha=alpha
@@ -328,11 +330,7 @@ class _Pile:
         layer[g[joins]] = Layer.STATIC
         raise_to(self.h_static, x[joins], height[joins])
         static = layer[g] == Layer.STATIC
-        fix = (
-            static
-            & ~squeezed
-            & fixed_mask(x, height, self.h_static, self.h_fixed, thickness=thickness)
-        )
+        fix = static & fixed_mask(x, height, self.h_static, self.h_fixed, thickness=thickness)
         if fix.any():
             left = self.settle(g, x, height, speed, fix)
             raise_to(self.h_fixed, x[left], height[left])
