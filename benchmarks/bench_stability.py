@@ -23,7 +23,7 @@ from typing import Any
 
 from sandpic.physics import simulate
 from sandpic.physics.models import NAMES
-from sandpic.physics.stability import CASES, failures
+from sandpic.physics.stability import CASES, failures, run_by
 from sandpic.pipeline import prepare
 from sandpic.scene import parse_scene
 
@@ -32,8 +32,7 @@ RESULTS = Path(__file__).parent / "results"
 
 def run(case: str, model: str, step_fraction: float, iterations: int) -> dict[str, Any]:
     """One hard case with the given settings; what failed and how long it took."""
-    raw = CASES[case]
-    scene = parse_scene({**raw, "physics": {**raw.get("physics", {}), "model": model}})
+    scene = parse_scene(run_by(CASES[case], model))
     physics = replace(scene.physics, step_fraction=step_fraction, iterations=iterations)
     scene = replace(scene, physics=physics)
     p = prepare(scene)

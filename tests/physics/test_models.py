@@ -14,7 +14,7 @@ import pytest
 from sandpic import parse_scene, pipeline
 from sandpic.grains import Cells, Deposit, GrainField, Layer, Schedule, ShapeKind
 from sandpic.physics import simulate
-from sandpic.physics.stability import CASES, failures, small_scene
+from sandpic.physics.stability import CASES, failures, run_by, small_scene
 from sandpic.scene import Scene
 
 MODELS = ("full", "bcre", "three_layer", "heightfield")
@@ -24,7 +24,7 @@ PHYSICS = ("full", "bcre", "three_layer")
 def prepare(raw: dict, model: str) -> tuple[Scene, GrainField, Cells, Schedule]:
     """The raw scene run by ``model``, parsed as a scene file naming the model is (with
     that model's own defaults), and its grains, cells and falling order."""
-    scene = parse_scene({**raw, "physics": {**raw.get("physics", {}), "model": model}})
+    scene = parse_scene(run_by(raw, model))
     p = pipeline.prepare(scene)
     return scene, p.grains, p.cells, p.schedule
 
