@@ -16,9 +16,10 @@ solver:
   raise ``H_f``, whose top is the static polyline. A grain squeezed into another by more
   than ``SQUEEZED`` of a diameter (the weight of a deep heap in the solver presses it) is
   not at rest: it is not made static, nor covered by grains leaving the solver, until the
-  solver has pushed it out (fixed, it would keep the overlap for good). A static grain
-  squeezed later may still be fixed: holding those back too kept the heaps over them in the
-  solver and deepened the squeeze (README, "Squeezed grains").
+  solver has pushed it out (fixed, it would keep the overlap for good), for at most
+  ``SQUEEZED_CYCLES`` cycles in a row: a squeeze that lasts is the steady weight of a deep
+  heap, and holding it back kept the heap in the solver and deepened it (Fig. 17 did not
+  finish). A static grain squeezed later may still be fixed (README, "Squeezed grains").
 
 In ``bcre`` and ``three_layer`` a grain in free flight is advanced in closed form
 (:class:`~sandpic.physics.release.Flights`, the same update pymunk would apply) and handed
@@ -63,6 +64,9 @@ ENTRY_OVERLAP = 0.05
 LIFT_ROUNDS = 100
 #: Overlap, as a fraction of the smaller diameter, beyond which a grain is squeezed.
 SQUEEZED = 0.2
+#: Cycles in a row a grain may be held back as squeezed; after that the solver is not
+#: pushing it out (the steady weight of a deep heap), and holding it only deepens the heap.
+SQUEEZED_CYCLES = 5
 #: Lift, px, after which the grains near a lifted grain are looked up again.
 LIFT_SLACK = 2.0
 
@@ -90,7 +94,7 @@ def run(
     n, order = len(grains), schedule.grain_order
     settled_top = np.zeros(W)  # column tops of the grains that left the solver
     slow_before = np.zeros(n, dtype=bool)  # bcre: slow at the previous cycle's end
-    flights = None if model == "full" else Flights(steps.gravity, steps.terminal)
+    flights = None if model == "full" else Flights(steps.gravity, steps.terminal, W, p.restitution)
     alpha = math.radians(p.static_angle_deg)
     thickness = p.static_thickness_mm / scene.window.mm_per_px
     released = t = last_landing = 0
@@ -104,7 +108,7 @@ def run(
             if flights is None:
                 world.add(batch, grains.x[batch], grains.y[batch], vx[batch], np.zeros(batch.size))
             else:
-                flights.launch(batch, grains.x[batch], grains.y[batch], vx[batch], t)
+                flights.launch(batch, grains.x[batch], grains.y[batch], vx[batch], t, radius[batch])
             last_landing = t
         if flights is not None and len(flights) and t % LANDING_EVERY == 0:
             if _land(world, flights, t, settled_top, radius, W, H):
@@ -184,7 +188,7 @@ def _snapshot(
     fx, fy = pile.x.copy(), pile.y.copy()
     fx[g], fy[g] = x, y
     if flights is not None and len(flights):
-        ax, ay, _ = flights.at(t)
+        ax, ay, _, _ = flights.at(t)
         fx[flights.grain], fy[flights.grain] = ax, ay
     return frames.snapshot(scene, grains, fx, fy, order)
 
@@ -200,8 +204,8 @@ def _land(
 ) -> bool:
     """Hand the flying grains that near the pile to the solver, lifted clear of the grains
     there and of each other (:func:`_clear_of`): the part of a stream that overlapped in
-    flight enters stacked, and queues in the solver. A flight thrown at a wall slides down
-    it (its x held at the wall) and lands like the others.
+    flight enters stacked, and queues in the solver. A flight that hit a side wall enters
+    with the velocity it bounced off with (:class:`~sandpic.physics.release.Flights`).
 
     The pile is the settled grains (``settled_top``, per column) and the solver's grains
     that have been slowed (falling slower than ``LANDED`` of the terminal speed). Grains
@@ -214,18 +218,15 @@ def _land(
     top = settled_top.copy()
     raise_to(top, x[slowed], H - y[slowed] + radius[g[slowed]])
     r = radius[flights.grain]
-    fx, fy, fvy = flights.at(t)
-    wall = (fx < r) | (fx > W - r)  # a grain thrown at a wall slides down it
-    fx = np.clip(fx, r, W - r)
+    fx, fy, fvy, fvx = flights.at(t)
     j = column_of(fx, W)
     below = np.maximum(top[j], np.maximum(top[np.maximum(j - 1, 0)], top[np.minimum(j + 1, W - 1)]))
     near = H - fy - r <= below + LANDING_MARGIN
     if not near.any():
         return False
-    vx = np.where(wall, 0.0, flights.vx)[near]
     lifted = _clear_of(fx[near], fy[near], r[near], x, y, radius[g])
     landed = flights.land(near)
-    world.add(landed, fx[near], lifted, vx, fvy[near])
+    world.add(landed, fx[near], lifted, fvx[near], fvy[near])
     return True
 
 
@@ -298,6 +299,7 @@ class _Pile:
     h_static: NDArray[np.float64]
     h_fixed: NDArray[np.float64]
     settled: Envelope
+    squeezed_for: NDArray[np.int32]
 
     def __init__(
         self, world: World, grains: GrainField, radius: NDArray[np.float64], threshold: float
@@ -308,6 +310,7 @@ class _Pile:
         self.x, self.y = grains.x.copy(), grains.y.copy()
         self.h_static, self.h_fixed = np.zeros(width), np.zeros(width)
         self.settled = Envelope(width)
+        self.squeezed_for = np.zeros(len(grains), np.int32)  # cycles in a row squeezed
 
     def classify(
         self,
@@ -322,6 +325,8 @@ class _Pile:
         """One pass of Algorithm 2 over the grains in the solver."""
         layer = self.layer
         squeezed = self._squeezed(g, x, height)  # not at rest: not made static, not covered
+        self.squeezed_for[g] = np.where(squeezed, self.squeezed_for[g] + 1, 0)
+        squeezed &= self.squeezed_for[g] <= SQUEEZED_CYCLES
         speed = np.where(squeezed, np.inf, speed)
         dynamic = layer[g] == Layer.DYNAMIC
         joins = dynamic & static_mask(

@@ -13,7 +13,9 @@ lands short of the outlet.
 
 :class:`Flights` advances grains in free flight in closed form, with exactly the discrete
 update the solver applies to a lone body (``v = min(v + G, c); y += v`` per step), so a grain
-handed to the solver at landing is where the solver would have put it.
+handed to the solver at landing is where the solver would have put it. A flight that reaches a
+side wall bounces off it with the scene's restitution, as a body does off the wall segment:
+held at the wall, a stream thrown at it would fall in one line of grains inside each other.
 """
 
 from __future__ import annotations
@@ -82,15 +84,29 @@ class Flights:
     After ``n`` steps a grain released at ``(x0, y0)`` with velocity ``(vx, 0)`` is at
     ``x0 + n vx``, ``y0 + sum(min(G k, c) for k in 1..n)`` with vertical velocity
     ``min(G n, c)`` (the solver's semi-implicit Euler under gravity and terminal speed).
+    Past a side wall (a disc of radius ``r`` touches it at ``r`` and ``width - r``) the
+    grain is reflected back by ``restitution`` of the distance and moves away at
+    ``-restitution * vx``; a grain that would reach the other wall too stops at it.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> f = Flights(gravity=0.0, terminal=1.0, width=10, restitution=0.5)
+    >>> f.launch(np.array([0]), np.array([5.0]), np.zeros(1), np.array([1.0]), 0, np.ones(1))
+    >>> x, _, _, vx = f.at(8)  # 4 px past x = 9, then back by half of that
+    >>> float(x[0]), float(vx[0])
+    (7.0, -0.5)
     """
 
-    def __init__(self, gravity: float, terminal: float) -> None:
+    def __init__(self, gravity: float, terminal: float, width: int, restitution: float) -> None:
         self.gravity, self.terminal = gravity, terminal
+        self.width, self.restitution = float(width), restitution
         self.grain = np.zeros(0, np.int64)
         self.x0 = np.zeros(0)
         self.y0 = np.zeros(0)
         self.vx = np.zeros(0)
         self.t0 = np.zeros(0, np.int64)
+        self.radius = np.zeros(0)
 
     def __len__(self) -> int:
         return int(self.grain.shape[0])
@@ -102,27 +118,37 @@ class Flights:
         y0: NDArray[np.float64],
         vx: NDArray[np.float64],
         step: int,
+        radius: NDArray[np.float64],
     ) -> None:
-        """Start grains at ``step``."""
+        """Start grains of ``radius`` at ``step``."""
         self.grain = np.concatenate([self.grain, grain])
         self.x0 = np.concatenate([self.x0, x0])
         self.y0 = np.concatenate([self.y0, y0])
         self.vx = np.concatenate([self.vx, vx])
         self.t0 = np.concatenate([self.t0, np.full(grain.shape[0], step, np.int64)])
+        self.radius = np.concatenate([self.radius, radius])
 
-    def at(self, step: int) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """Positions and vertical velocity of every flying grain at ``step``."""
+    def at(
+        self, step: int
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """Position and velocity ``(x, y, vy, vx)`` of every flying grain at ``step``."""
         n = (step - self.t0).astype(np.float64)
         g, c = self.gravity, self.terminal
-        knee = math.floor(c / g)
+        knee = math.floor(c / g) if g > 0 else math.inf
         k = np.minimum(n, knee)
         fallen = g * k * (k + 1) / 2 + c * (n - k)
-        return self.x0 + n * self.vx, self.y0 + fallen, np.minimum(g * n, c)
+        left, right = self.radius, self.width - self.radius
+        free = self.x0 + n * self.vx
+        past = np.where(free > right, free - right, np.where(free < left, free - left, 0.0))
+        e = self.restitution
+        x = np.clip(free - (1.0 + e) * past, left, right)
+        vx = np.where(past != 0.0, -e * self.vx, self.vx)
+        return x, self.y0 + fallen, np.minimum(g * n, c), vx
 
     def land(self, mask: NDArray[np.bool_]) -> NDArray[np.int64]:
         """Remove the grains selected by ``mask`` from flight; returns their indices."""
         landed = self.grain[mask]
         keep = ~mask
         self.grain, self.x0, self.y0 = self.grain[keep], self.x0[keep], self.y0[keep]
-        self.vx, self.t0 = self.vx[keep], self.t0[keep]
+        self.vx, self.t0, self.radius = self.vx[keep], self.t0[keep], self.radius[keep]
         return landed
