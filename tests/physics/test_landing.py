@@ -1,10 +1,12 @@
-"""Flights enter the solver clear of the grains there and of each other."""
+"""Flights bounce off the side walls and enter the solver clear of the grains there and of
+each other."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from sandpic.physics.models import ENTRY_OVERLAP, _clear_of
+from sandpic.physics.release import Flights
 
 
 def overlaps(x, y, r) -> float:
@@ -38,3 +40,16 @@ def test_grains_that_fit_are_left_where_they_are() -> None:
 def test_a_lift_never_leaves_the_window() -> None:
     x, y, r = np.zeros(30) + 5.0, np.full(30, 3.0), np.full(30, 0.5)  # 30 in one place
     assert _clear_of(x, y, r, np.zeros(0), np.zeros(0), np.zeros(0)).min() >= 0.5
+
+
+def test_a_stream_thrown_at_a_wall_bounces_off_it_spread_out() -> None:
+    """Grains thrown past the right wall come back by the restitution's share of how far
+    past they would be, moving away from it: not held in one line at the wall."""
+    flights = Flights(gravity=0.01, terminal=0.3, width=50, restitution=0.1)
+    n = 40
+    vx = np.linspace(0.1, 0.3, n)
+    flights.launch(np.arange(n), np.full(n, 30.0), np.zeros(n), vx, 0, np.full(n, 0.5))
+    x, _, _, bounced_vx = flights.at(400)
+    free = 30.0 + 400 * vx
+    assert np.allclose(x, 49.5 - 0.1 * (free - 49.5))
+    assert (bounced_vx < 0).all() and np.unique(x.round(6)).size == n

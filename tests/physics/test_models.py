@@ -14,7 +14,9 @@ import pytest
 from sandpic import parse_scene, pipeline
 from sandpic.grains import Cells, Deposit, GrainField, Layer, Schedule, ShapeKind
 from sandpic.physics import simulate
+from sandpic.physics.models import SQUEEZED_CYCLES, _Pile
 from sandpic.physics.stability import CASES, failures, run_by, small_scene
+from sandpic.physics.world import World, stepping
 from sandpic.scene import Scene
 
 MODELS = ("full", "bcre", "three_layer", "heightfield")
@@ -150,3 +152,22 @@ def test_progress_counts_grains_at_rest_not_grains_released(model: str) -> None:
     all_released = [done for stage, done, _ in calls[:-1] if f"{n:,} released" in stage]
     assert all_released and all_released[0] < n  # grains still falling when the last leaves
     assert "fixed" in calls[-1][0] and "in the solver" in calls[0][0]
+
+
+def test_a_squeezed_grain_is_held_back_for_a_few_cycles_only() -> None:
+    """Two grains inside each other at rest on the floor stay dynamic while the solver
+    may still push them apart, then join the static layer like a lone grain did at once."""
+    scene, grains, _, _ = prepare(small_scene(), "three_layer")
+    steps = stepping(scene)
+    radius = np.asarray(scene.diameter_px())[grains.cls] / 2.0
+    world = World(scene, steps, radius, np.ones(len(grains)))
+    pile = _Pile(world, grains, radius, steps.static_speed)
+    g = np.flatnonzero(radius == 0.5)[:3]
+    x, height = np.array([10.0, 10.3, 40.0]), np.full(3, 0.5)  # a pair 0.7 d deep, a lone one
+    layers = []
+    for _ in range(SQUEEZED_CYCLES + 1):
+        pile.classify(g, x, height, np.zeros(3), alpha=np.pi / 6, thickness=10.0)
+        layers.append(pile.layer[g].tolist())
+    dynamic, static = int(Layer.DYNAMIC), int(Layer.STATIC)
+    assert layers[:-1] == [[dynamic, dynamic, static]] * SQUEEZED_CYCLES
+    assert layers[-1] == [static] * 3
