@@ -94,7 +94,11 @@ def run(
     n, order = len(grains), schedule.grain_order
     settled_top = np.zeros(W)  # column tops of the grains that left the solver
     slow_before = np.zeros(n, dtype=bool)  # bcre: slow at the previous cycle's end
-    flights = None if model == "full" else Flights(steps.gravity, steps.terminal, W, p.restitution)
+    flights = (
+        None
+        if model == "full"
+        else Flights(steps.gravity, steps.terminal, W, p.restitution, radius)
+    )
     alpha = math.radians(p.static_angle_deg)
     thickness = p.static_thickness_mm / scene.window.mm_per_px
     released = t = last_landing = 0
@@ -108,7 +112,7 @@ def run(
             if flights is None:
                 world.add(batch, grains.x[batch], grains.y[batch], vx[batch], np.zeros(batch.size))
             else:
-                flights.launch(batch, grains.x[batch], grains.y[batch], vx[batch], t, radius[batch])
+                flights.launch(batch, grains.x[batch], grains.y[batch], vx[batch], t)
             last_landing = t
         if flights is not None and len(flights) and t % LANDING_EVERY == 0:
             if _land(world, flights, t, settled_top, radius, W, H):

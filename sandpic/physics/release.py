@@ -84,29 +84,35 @@ class Flights:
     After ``n`` steps a grain released at ``(x0, y0)`` with velocity ``(vx, 0)`` is at
     ``x0 + n vx``, ``y0 + sum(min(G k, c) for k in 1..n)`` with vertical velocity
     ``min(G n, c)`` (the solver's semi-implicit Euler under gravity and terminal speed).
-    Past a side wall (a disc of radius ``r`` touches it at ``r`` and ``width - r``) the
-    grain is reflected back by ``restitution`` of the distance and moves away at
+    Past a side wall (grain ``i`` touches them at ``radius[i]`` and ``width - radius[i]``;
+    ``radius`` is indexed by grain, as ``grain`` is) the grain is reflected back by ``restitution`` of the distance and moves away at
     ``-restitution * vx``; a grain that would reach the other wall too stops at it.
 
     Examples
     --------
     >>> import numpy as np
-    >>> f = Flights(gravity=0.0, terminal=1.0, width=10, restitution=0.5)
-    >>> f.launch(np.array([0]), np.array([5.0]), np.zeros(1), np.array([1.0]), 0, np.ones(1))
+    >>> f = Flights(gravity=0.5, terminal=1.0, width=10, restitution=0.5, radius=np.ones(1))
+    >>> f.launch(np.array([0]), np.array([5.0]), np.zeros(1), np.array([1.0]), 0)
     >>> x, _, _, vx = f.at(8)  # 4 px past x = 9, then back by half of that
     >>> float(x[0]), float(vx[0])
     (7.0, -0.5)
     """
 
-    def __init__(self, gravity: float, terminal: float, width: int, restitution: float) -> None:
+    def __init__(
+        self,
+        gravity: float,
+        terminal: float,
+        width: int,
+        restitution: float,
+        radius: NDArray[np.float64],
+    ) -> None:
         self.gravity, self.terminal = gravity, terminal
-        self.width, self.restitution = float(width), restitution
+        self.width, self.restitution, self.grain_radius = float(width), restitution, radius
         self.grain = np.zeros(0, np.int64)
         self.x0 = np.zeros(0)
         self.y0 = np.zeros(0)
         self.vx = np.zeros(0)
         self.t0 = np.zeros(0, np.int64)
-        self.radius = np.zeros(0)
 
     def __len__(self) -> int:
         return int(self.grain.shape[0])
@@ -118,15 +124,13 @@ class Flights:
         y0: NDArray[np.float64],
         vx: NDArray[np.float64],
         step: int,
-        radius: NDArray[np.float64],
     ) -> None:
-        """Start grains of ``radius`` at ``step``."""
+        """Start grains at ``step``."""
         self.grain = np.concatenate([self.grain, grain])
         self.x0 = np.concatenate([self.x0, x0])
         self.y0 = np.concatenate([self.y0, y0])
         self.vx = np.concatenate([self.vx, vx])
         self.t0 = np.concatenate([self.t0, np.full(grain.shape[0], step, np.int64)])
-        self.radius = np.concatenate([self.radius, radius])
 
     def at(
         self, step: int
@@ -134,10 +138,11 @@ class Flights:
         """Position and velocity ``(x, y, vy, vx)`` of every flying grain at ``step``."""
         n = (step - self.t0).astype(np.float64)
         g, c = self.gravity, self.terminal
-        knee = math.floor(c / g) if g > 0 else math.inf
+        knee = math.floor(c / g)
         k = np.minimum(n, knee)
         fallen = g * k * (k + 1) / 2 + c * (n - k)
-        left, right = self.radius, self.width - self.radius
+        r = self.grain_radius[self.grain]
+        left, right = r, self.width - r
         free = self.x0 + n * self.vx
         past = np.where(free > right, free - right, np.where(free < left, free - left, 0.0))
         e = self.restitution
@@ -150,5 +155,5 @@ class Flights:
         landed = self.grain[mask]
         keep = ~mask
         self.grain, self.x0, self.y0 = self.grain[keep], self.x0[keep], self.y0[keep]
-        self.vx, self.t0, self.radius = self.vx[keep], self.t0[keep], self.radius[keep]
+        self.vx, self.t0 = self.vx[keep], self.t0[keep]
         return landed

@@ -45,10 +45,12 @@ def test_a_lift_never_leaves_the_window() -> None:
 def test_a_stream_thrown_at_a_wall_bounces_off_it_spread_out() -> None:
     """Grains thrown past the right wall come back by the restitution's share of how far
     past they would be, moving away from it: not held in one line at the wall."""
-    flights = Flights(gravity=0.01, terminal=0.3, width=50, restitution=0.1)
+    flights = Flights(
+        gravity=0.01, terminal=0.3, width=50, restitution=0.1, radius=np.full(40, 0.5)
+    )
     n = 40
     vx = np.linspace(0.1, 0.3, n)
-    flights.launch(np.arange(n), np.full(n, 30.0), np.zeros(n), vx, 0, np.full(n, 0.5))
+    flights.launch(np.arange(n), np.full(n, 30.0), np.zeros(n), vx, 0)
     x, _, _, bounced_vx = flights.at(400)
     free = 30.0 + 400 * vx
     assert np.allclose(x, 49.5 - 0.1 * (free - 49.5))
