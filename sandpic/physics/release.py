@@ -85,8 +85,9 @@ class Flights:
     ``x0 + n vx``, ``y0 + sum(min(G k, c) for k in 1..n)`` with vertical velocity
     ``min(G n, c)`` (the solver's semi-implicit Euler under gravity and terminal speed).
     Past a side wall (grain ``i`` touches them at ``radius[i]`` and ``width - radius[i]``;
-    ``radius`` is indexed by grain, as ``grain`` is) the grain is reflected back by ``restitution`` of the distance and moves away at
-    ``-restitution * vx``; a grain that would reach the other wall too stops at it.
+    ``radius`` is indexed by grain, as ``grain`` is) the grain is reflected back by
+    ``restitution`` of the distance and moves away at ``-restitution * vx``; a grain that
+    would reach the other wall too stops at it.
 
     Examples
     --------
