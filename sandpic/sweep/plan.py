@@ -34,10 +34,17 @@ __all__ = [
 #: Hex digits of a run id.
 ID_LENGTH = 16
 
-#: Seconds per grain of each deposit model on one core of this machine, for the plan's
-#: estimate: ``benchmarks/results/physics.json`` at 45,000 grains (three_layer 145.8 s,
-#: bcre 128.9 s, full 442.9 s) and the heightfield figure of README (350,000 in ~1 s).
-SECONDS_PER_GRAIN = {"heightfield": 3e-6, "bcre": 2.9e-3, "three_layer": 3.2e-3, "full": 9.8e-3}
+#: Deposit seconds of each model on one core of this machine, ``a * (grains / 1e5) ** b``:
+#: the cost per grain grows with the scene (the solver's bodies and steps both grow), so a
+#: power law fitted to the Fig. 12 benchmark (``benchmarks/results/physics.json`` and
+#: ``physics-large.json``, 5,000 to 225,000 grains, ``full`` to 45,000; README "Physics").
+#: ``heightfield``: 350,000 grains in about 1 s (README).
+DEPOSIT_COST = {
+    "heightfield": (0.3, 1.0),
+    "bcre": (462.0, 1.55),
+    "three_layer": (776.0, 1.64),
+    "full": (1179.0, 1.70),
+}
 #: Initialization, segmentation, order and rendering, per grain (README: 350,000 in ~1.5 s).
 SECONDS_PER_GRAIN_OTHER = 4e-6
 #: Start-up of a run in a worker (imports are warm; reading inputs, writing the result).
@@ -83,8 +90,8 @@ class Plan:
 def estimate_seconds(scene: Scene) -> float:
     """Seconds one run of ``scene`` should take on one core, from the benchmark rates."""
     grains = scene.window.width * scene.window.init_height
-    per_grain = SECONDS_PER_GRAIN.get(scene.physics.model, max(SECONDS_PER_GRAIN.values()))
-    return SECONDS_PER_RUN + grains * (per_grain + SECONDS_PER_GRAIN_OTHER)
+    a, b = DEPOSIT_COST[scene.physics.model]
+    return SECONDS_PER_RUN + a * (grains / 1e5) ** b + grains * SECONDS_PER_GRAIN_OTHER
 
 
 def plan_sweep(sweep: Sweep) -> Plan:

@@ -1,11 +1,15 @@
-"""Run ids: pinned, independent of key order, sensitive to every resolved input."""
+"""Run ids: pinned, independent of key order, sensitive to every resolved input; the cost
+estimate follows the benchmark."""
 
 from __future__ import annotations
 
+import json
 import shutil
 from pathlib import Path
 
-from sandpic.sweep.plan import plan_sweep, run_id
+from benchmarks.bench_physics import RESULTS, scene_for
+from sandpic.scene import parse_scene
+from sandpic.sweep.plan import estimate_seconds, plan_sweep, run_id
 from sandpic.sweep.spec import load_sweep
 from tests.sweep.conftest import TINY
 
@@ -80,3 +84,14 @@ def test_run_id_is_short_hex(sweep_file: Path) -> None:
     run = plan_sweep(load_sweep(sweep_file)).runs[0]
     assert run_id(run.scene) == run.id
     assert len(run.id) == 16 and int(run.id, 16) >= 0
+
+
+def test_estimates_follow_the_benchmark() -> None:
+    # The plan's estimate of a pymunk run is within 1.5 times what the committed Fig. 12
+    # benchmark measured at each of its sizes: re-measured results that move away from
+    # the constants fail here.
+    for name in ("physics.json", "physics-large.json"):
+        for row in json.loads((RESULTS / name).read_text())["results"]:
+            scene = parse_scene(scene_for(row["grains"], row["model"]))
+            ratio = estimate_seconds(scene) / row["wall_s"]
+            assert 1 / 1.5 < ratio < 1.5, (name, row["model"], row["grains"], ratio)
