@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 import pymunk
+from numpy.typing import NDArray
 
 from sandpic.physics.world import DT, HASH_CELLS, stepping
 from sandpic.scene import Scene
@@ -43,8 +44,11 @@ INDEXES = [
 ]
 
 
-def pile(grains: int, cell: float | None, buckets: int) -> pymunk.Space:
-    """The same pile in a space with the given index (positions from one seeded rng)."""
+def pile(
+    grains: int, cell: float | None, buckets: int, order: NDArray[np.int64] | None = None
+) -> pymunk.Space:
+    """The same pile in a space with the given index (positions from one seeded rng),
+    its bodies made row by row from the floor up, or grain by grain in ``order``."""
     rng = np.random.default_rng(1)
     space = pymunk.Space(threaded=False)
     space.gravity, space.iterations = (0.0, GRAVITY / DT**2), 10
@@ -55,9 +59,10 @@ def pile(grains: int, cell: float | None, buckets: int) -> pymunk.Space:
     for wall in (-20.0, width + 20.0):
         space.add(pymunk.Segment(space.static_body, (wall, 0), (wall, 520), 20))
     radius = np.where(rng.random(grains) < 0.5, 0.5, 0.25)
-    for i in range(grains):
+    jitter = rng.random(grains)
+    for i in range(grains) if order is None else order.tolist():
         body = pymunk.Body(1.0, math.inf)
-        body.position = (i % width + 0.5 + 0.1 * rng.random(), 499.5 - (i // width) * 0.9)
+        body.position = (i % width + 0.5 + 0.1 * jitter[i], 499.5 - (i // width) * 0.9)
         shape = pymunk.Circle(body, float(radius[i]))
         shape.friction = 0.6
         space.add(body, shape)
