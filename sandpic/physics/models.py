@@ -19,7 +19,8 @@ solver:
   solver has pushed it out (fixed, it would keep the overlap for good), for at most
   ``SQUEEZED_CYCLES`` cycles in a row: a squeeze that lasts is the steady weight of a deep
   heap, and holding it back kept the heap in the solver and deepened it (Fig. 17 did not
-  finish). A static grain squeezed later may still be fixed (README, "Squeezed grains").
+  finish). A static grain squeezed later may still be fixed: holding those back too cost
+  far more than it mended (``benchmarks/physics-notes.md``, "Squeezed grains").
 
 In ``bcre`` and ``three_layer`` a grain in free flight is advanced in closed form
 (:class:`~sandpic.physics.release.Flights`, the same update pymunk would apply) and handed
