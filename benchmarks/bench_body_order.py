@@ -13,19 +13,14 @@ body anew row by row (positions kept); then the spaces take turns, ``STEPS`` ste
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
-import shlex
-import sys
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pymunk
 
-from benchmarks.bench_spatial_hash import ROWS, pile
+from benchmarks.bench_spatial_hash import ROWS, pile, run_sizes
 from sandpic.physics.world import DT, HASH_CELLS
 
 STEPS, ROUNDS = 20, 4
@@ -78,18 +73,15 @@ def compare(grains: int) -> list[dict[str, Any]]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--grains", type=int, nargs="+", default=[20_000, 60_000])
-    rows = [row for grains in parser.parse_args().grains for row in compare(grains)]
-    for row in rows:
-        print(
+    run_sizes(
+        compare,
+        "body_order",
+        lambda row: (
             f"{row['grains']:>7,} {row['made']:<34} {row['us_per_body_step']:6.2f} us "
             f"{row['ratio_to_row_by_row']:.2f}"
-        )
-    out = Path(__file__).parent / "results" / "body_order.json"
-    report = {"rows": rows, "command": "PYTHONPATH=. " + shlex.join(sys.orig_argv)}
-    out.write_text(json.dumps(report, indent=2) + "\n")
-    print(f"wrote {out}")
+        ),
+        __doc__.splitlines()[0],
+    )
 
 
 if __name__ == "__main__":

@@ -19,6 +19,7 @@ import math
 import shlex
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -93,19 +94,35 @@ def compare(grains: int) -> list[dict[str, Any]]:
     ]
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def run_sizes(
+    compare: Callable[[int], list[dict[str, Any]]],
+    name: str,
+    line: Callable[[dict[str, Any]], str],
+    description: str,
+) -> None:
+    """Run ``compare`` at each ``--grains``, print ``line`` of every row and write the rows
+    with the command to ``benchmarks/results/<name>.json``."""
+    parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--grains", type=int, nargs="+", default=[20_000, 60_000])
     rows = [row for grains in parser.parse_args().grains for row in compare(grains)]
     for row in rows:
-        print(
-            f"{row['grains']:>7,} {row['index']:<32} {row['s_per_step'] * 1e3:7.1f} ms/step "
-            f"{row['ratio_to_used']:.2f}"
-        )
-    out = Path(__file__).parent / "results" / "spatial_hash.json"
+        print(line(row))
+    out = Path(__file__).parent / "results" / f"{name}.json"
     report = {"rows": rows, "command": "PYTHONPATH=. " + shlex.join(sys.orig_argv)}
     out.write_text(json.dumps(report, indent=2) + "\n")
     print(f"wrote {out}")
+
+
+def main() -> None:
+    run_sizes(
+        compare,
+        "spatial_hash",
+        lambda row: (
+            f"{row['grains']:>7,} {row['index']:<32} {row['s_per_step'] * 1e3:7.1f} ms/step "
+            f"{row['ratio_to_used']:.2f}"
+        ),
+        __doc__.splitlines()[0],
+    )
 
 
 if __name__ == "__main__":
