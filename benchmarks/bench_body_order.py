@@ -21,7 +21,7 @@ import numpy as np
 import pymunk
 
 from benchmarks.bench_spatial_hash import ROWS, pile, run_sizes
-from sandpic.physics.world import DT, HASH_CELLS
+from sandpic.physics.engines.pymunk import DT, HASH_CELLS
 
 STEPS, ROUNDS = 20, 4
 

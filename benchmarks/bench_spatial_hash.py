@@ -5,7 +5,7 @@ the benchmark scenes of ``bench_physics.py``, the default scene's gravity per st
 for 60 steps in each index; then the indexes take
 turns, 30 steps each, ``ROUNDS`` times, so the noise of a shared machine falls on all of
 them alike. Reports seconds per step and the ratio to the index the world uses
-(``sandpic.physics.world``: a hash with cells of two large grains and 200,000 buckets).
+(``sandpic.physics.engines.pymunk``: a hash with cells of two large grains and 200,000 buckets).
 Writes ``benchmarks/results/spatial_hash.json``::
 
     PYTHONPATH=. python benchmarks/bench_spatial_hash.py --grains 20000 60000
@@ -27,7 +27,8 @@ import numpy as np
 import pymunk
 from numpy.typing import NDArray
 
-from sandpic.physics.world import DT, HASH_CELLS, stepping
+from sandpic.physics.engines.pymunk import DT, HASH_CELLS
+from sandpic.physics.units import stepping
 from sandpic.scene import Scene
 
 SETTLE, STEPS, ROUNDS = 60, 30, 4

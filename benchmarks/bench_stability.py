@@ -21,18 +21,19 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from sandpic.physics import simulate
-from sandpic.physics.models import NAMES
-from sandpic.physics.stability import CASES, failures, run_by
+from sandpic.physics import MODELS, simulate
+from sandpic.physics.stability import CASES, failures
 from sandpic.pipeline import prepare
-from sandpic.scene import parse_scene
+from sandpic.scene import parse_scene, with_values
 
 RESULTS = Path(__file__).parent / "results"
+#: The body models, in registry order.
+NAMES = [name for name, m in MODELS.items() if m.engine]
 
 
 def run(case: str, model: str, step_fraction: float, iterations: int) -> dict[str, Any]:
     """One hard case with the given settings; what failed and how long it took."""
-    scene = parse_scene(run_by(CASES[case], model))
+    scene = parse_scene(with_values(CASES[case], {"physics.model": model}, label=case))
     physics = replace(scene.physics, step_fraction=step_fraction, iterations=iterations)
     scene = replace(scene, physics=physics)
     p = prepare(scene)

@@ -5,9 +5,9 @@ A frame paints every grain's pixel with its colour over the background, later re
 on top: unreleased grains in their cells, falling grains in the air, the pile as it
 grows. It draws nothing at random (the run's generator is not touched, so recording
 frames leaves the picture as it was) and fills no holes: a snapshot, not the final
-rendering. The pymunk models snapshot the grains where the solver has them; the
-``heightfield`` model, which has no time, replays the release order: each frame places
-one more share of the grains, as many as the pymunk models release in that many cycles.
+rendering. The deposit models hand every grain's position to a :class:`Film` (their
+``record``), which paints the frames: the body models where the engine has the grains, the
+``heightfield`` model, which has no time, by replaying the release order.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from sandpic.grains import GrainField
 from sandpic.render import background
 from sandpic.scene import Scene
 
-__all__ = ["replay", "snapshot", "stack"]
+__all__ = ["Film", "snapshot", "stack"]
 
 
 def snapshot(
@@ -40,27 +40,20 @@ def snapshot(
     return picture
 
 
-def replay(
-    scene: Scene,
-    grains: GrainField,
-    x: NDArray[np.float64],
-    y: NDArray[np.float64],
-    order: NDArray[np.int64],
-) -> NDArray[np.uint8] | None:
-    """Frames of a deposit without time: the grains released so far (the first of
-    ``order``) at their final ``(x, y)``, the others where they started."""
-    every = scene.rendering.frame_cycles
-    if not every:
-        return None
-    share = every * scene.physics.cycle * scene.physics.release_rate
-    n = len(grains)
-    frames = []
-    for released in [*range(0, n, share), n]:
-        fx, fy = grains.x.copy(), grains.y.copy()
-        down = order[:released]
-        fx[down], fy[down] = x[down], y[down]
-        frames.append(snapshot(scene, grains, fx, fy, order))
-    return stack(frames)
+class Film:
+    """A recorder (:data:`~sandpic.grains.Recorder`): each call paints a frame of the
+    window with every grain at ``(x, y)`` (:func:`snapshot`); :meth:`frames` stacks them."""
+
+    def __init__(self, scene: Scene, grains: GrainField, order: NDArray[np.int64]) -> None:
+        self.scene, self.grains, self.order = scene, grains, order
+        self.shots: list[NDArray[np.uint8]] = []
+
+    def __call__(self, x: NDArray[np.float64], y: NDArray[np.float64]) -> None:
+        self.shots.append(snapshot(self.scene, self.grains, x, y, self.order))
+
+    def frames(self) -> NDArray[np.uint8] | None:
+        """The frames so far as one array (:func:`stack`)."""
+        return stack(self.shots)
 
 
 def stack(frames: list[NDArray[np.uint8]]) -> NDArray[np.uint8] | None:

@@ -18,10 +18,22 @@ from enum import IntEnum
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["Cells", "Deposit", "GrainField", "Layer", "Progress", "Schedule", "ShapeKind"]
+__all__ = [
+    "Cells",
+    "Deposit",
+    "GrainField",
+    "Layer",
+    "Progress",
+    "Recorder",
+    "Schedule",
+    "ShapeKind",
+]
 
 #: Progress callback of the long stages: ``progress(stage, done, total)``.
 Progress = Callable[[str, int, int], None]
+#: Frame callback of the deposit models: ``record(x, y)`` with every grain's position at
+#: one moment of the run (:mod:`sandpic.frames` turns them into pictures).
+Recorder = Callable[[NDArray[np.float64], NDArray[np.float64]], None]
 
 
 class Layer(IntEnum):
@@ -149,7 +161,8 @@ class Deposit:
         Fastest grain still simulated at the end, px per step (0 when none is).
     frames : ndarray of uint8, shape (frames, height, width, 3), or None
         The window during the run, when ``rendering.frame_cycles`` asks for frames
-        (:mod:`sandpic.frames`); the last frame is the final state.
+        (recorded by the pipeline, :mod:`sandpic.frames`); the last frame is the final
+        state.
     """
 
     x: NDArray[np.float64]

@@ -8,11 +8,12 @@ the stages in this fixed order, so the same scene gives the same picture, bit fo
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
 
+from sandpic.frames import Film
 from sandpic.grains import Cells, Deposit, GrainField, Schedule
 from sandpic.initialize import initialize
 from sandpic.order import schedule
@@ -61,6 +62,11 @@ class Result:
 def run_scene(scene: Scene, *, progress: Progress | None = None) -> Result:
     """Run the pipeline on a validated scene; see the module docstring."""
     p = prepare(scene)
-    deposit = simulate(scene, p.grains, p.cells, p.schedule, rng=p.rng, progress=progress)
+    film = Film(scene, p.grains, p.schedule.grain_order) if scene.rendering.frame_cycles else None
+    deposit = simulate(
+        scene, p.grains, p.cells, p.schedule, rng=p.rng, progress=progress, record=film
+    )
+    if film is not None:
+        deposit = replace(deposit, frames=film.frames())
     picture = render(scene, p.grains, deposit, rng=p.rng)
     return Result(scene, p.grains, p.cells, p.schedule, deposit, picture)

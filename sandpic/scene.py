@@ -18,9 +18,13 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
+from sandpic.physics import ENGINES, MODELS
+
 __all__ = [
-    "MODEL_DEFAULTS",
+    "MODEL_DEFAULT",
     "PALETTES",
+    "PAPER_DEFAULTS",
+    "SECTIONS",
     "GrainClasses",
     "Initialization",
     "PatternRow",
@@ -33,7 +37,6 @@ __all__ = [
     "Window",
     "apply_overrides",
     "load_scene",
-    "min_iterations",
     "parse_overrides",
     "parse_scene",
     "read_scene_file",
@@ -144,6 +147,19 @@ class Region:
     segmentation: Segmentation
 
 
+class _ModelDefault:
+    def __repr__(self) -> str:
+        return "<the model's default>"
+
+
+#: Default of a physics key that its model may set (``Model.defaults`` of
+#: :data:`sandpic.physics.MODELS`); a model that does not takes :data:`PAPER_DEFAULTS`.
+MODEL_DEFAULT: Any = _ModelDefault()
+#: The paper's values of the keys whose default a model may set: the static threshold
+#: 3e-5 m/s (Sec. 8.1) and 10 solver iterations.
+PAPER_DEFAULTS: dict[str, Any] = {"iterations": 10, "static_speed": 3e-5}
+
+
 @dataclass(frozen=True)
 class Physics:
     """Deposit model and contact parameters (Sec. 7, 8).
@@ -151,11 +167,12 @@ class Physics:
     ``heightfield`` (the fast model) piles grains at the angle of repose
     ``repose_deg``; when that is unset it is ``atan(friction)`` (Coulomb).
 
-    The pymunk models (``full``, ``bcre``, ``three_layer``; :mod:`sandpic.physics.models`)
-    use the rest: solver ``iterations``; ``step_seconds``, the real time a step stands
+    The body models (``full``, ``bcre``, ``three_layer``; :mod:`sandpic.physics.bodies`)
+    step their grains in the engine ``engine`` (:mod:`sandpic.physics.engines`) and use
+    the rest: solver ``iterations``; ``step_seconds``, the real time a step stands
     for (the paper's PhysX step); ``step_fraction``, the largest displacement per
     step as a fraction of the smallest diameter (it sets the terminal speed, see
-    :mod:`sandpic.physics.world`); ``terminal_fall_mm``, how far a grain falls from rest
+    :mod:`sandpic.physics.units`); ``terminal_fall_mm``, how far a grain falls from rest
     before it sinks at the terminal speed (it sets gravity per step); ``release_rate``,
     grains released per step; Algorithm 2 every ``cycle`` steps with the static threshold
     ``static_speed`` (m/s), the slope limit ``static_angle_deg`` (the paper's alpha =
@@ -163,29 +180,41 @@ class Physics:
     most steps spent settling after the last landing, and ``rest_fraction``, the share of
     the grains that may still move when the run ends (a few always jitter).
 
-    ``static_speed`` and ``iterations`` left out of a scene file take the model's own
-    defaults (:data:`MODEL_DEFAULTS`): the paper's 3e-5 m/s and 10 iterations, but 1e-4
-    m/s and 30 iterations for ``three_layer``.
+    ``static_speed`` and ``iterations`` left out (in a scene file, or here) take the
+    model's own defaults (``Model.defaults``), else :data:`PAPER_DEFAULTS`: the paper's
+    3e-5 m/s and 10 iterations, but 1e-4 m/s and 30 iterations for ``three_layer``.
+
+    Examples
+    --------
+    >>> Physics(model="three_layer").iterations, Physics(model="full").iterations
+    (30, 10)
     """
 
     model: str = "heightfield"
+    engine: str = "pymunk"
     friction: float = 0.4
     restitution: float = 0.1
     gravity: float = 9.81
     outlet_width_mm: float = 15.0
     repose_deg: float | None = None
     packing: float = 0.8
-    iterations: int = 10
+    iterations: int = MODEL_DEFAULT
     step_seconds: float = 0.016
     step_fraction: float = 0.45
     terminal_fall_mm: float = 2.0
     release_rate: int = 64
     cycle: int = 40
-    static_speed: float = 3e-5
+    static_speed: float = MODEL_DEFAULT
     static_angle_deg: float = 30.0
     static_thickness_mm: float = 2.0
     settle_steps: int = 4000
     rest_fraction: float = 1e-4
+
+    def __post_init__(self) -> None:
+        own = MODELS[self.model].defaults if self.model in MODELS else {}
+        for name, paper in PAPER_DEFAULTS.items():
+            if getattr(self, name) is MODEL_DEFAULT:
+                object.__setattr__(self, name, own.get(name, paper))
 
 
 @dataclass(frozen=True)
@@ -326,7 +355,8 @@ _PATTERN_ROW = {
     "eccentricity": _Key("range", (_at_least(0.0), _below(1.0))),
 }
 _PHYSICS = {
-    "model": _Key("str"),  # checked against the registered deposit models
+    "model": _Key("str", (_one_of(*MODELS),)),
+    "engine": _Key("str", (_one_of(*ENGINES),)),
     "friction": _Key("float", (_at_least(0.0), _at_most(10.0))),
     "restitution": _Key("float", _UNIT),
     "gravity": _Key("float", (_above(0.0),)),
@@ -352,6 +382,17 @@ _RENDERING = {
     "figure_p": _Key("float", _UNIT),
     "mirror": _Key("bool"),
     "frame_cycles": _Key("int", (_at_least(0),)),
+}
+#: Each table of a scene file: its dataclass and its keys (the schema; README's scene-file
+#: reference is tested against it).
+SECTIONS: dict[str, tuple[type, dict[str, _Key]]] = {
+    "window": (Window, _WINDOW),
+    "grains": (GrainClasses, _GRAINS),
+    "initialization": (Initialization, _INITIALIZATION),
+    "segmentation": (Segmentation, _SEGMENTATION),
+    "segmentation.rows": (PatternRow, _PATTERN_ROW),
+    "physics": (Physics, _PHYSICS),
+    "rendering": (Rendering, _RENDERING),
 }
 _TOP_LEVEL = {
     "seed",
@@ -495,23 +536,12 @@ def parse_scene(
         raise r.fail("grains.fraction", f"must sum to 1, got {sum(grains.fraction):g}")
     regions = _read_regions(r, raw, window)
     physics: Physics = r.section(Physics, _PHYSICS, raw.get("physics"), "physics")
-    from sandpic.physics import MODELS  # the registry of deposit models
-
-    if physics.model not in MODELS:
-        raise r.fail(
-            "physics.model", f"unknown model {physics.model!r} (known: {', '.join(MODELS)})"
-        )
-    given = r.table(raw.get("physics"), "physics")
-    own = MODEL_DEFAULTS.get(physics.model, {})
-    physics = replace(physics, **{key: v for key, v in own.items() if key not in given})
-    fewest = min_iterations(physics.step_fraction)
-    if physics.iterations < fewest:
-        raise r.fail(
-            "physics.iterations",
-            f"must be >= {fewest} with physics.step_fraction = {physics.step_fraction:g}, got "
-            f"{physics.iterations} (fewer leave grains overlapping on the hard cases: "
-            "benchmarks/results/stability.md)",
-        )
+    model = MODELS[physics.model]
+    checks = [model.check, ENGINES[physics.engine].check if model.engine else None]
+    for check in checks:
+        problem = check(physics) if check is not None else None
+        if problem is not None:
+            raise r.fail(*problem)
     rendering: Rendering = r.section(Rendering, _RENDERING, raw.get("rendering"), "rendering")
     for key, path in (
         ("rendering.background_image", rendering.background_image),
@@ -529,32 +559,6 @@ def parse_scene(
         source=None,
     )
     return replace(scene, params=scene_tree(scene))
-
-
-#: Physics keys whose default depends on the model, used when a scene leaves them out
-#: (the other models keep :class:`Physics`' defaults). ``three_layer``: the static speed
-#: chosen from the speed-against-error study (1e-4 m/s: 1.33 times faster than the paper's
-#: 3e-5 at 20,000 grains and no further from ``full`` on any scene kind), and 30 solver
-#: iterations, so that deep heaps in the solver rest unsqueezed and their grains can be
-#: fixed (``benchmarks/results/iterations-*.json``).
-MODEL_DEFAULTS: dict[str, dict[str, Any]] = {
-    "three_layer": {"static_speed": 1e-4, "iterations": 30}
-}
-
-
-def min_iterations(step_fraction: float) -> int:
-    """The fewest solver iterations that stay stable at ``step_fraction`` (the largest move
-    a step, as a fraction of the smallest diameter), from the stability table of the hard
-    cases (``benchmarks/bench_stability.py``): 5 up to 0.2, 10 up to 0.45 (with 5 at 0.45,
-    friction 0 and 1.5 left overlaps of 0.36-0.45 diameter); beyond 0.45 nothing is stable
-    (grains start to pass through segments at 0.55), and ``step_fraction`` stops there.
-
-    Examples
-    --------
-    >>> min_iterations(0.2), min_iterations(0.45)
-    (5, 10)
-    """
-    return 5 if step_fraction <= 0.2 else 10
 
 
 def _read_regions(r: _Reader, raw: Mapping[str, Any], window: Window) -> tuple[Region, ...]:

@@ -66,7 +66,10 @@ def test_overrides_reach_any_key() -> None:
         ({"physics": {"frixion": 0.1}}, r"physics.frixion: unknown key"),
         ({"physics": {"friction": "high"}}, r"physics.friction: must be a number"),
         ({"physics": {"friction": float("nan")}}, r"physics.friction: must be a finite number"),
-        ({"physics": {"model": "magic"}}, r"physics.model: unknown model 'magic'"),
+        (
+            {"physics": {"model": "magic"}},
+            r"physics.model: must be one of .*three_layer; got 'magic'",
+        ),
         ({"segmentation": {"eccentricity": [0.5, 1.0]}}, r"segmentation.eccentricity: must be < 1"),
         ({"segmentation": {"semi_major": [50, 10]}}, r"semi_major: must be \[low, high\]"),
         ({"window": {"width": 100.5}}, r"window.width: must be an integer"),
@@ -81,10 +84,14 @@ def test_overrides_reach_any_key() -> None:
         ({"seed": -3}, r"seed: must be >= 0"),
         ({"physics": {"step_fraction": 0.6}}, r"physics.step_fraction: must be <= 0.45"),
         (
-            {"physics": {"iterations": 5}},
-            r"physics.iterations: must be >= 10 with physics.step_fraction = 0.45, got 5",
+            {"physics": {"model": "full", "iterations": 5}},
+            r"physics.iterations: must be >= 10 with physics.step_fraction = 0.45 on the pymunk "
+            "engine, got 5",
         ),
-        ({"physics": {"iterations": 4, "step_fraction": 0.2}}, r"must be >= 5 with .* = 0.2"),
+        (
+            {"physics": {"model": "bcre", "iterations": 4, "step_fraction": 0.2}},
+            r"must be >= 5 with .* = 0.2",
+        ),
         ({"sead": 3}, r"sead: unknown key"),
     ],
 )

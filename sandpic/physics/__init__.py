@@ -1,30 +1,73 @@
 """Deposit models: where the released grains come to rest (Sec. 7, 8).
 
-:func:`simulate` runs the model named by ``scene.physics.model``. Every model is
-a function ``model(scene, grains, cells, schedule, *, rng, progress) -> Deposit``
-registered in :data:`MODELS` under its name.
+:data:`MODELS` registers every model by the name ``scene.physics.model`` uses, each with
+one :class:`~sandpic.physics.model.Model` descriptor; :func:`simulate` runs the scene's.
+The body models (``full``, ``bcre``, ``three_layer``) step their grains in the engine that
+``scene.physics.engine`` names (:mod:`sandpic.physics.engines`). This package imports no
+model or engine until a run needs it: scenes and sweep plans read the registry alone.
+
+Adding a model: a module with its deposit function (the body models: a
+:class:`~sandpic.physics.bodies.Rules` subclass and ``partial(bodies.run, ThatRules)``), and
+one :class:`~sandpic.physics.model.Model` in :data:`MODELS`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from functools import partial
+from typing import TYPE_CHECKING
 
-import numpy as np
+from sandpic.physics.engines import ENGINES
+from sandpic.physics.model import Model
 
-from sandpic.grains import Cells, Deposit, GrainField, Progress, Schedule
-from sandpic.physics import heightfield, models
-from sandpic.scene import Scene
+if TYPE_CHECKING:
+    import numpy as np
 
-__all__ = ["MODELS", "DepositModel", "Progress", "simulate"]
+    from sandpic.grains import Cells, Deposit, GrainField, Progress, Recorder, Schedule
+    from sandpic.scene import Scene
 
-#: A deposit model: ``model(scene, grains, cells, schedule, *, rng, progress)``.
-DepositModel = Callable[..., Deposit]
+__all__ = ["ENGINES", "MODELS", "Model", "simulate"]
 
-#: Deposit models by the name ``scene.physics.model`` uses.
-MODELS: dict[str, DepositModel] = {
-    "heightfield": heightfield.simulate,
-    **{name: partial(models.run, name) for name in models.NAMES},
+#: The deposit models by the name ``scene.physics.model`` uses. Costs are fitted to the
+#: Fig. 12 benchmark on pymunk (``benchmarks/results/physics.json`` and
+#: ``physics-large.json``: 5,000 to 225,000 grains, ``full`` to 45,000): the steps grow
+#: with the grains (released at a fixed rate), the solver's bodies with the window's width
+#: (the flowing and static layers span it), and a body-step costs more in a larger solver.
+MODELS: dict[str, Model] = {
+    m.name: m
+    for m in (
+        Model(
+            "heightfield",
+            "sandpic.physics.heightfield:simulate",
+            "the fast model: cones at the angle of repose, batch by batch, no contacts",
+            cost=(0.3, 0.0),  # 350,000 grains in about 1 s
+        ),
+        Model(
+            "full",
+            "sandpic.physics.full:simulate",
+            "the reference: every released grain a body until the end",
+            cost=(726.0, 0.70),
+            engine=True,
+        ),
+        Model(
+            "bcre",
+            "sandpic.physics.bcre:simulate",
+            "the paper's two-layer baseline: grains at rest leave the solver",
+            cost=(302.0, 0.50),
+            engine=True,
+        ),
+        Model(
+            "three_layer",
+            "sandpic.physics.three_layer:simulate",
+            "the paper's model (Algorithm 2): grains under a static skin leave the solver",
+            cost=(539.0, 0.69),
+            engine=True,
+            # The static speed chosen from the speed-against-error study (1e-4 m/s: 1.33
+            # times faster than the paper's 3e-5 at 20,000 grains and no further from
+            # ``full`` on any scene kind), and 30 solver iterations, so that deep heaps in
+            # the solver rest unsqueezed and their grains can be fixed
+            # (``benchmarks/results/iterations-*.json``).
+            defaults={"static_speed": 1e-4, "iterations": 30},
+        ),
+    )
 }
 
 
@@ -36,6 +79,7 @@ def simulate(
     *,
     rng: np.random.Generator,
     progress: Progress | None = None,
+    record: Recorder | None = None,
 ) -> Deposit:
     """Let every grain fall and pile with the scene's deposit model.
 
@@ -53,6 +97,9 @@ def simulate(
         The run's one random generator.
     progress : callable, optional
         ``progress(stage, done, total)``, called a bounded number of times.
+    record : callable, optional
+        ``record(x, y)`` gets every grain's position for each frame that
+        ``rendering.frame_cycles`` asks for (:class:`sandpic.frames.Film`).
 
     Returns
     -------
@@ -64,4 +111,5 @@ def simulate(
         raise ValueError(
             f"unknown physics.model {model!r}; known models: {', '.join(sorted(MODELS))}"
         )
-    return MODELS[model](scene, grains, cells, schedule, rng=rng, progress=progress)
+    run = MODELS[model].load()
+    return run(scene, grains, cells, schedule, rng=rng, progress=progress, record=record)

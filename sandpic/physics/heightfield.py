@@ -38,15 +38,26 @@ from __future__ import annotations
 import itertools
 import math
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
-from sandpic import frames
-from sandpic.grains import Cells, Deposit, GrainField, Layer, Progress, Schedule, ShapeKind
-from sandpic.scene import Physics, Scene
+from sandpic.grains import (
+    Cells,
+    Deposit,
+    GrainField,
+    Layer,
+    Progress,
+    Recorder,
+    Schedule,
+    ShapeKind,
+)
 
-__all__ = ["MAX_REPOSE_DEG", "grain_area", "pour", "repose_slope", "simulate"]
+if TYPE_CHECKING:
+    from sandpic.scene import Physics, Scene
+
+__all__ = ["MAX_REPOSE_DEG", "grain_area", "pour", "replay", "repose_slope", "simulate"]
 
 #: Highest repose angle the model accepts (degrees): ``tan`` is infinite at 90.
 MAX_REPOSE_DEG = 80.0
@@ -206,6 +217,7 @@ def simulate(
     *,
     rng: np.random.Generator,
     progress: Progress | None = None,
+    record: Recorder | None = None,
     batch_fraction: float = 0.01,
 ) -> Deposit:
     """Pile the grains with the height-field model (see the module docstring).
@@ -226,6 +238,8 @@ def simulate(
         Order of grains within a layer and their position inside a column.
     progress : callable, optional
         ``progress("simulate", done, total)``, called about every 2 % of grains.
+    record : callable, optional
+        Gets the frames of ``rendering.frame_cycles`` (:func:`replay`).
     batch_fraction : float
         Batch size as a fraction of the cell's grains (at least one grain).
 
@@ -289,6 +303,8 @@ def simulate(
             if progress is not None and done * _REPORTS >= next_report * n:
                 progress("simulate", done, n)
                 next_report = done * _REPORTS // n + 1
+    if record is not None:
+        replay(scene, grains, x, y, order, record)
     return Deposit(
         x=x,
         y=y,
@@ -299,8 +315,31 @@ def simulate(
         body_steps=n,
         wall_time=time.perf_counter() - start,
         model="heightfield",
-        frames=frames.replay(scene, grains, x, y, schedule.grain_order),
     )
+
+
+def replay(
+    scene: Scene,
+    grains: GrainField,
+    x: NDArray[np.float64],
+    y: NDArray[np.float64],
+    order: NDArray[np.int64],
+    record: Recorder,
+) -> None:
+    """Frames of a deposit without time, every ``rendering.frame_cycles`` cycles (none at
+    0): the grains released so far (the first of ``order``) at their final ``(x, y)``, the
+    others where they started; each frame releases as many grains as the body models do
+    in that many cycles, and the last shows them all."""
+    every = scene.rendering.frame_cycles
+    if not every:
+        return
+    share = every * scene.physics.cycle * scene.physics.release_rate
+    n = len(grains)
+    for released in [*range(0, n, share), n]:
+        fx, fy = grains.x.copy(), grains.y.copy()
+        down = order[:released]
+        fx[down], fy[down] = x[down], y[down]
+        record(fx, fy)
 
 
 def _pour_batch(

@@ -4,7 +4,7 @@ A released grain starts at rest vertically with the horizontal velocity that car
 to the outlet as it falls ``D_y`` to the cell's bottom line: Eq. 2 solves ``D_x = v_x t``,
 ``D_y = g t**2 / 2``, giving ``v_x = D_x * sqrt(g / (2 D_y))``; we solve ``D_x = v_x t`` with
 ``t`` the time the fall takes under our stepping, which is Eq. 2 until the grain reaches the
-terminal speed (see :mod:`sandpic.physics.world`) and longer after. Our reading: ``D_x`` is
+terminal speed (see :mod:`sandpic.physics.units`) and longer after. Our reading: ``D_x`` is
 measured to the nearest point of the outlet (15 mm = 75 px wide, centred on the bottom
 line), so grains above the outlet fall straight and the others are thrown into it; with a
 zero-width outlet this is Eq. 2 to the letter. ``D_y`` is at least half a pixel, and
@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sandpic.grains import Cells, GrainField
-from sandpic.physics.world import Stepping
+from sandpic.physics.units import Stepping
 from sandpic.scene import Scene
 
 __all__ = ["Flights", "fall_time", "launch_velocity"]
@@ -41,7 +41,7 @@ def launch_velocity(
     --------
     >>> import numpy as np
     >>> from sandpic.grains import Cells, GrainField
-    >>> from sandpic.physics.world import Stepping
+    >>> from sandpic.physics.units import Stepping
     >>> from sandpic.scene import Scene
     >>> g = GrainField(np.array([10.0, 100.0]), np.array([42.0, 42.0]), np.zeros(2, np.uint8),
     ...                np.zeros(2, np.uint8), np.zeros(2, np.int16))

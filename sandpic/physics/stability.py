@@ -18,10 +18,10 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from sandpic.grains import Deposit, GrainField, Layer
-from sandpic.physics.world import stepping
+from sandpic.physics.units import stepping
 from sandpic.scene import Scene
 
-__all__ = ["CASES", "MAX_OVERLAP", "failures", "overlaps", "run_by", "small_scene"]
+__all__ = ["CASES", "MAX_OVERLAP", "failures", "overlaps", "small_scene"]
 
 #: Largest final overlap between two grains, as a fraction of the smaller diameter.
 MAX_OVERLAP = 0.3
@@ -36,12 +36,6 @@ def small_scene(**physics: object) -> dict[str, Any]:
         "segmentation": {"semi_major": [12, 24]},
         "physics": physics,
     }
-
-
-def run_by(raw: dict[str, Any], model: str) -> dict[str, Any]:
-    """``raw`` with ``physics.model`` set, as a scene file naming ``model`` reads: parsed,
-    it gets that model's own defaults (:data:`sandpic.scene.MODEL_DEFAULTS`)."""
-    return {**raw, "physics": {**raw.get("physics", {}), "model": model}}
 
 
 def _deep_pile() -> dict[str, Any]:

@@ -18,6 +18,7 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
+from sandpic.physics import MODELS
 from sandpic.scene import Scene, SceneError, read_scene_file, resolve_scene, scene_tree
 from sandpic.sweep.spec import Axis, Sweep
 
@@ -34,19 +35,6 @@ __all__ = [
 #: Hex digits of a run id.
 ID_LENGTH = 16
 
-#: Deposit seconds of each model on one core of this machine,
-#: ``a * (grains / 1e5) * (width / 1000) ** b``: the steps grow with the grains (released at
-#: a fixed rate), the solver's bodies with the window's width (the flowing and static
-#: layers span it), and a body-step costs more in a larger solver. ``a`` and ``b`` fitted
-#: to the Fig. 12 benchmark (``benchmarks/results/physics.json`` and
-#: ``physics-large.json``: 5,000 to 225,000 grains, ``full`` to 45,000); README "Physics"
-#: compares them with other scenes. ``heightfield``: 350,000 grains in about 1 s.
-DEPOSIT_COST = {
-    "heightfield": (0.3, 0.0),
-    "bcre": (302.0, 0.50),
-    "three_layer": (539.0, 0.69),
-    "full": (726.0, 0.70),
-}
 #: Initialization, segmentation, order and rendering, per grain (README: 350,000 in ~1.5 s).
 SECONDS_PER_GRAIN_OTHER = 4e-6
 #: Start-up of a run in a worker (imports are warm; reading inputs, writing the result).
@@ -90,9 +78,10 @@ class Plan:
 
 
 def estimate_seconds(scene: Scene) -> float:
-    """Seconds one run of ``scene`` should take on one core, from the benchmark rates."""
+    """Seconds one run of ``scene`` should take on one core: its model's deposit cost
+    (``Model.cost``, fitted to the benchmark) and the other stages' rates."""
     grains = scene.window.width * scene.window.init_height
-    a, b = DEPOSIT_COST[scene.physics.model]
+    a, b = MODELS[scene.physics.model].cost
     deposit = a * (grains / 1e5) * (scene.window.width / 1000) ** b
     return SECONDS_PER_RUN + deposit + grains * SECONDS_PER_GRAIN_OTHER
 

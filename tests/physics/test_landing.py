@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sandpic.physics.models import ENTRY_OVERLAP, _clear_of
+from sandpic.physics.bodies import ENTRY_OVERLAP, clear_of
 from sandpic.physics.release import Flights
 
 
@@ -23,7 +23,7 @@ def test_overlapping_entries_are_lifted_straight_up_onto_each_other_and_the_pile
     x = rng.uniform(2.0, 18.0, 60)
     y = rng.uniform(97.0, 99.5, 60)  # 60 grains in a 16 x 2.5 px band: deep inside each other
     r = rng.choice([0.25, 0.5], 60)
-    lifted = _clear_of(x, y, r, sx, sy, sr)
+    lifted = clear_of(x, y, r, sx, sy, sr)
     assert (lifted <= y).all() and (lifted < y).any()
     assert overlaps(np.r_[x, sx], np.r_[lifted, sy], np.r_[r, sr]) <= ENTRY_OVERLAP + 1e-9
     assert overlaps(np.r_[x, sx], np.r_[y, sy], np.r_[r, sr]) > 0.5  # they did overlap
@@ -31,7 +31,7 @@ def test_overlapping_entries_are_lifted_straight_up_onto_each_other_and_the_pile
 
 def test_grains_that_fit_are_left_where_they_are() -> None:
     x, y, r = np.array([1.0, 3.0]), np.array([50.0, 50.0]), np.array([0.5, 0.5])
-    assert _clear_of(x, y, r, np.array([1.0]), np.array([60.0]), np.array([0.5])).tolist() == [
+    assert clear_of(x, y, r, np.array([1.0]), np.array([60.0]), np.array([0.5])).tolist() == [
         50.0,
         50.0,
     ]
@@ -39,7 +39,7 @@ def test_grains_that_fit_are_left_where_they_are() -> None:
 
 def test_a_lift_never_leaves_the_window() -> None:
     x, y, r = np.zeros(30) + 5.0, np.full(30, 3.0), np.full(30, 0.5)  # 30 in one place
-    assert _clear_of(x, y, r, np.zeros(0), np.zeros(0), np.zeros(0)).min() >= 0.5
+    assert clear_of(x, y, r, np.zeros(0), np.zeros(0), np.zeros(0)).min() >= 0.5
 
 
 def test_a_stream_thrown_at_a_wall_bounces_off_it_spread_out() -> None:

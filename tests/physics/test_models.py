@@ -13,20 +13,29 @@ import pytest
 
 from sandpic import parse_scene, pipeline
 from sandpic.grains import Cells, Deposit, GrainField, Layer, Schedule, ShapeKind
-from sandpic.physics import simulate
-from sandpic.physics.models import SQUEEZED_CYCLES, _Pile
-from sandpic.physics.stability import CASES, failures, run_by, small_scene
-from sandpic.physics.world import World, stepping
-from sandpic.scene import Scene
+from sandpic.physics import ENGINES, MODELS, simulate
+from sandpic.physics.pile import Pile
+from sandpic.physics.stability import CASES, failures, small_scene
+from sandpic.physics.three_layer import SQUEEZED_CYCLES, ThreeLayer
+from sandpic.physics.units import stepping
+from sandpic.scene import Scene, with_values
 
-MODELS = ("full", "bcre", "three_layer", "heightfield")
-PHYSICS = ("full", "bcre", "three_layer")
+#: Every model on every engine it can run on.
+RUNS = [
+    (model, engine)
+    for model, m in MODELS.items()
+    for engine in (sorted(ENGINES) if m.engine else ["pymunk"])
+]
+PHYSICS = [(model, engine) for model, engine in RUNS if MODELS[model].engine]
 
 
-def prepare(raw: dict, model: str) -> tuple[Scene, GrainField, Cells, Schedule]:
-    """The raw scene run by ``model``, parsed as a scene file naming the model is (with
-    that model's own defaults), and its grains, cells and falling order."""
-    scene = parse_scene(run_by(raw, model))
+def prepare(
+    raw: dict, model: str, engine: str = "pymunk"
+) -> tuple[Scene, GrainField, Cells, Schedule]:
+    """The raw scene run by ``model`` on ``engine``, and its grains, cells and falling
+    order."""
+    values = {"physics.model": model, "physics.engine": engine}
+    scene = parse_scene(with_values(raw, values, label="test"))
     p = pipeline.prepare(scene)
     return scene, p.grains, p.cells, p.schedule
 
@@ -60,10 +69,10 @@ def check(scene: Scene, grains: GrainField, deposit: Deposit) -> None:
     assert failures(scene, grains, deposit) == []
 
 
-@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize(("model", "engine"), RUNS)
 @pytest.mark.parametrize("case", list(CASES))
-def test_hard_case(case: str, model: str) -> None:
-    scene, grains, cells, order = prepare(CASES[case], model)
+def test_hard_case(case: str, model: str, engine: str) -> None:
+    scene, grains, cells, order = prepare(CASES[case], model, engine)
     deposit = deposit_of(scene, grains, cells, order)
     check(scene, grains, deposit)
     if case == "pile more than 100 grains deep":
@@ -73,18 +82,18 @@ def test_hard_case(case: str, model: str) -> None:
             assert deposit.surface.min() > 100 * mean_diameter
 
 
-@pytest.mark.parametrize("model", PHYSICS)
-def test_a_tall_narrow_pile_keeps_its_grains_apart(model: str) -> None:
+@pytest.mark.parametrize(("model", "engine"), PHYSICS)
+def test_a_tall_narrow_pile_keeps_its_grains_apart(model: str, engine: str) -> None:
     """The tall scene, with the hard cases' checks."""
-    scene, grains, cells, order = prepare(tall_scene(), model)
+    scene, grains, cells, order = prepare(tall_scene(), model, engine)
     check(scene, grains, deposit_of(scene, grains, cells, order))
 
 
-@pytest.mark.parametrize("model", MODELS)
-def test_special_cells(model: str) -> None:
+@pytest.mark.parametrize(("model", "engine"), RUNS)
+def test_special_cells(model: str, engine: str) -> None:
     """An outlet at the window's edge, a cell of one grain, a cell with none, and a very
     tall narrow ellipse, in one scene."""
-    scene, grains, _, _ = prepare(small_scene(), model)
+    scene, grains, _, _ = prepare(small_scene(), model, engine)
     x, y = grains.x, grains.y
     cell = np.where(x < 20, 0, np.where(x < 26, 3, 1)).astype(np.int32)
     cell[np.argmin(np.hypot(x - 40, y - 8))] = 2  # a cell of one grain
@@ -115,11 +124,11 @@ def test_three_layer_fixes_grains_and_leaves_a_static_skin() -> None:
     assert deposit.body_steps < full.body_steps
 
 
-def test_same_seed_same_deposit_bit_for_bit() -> None:
-    for model in PHYSICS:
-        a = deposit_of(*prepare(small_scene(), model))
-        b = deposit_of(*prepare(small_scene(), model))
-        assert a.x.tobytes() == b.x.tobytes() and a.y.tobytes() == b.y.tobytes()
+@pytest.mark.parametrize(("model", "engine"), PHYSICS)
+def test_same_seed_same_deposit_bit_for_bit(model: str, engine: str) -> None:
+    a = deposit_of(*prepare(small_scene(), model, engine))
+    b = deposit_of(*prepare(small_scene(), model, engine))
+    assert a.x.tobytes() == b.x.tobytes() and a.y.tobytes() == b.y.tobytes()
 
 
 def test_friction_steepens_the_pile() -> None:
@@ -134,9 +143,9 @@ def test_friction_steepens_the_pile() -> None:
     assert shape[1] > 1.5 * shape[0], shape
 
 
-@pytest.mark.parametrize("model", PHYSICS)
-def test_progress_counts_grains_at_rest_not_grains_released(model: str) -> None:
-    scene, grains, cells, order = prepare(small_scene(), model)
+@pytest.mark.parametrize(("model", "engine"), PHYSICS)
+def test_progress_counts_grains_at_rest_not_grains_released(model: str, engine: str) -> None:
+    scene, grains, cells, order = prepare(small_scene(), model, engine)
     calls: list[tuple[str, int, int]] = []
     simulate(
         scene,
@@ -160,13 +169,15 @@ def test_a_squeezed_grain_is_held_back_for_a_few_cycles_only() -> None:
     scene, grains, _, _ = prepare(small_scene(), "three_layer")
     steps = stepping(scene)
     radius = np.asarray(scene.diameter_px())[grains.cls] / 2.0
-    world = World(scene, steps, radius, np.ones(len(grains)))
-    pile = _Pile(world, grains, radius, steps.static_speed)
+    engine = ENGINES[scene.physics.engine].make(scene, steps, radius, np.ones(len(grains)))
+    H = float(scene.window.height)
+    rules = ThreeLayer(scene, Pile(engine, grains, radius, steps.static_speed, width=60, height=H))
+    pile = rules.pile
     g = np.flatnonzero(radius == 0.5)[:3]
     x, height = np.array([10.0, 10.3, 40.0]), np.full(3, 0.5)  # a pair 0.7 d deep, a lone one
     layers = []
     for _ in range(SQUEEZED_CYCLES + 1):
-        pile.classify(g, x, height, np.zeros(3), alpha=np.pi / 6, thickness=10.0)
+        rules.cycle(g, x, height, np.zeros(3))
         layers.append(pile.layer[g].tolist())
     dynamic, static = int(Layer.DYNAMIC), int(Layer.STATIC)
     assert layers[:-1] == [[dynamic, dynamic, static]] * SQUEEZED_CYCLES

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from sandpic.grains import Cells, GrainField, Schedule, ShapeKind
-from sandpic.physics import MODELS, heightfield, simulate
+from sandpic.physics import heightfield, simulate
 from sandpic.scene import Physics, Scene, Window
 
 
@@ -31,10 +31,6 @@ def make_inputs(model: str = "heightfield") -> tuple[Scene, GrainField, Cells, S
         x, y, np.zeros(n, np.uint8), (cell % 4).astype(np.uint8), np.zeros(n, np.int16)
     )
     return scene, grains, cells, Schedule(np.arange(2, dtype=np.int32), order)
-
-
-def test_heightfield_is_registered():
-    assert MODELS["heightfield"] is heightfield.simulate
 
 
 def test_simulate_dispatches_on_the_scene_model():

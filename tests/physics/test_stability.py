@@ -11,7 +11,7 @@ from sandpic import parse_scene
 from sandpic.initialize import initialize
 from sandpic.physics import simulate
 from sandpic.physics.stability import CASES, failures, small_scene
-from sandpic.physics.world import stepping
+from sandpic.physics.units import stepping
 from sandpic.pipeline import prepare
 
 

@@ -24,10 +24,10 @@ def test_golden_ids(sweep_file: Path) -> None:
     # Pinned: a change here means every stored run of every sweep would be redone.
     # Change them only with a change of the resolved parameters (a new default, say).
     assert ids(sweep_file) == [
-        "617a8465255e897e",
-        "c9ac73963a170f03",
-        "52d9dc2389bf247b",
-        "7f11417c8f8eb729",
+        "4a7765fe980981fc",
+        "001f08fae601479a",
+        "eff772f95b816926",
+        "0850e567ea3692fe",
     ]
 
 

@@ -1,24 +1,10 @@
-"""The pymunk world the grain models share: units, stepping, walls, grains in bulk.
+"""The pymunk engine: the grains in the solver as pymunk bodies.
 
-Units and the mapping from the paper's physical units
------------------------------------------------------
-- Length: 1 unit = 1 window pixel = ``window.mm_per_px`` mm (0.2 mm), so S1/S2 grains
-  are 1 px wide and S3/S4 grains 0.5 px. y points down, as in the window.
+:class:`PymunkEngine` provides :class:`~sandpic.physics.engines.Engine`.
+
 - Time: pymunk advances ``DT = 1/60`` per step (its solver constants are tuned for
-  that); what matters is the displacement per step. No grain may move more than
-  ``v_max = step_fraction * d_min`` px per step (0.45 of the smallest diameter: a 1-unit
-  grain starts to pass a zero-thickness segment at 0.55 units per step).
-- Water: the frame holds water, so grains fall at a terminal speed. Each velocity
-  component is held within ``c = v_max / sqrt(2)`` px per step (so ``|v| <= v_max``):
-  before every step the solver's velocities are clipped in bulk to ``c`` (vertically to
-  ``c - G``, which gravity tops up to ``c``). Gravity per step ``G = c**2 / (2 h)`` makes
-  a grain reach ``c`` after falling ``h = physics.terminal_fall_mm`` from rest.
-- Real time: one step stands for the paper's PhysX step, ``physics.step_seconds`` =
-  0.016 s; gravity is the paper's 9.81 m/s^2 scaled by ``G / (g * dt**2)`` (about 1e-4
-  at the defaults: sand in the frame sinks slowly through water), which keeps
-  displacements per step small while speeds given in m/s keep their meaning per step:
-  the static-layer threshold 3e-5 m/s is 0.48 micrometres = 0.0024 px per step.
-- Mass: ``density * pi * r**2`` (a 2D disc of the class's density); only mass ratios matter.
+  that); velocities are scaled by ``DT`` on the way in and out, so the engine's interface
+  is in px per step (:mod:`sandpic.physics.units`).
 - Contact: pymunk has one Coulomb friction coefficient per shape, combined as the product
   of the two shapes' coefficients. The paper sets static = dynamic = 0.4, so the one
   coefficient is that value; each shape gets ``sqrt(friction)`` so that a grain-grain
@@ -37,24 +23,16 @@ Units and the mapping from the paper's physical units
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 import pymunk
 import pymunk.batch
 from numpy.typing import NDArray
 
+from sandpic.physics.units import Stepping
 from sandpic.scene import Scene
 
-__all__ = [
-    "DT",
-    "OVERLAP_FIX",
-    "PILE_SKIN",
-    "WALL",
-    "Stepping",
-    "World",
-    "stepping",
-]
+__all__ = ["DT", "HASH_CELLS", "OVERLAP_FIX", "PILE_SKIN", "WALL", "PymunkEngine"]
 
 #: pymunk time per step.
 DT = 1.0 / 60.0
@@ -70,39 +48,9 @@ HASH_CELLS = 200_000
 PILE_SKIN = 2.0
 
 
-@dataclass(frozen=True)
-class Stepping:
-    """How a scene maps onto solver steps (see the module docstring)."""
-
-    gravity: float  # G, px per step^2
-    v_max: float  # largest speed the scheme allows, px per step
-    terminal: float  # c, largest velocity component, px per step
-    static_speed: float  # static-layer speed threshold, px per step
-
-
-def stepping(scene: Scene) -> Stepping:
-    """The stepping of ``scene`` (gravity per step, speed limit, real time per step).
-
-    Examples
-    --------
-    >>> from sandpic.scene import Scene
-    >>> s = stepping(Scene())
-    >>> round(s.v_max, 3), round(s.terminal, 4), f"{s.gravity:.2e}", round(s.static_speed, 6)
-    (0.225, 0.1591, '1.27e-03', 0.0024)
-    >>> f"{s.gravity / (9.81e3 / 0.2 * 0.016**2):.2e}"  # over the paper's g, one step = 16 ms
-    '1.01e-04'
-    """
-    p, w = scene.physics, scene.window
-    d_min = min(scene.diameter_px())
-    v_max = p.step_fraction * d_min
-    terminal = v_max / math.sqrt(2.0)
-    gravity = terminal**2 / (2.0 * p.terminal_fall_mm / w.mm_per_px)
-    static = p.static_speed * 1000.0 / w.mm_per_px * p.step_seconds
-    return Stepping(gravity, v_max, terminal, static)
-
-
-class World:
-    """A pymunk space holding the window's walls and the grains currently simulated.
+class PymunkEngine:
+    """A pymunk space holding the window's walls, the settled pile and the grains in the
+    solver.
 
     Grains are identified by their index in the :class:`~sandpic.grains.GrainField`;
     :meth:`state` reads every simulated grain in one batch call.
@@ -112,8 +60,8 @@ class World:
         self, scene: Scene, steps: Stepping, radius: NDArray[np.float64], mass: NDArray[np.float64]
     ) -> None:
         p, w = scene.physics, scene.window
-        self.width, self.height = float(w.width), float(w.height)
-        self.terminal, self.gravity = steps.terminal, steps.gravity
+        self._width, self._height = float(w.width), float(w.height)
+        self._terminal, self._gravity = steps.terminal, steps.gravity
         self.radius, self.mass = radius, mass
         self.space = pymunk.Space(threaded=False)
         self.space.iterations = p.iterations
@@ -137,7 +85,7 @@ class World:
         self.body_steps = 0
 
     def _walls(self) -> None:
-        W, H, T = self.width, self.height, WALL
+        W, H, T = self._width, self._height, WALL
         for a, b in (
             ((-T, H + T), (W + T, H + T)),  # floor: top surface at y = H
             ((-T, -T), (-T, H + T)),  # left wall: inner face at x = 0
@@ -214,7 +162,7 @@ class World:
         span = math.ceil(math.sqrt(ids.shape[0]))
         step = 4.0 * float(self.radius.max()) + 1.0
         apart[ours, 0] = step * (k[ours] % span)
-        apart[ours, 1] = -self.height - WALL - step * (1 + k[ours] // span)
+        apart[ours, 1] = -self._height - WALL - step * (1 + k[ours] // span)
         apart[ours, 2:] = 0.0
         self._clipped.set_float_buf(apart.ravel())
         pymunk.batch.set_space_bodies(self.space, fields, self._clipped)
@@ -294,18 +242,18 @@ class World:
         self._buffer.clear()
         pymunk.batch.get_space_bodies(self.space, pymunk.batch.BodyFields.VELOCITY, self._buffer)
         v = np.frombuffer(self._buffer.float_buf(), dtype=np.float64).reshape(-1, 2) * DT
-        c = self.terminal
-        if np.abs(v[:, 0]).max() <= c and v[:, 1].min() >= -c and v[:, 1].max() <= c - self.gravity:
+        c, top = self._terminal, self._terminal - self._gravity
+        if np.abs(v[:, 0]).max() <= c and v[:, 1].min() >= -c and v[:, 1].max() <= top:
             return
         held = np.empty_like(v)
         held[:, 0] = np.clip(v[:, 0], -c, c)
-        held[:, 1] = np.clip(v[:, 1], -c, c - self.gravity)
+        held[:, 1] = np.clip(v[:, 1], -c, top)
         self._clipped.set_float_buf((held / DT).ravel())
         pymunk.batch.set_space_bodies(self.space, pymunk.batch.BodyFields.VELOCITY, self._clipped)
 
-    def set_floor(self, x: NDArray[np.float64], heights: NDArray[np.float64]) -> None:
-        """Make the settled pile a static polyline through the knots ``(x[k], heights[k])``
-        (heights in px above the window floor; the knots stay the same from call to call).
+    def set_floor(self, x: NDArray[np.float64], y: NDArray[np.float64]) -> None:
+        """Make the settled pile a static polyline through the knots ``(x[k], y[k])``
+        (window y; the knots' ``x`` stay the same from call to call).
 
         One convex block joins each pair of neighbouring knots: a few thousand static
         shapes, never one per grain (pymunk issue #168). Its top runs exactly along the
@@ -313,13 +261,13 @@ class World:
         the pile or is pushed through its top, however steep. The blocks that moved are
         reshaped in place and reindexed: removing a shape costs a pass over every cached
         contact in the space (cpSpaceRemoveShape: 0.36 ms each at 12,500 grains)."""
-        if self._knots.shape != heights.shape:
-            self._knots = np.zeros_like(heights)
+        if self._knots.shape != y.shape:
+            self._knots = np.full_like(y, self._height)  # the bare floor
         old = self._knots
-        moved = np.flatnonzero((heights[:-1] != old[:-1]) | (heights[1:] != old[1:]))
+        moved = np.flatnonzero((y[:-1] != old[:-1]) | (y[1:] != old[1:]))
         for k in moved.tolist():
             x0, x1 = float(x[k]), float(x[k + 1])
-            y0, y1 = self.height - float(heights[k]), self.height - float(heights[k + 1])
+            y0, y1 = float(y[k]), float(y[k + 1])
             bottom = max(y0, y1) + PILE_SKIN
             corners = [(x0, y0), (x1, y1), (x1, bottom), (x0, bottom)]
             block = self._floor.get(k)
@@ -331,4 +279,4 @@ class World:
             else:
                 block.unsafe_set_vertices(corners)
                 self.space.reindex_shape(block)
-        self._knots = heights.copy()
+        self._knots = y.copy()

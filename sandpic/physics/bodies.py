@@ -1,0 +1,269 @@
+"""The body models' shared loop: grains released into an engine, landed and settled.
+
+``full``, ``bcre`` and ``three_layer`` release the grains in the schedule's order,
+``physics.release_rate`` per step, with the launch velocity of Eq. 2
+(:mod:`sandpic.physics.release`), and let them pile in the engine that
+``physics.engine`` names (:mod:`sandpic.physics.engines`). They differ in their
+:class:`Rules`: whether flights are bodies, and what happens to the grains in the solver at
+the end of each cycle of ``physics.cycle`` steps (:mod:`~sandpic.physics.full`,
+:mod:`~sandpic.physics.bcre`, :mod:`~sandpic.physics.three_layer`).
+
+When the rules let grains fly (``bcre``, ``three_layer``), a grain in free flight is advanced
+in closed form (:class:`~sandpic.physics.release.Flights`, the same update an engine applies
+to a lone body) and handed to the solver a few pixels above the pile; flying grains do not
+collide with each other. A run ends when every grain is released and landed and all but
+``physics.rest_fraction`` of the grains (rounded down: none in a small scene) are slower
+than the static threshold, or ``physics.settle_steps`` after the last landing.
+
+Frames (``rendering.frame_cycles``) are handed to ``record`` as every grain's position:
+grains not yet released where they started, fixed ones where they stopped, the solver's
+grains where it has them, flying grains where their flight has taken them.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+from sandpic.grains import Cells, Deposit, GrainField, Layer, Progress, Recorder, Schedule
+from sandpic.physics.engines import Engine, make_engine
+from sandpic.physics.layers import column_of, raise_to
+from sandpic.physics.pile import Pile, near_pairs
+from sandpic.physics.release import Flights, launch_velocity
+from sandpic.physics.units import stepping
+from sandpic.scene import Scene
+
+__all__ = ["ENTRY_OVERLAP", "LANDED", "LANDING_EVERY", "LANDING_MARGIN", "Rules", "clear_of", "run"]
+
+#: Flying grains are handed to the solver this many px above the pile.
+LANDING_MARGIN = 3.0
+#: Landings are checked every this many steps (the margin covers the travel in between).
+LANDING_EVERY = 4
+#: A solver grain falling slower than this fraction of the terminal speed has landed.
+LANDED = 0.3
+#: Largest overlap, as a fraction of the touching distance, of a grain entering the solver.
+ENTRY_OVERLAP = 0.05
+#: Most rounds of lifting grains entering the solver clear of each other.
+LIFT_ROUNDS = 100
+#: Lift, px, after which the grains near a lifted grain are looked up again.
+LIFT_SLACK = 2.0
+
+
+class Rules:
+    """What a body model does beyond the shared loop: a subclass per model, made once a
+    run as ``cls(scene, pile)``. ``flies``: flights are advanced in closed form and land
+    (else every released grain is a body at once). :meth:`cycle` is called at the end of
+    every cycle with the grains in the solver (none fixed, at least one), their ``x``,
+    height above the floor and speed (px per step; infinite for a grain that must not
+    count as at rest this cycle)."""
+
+    flies = True
+
+    def __init__(self, scene: Scene, pile: Pile) -> None:
+        self.scene, self.pile = scene, pile
+
+    def cycle(
+        self,
+        g: NDArray[np.int64],
+        x: NDArray[np.float64],
+        height: NDArray[np.float64],
+        speed: NDArray[np.float64],
+    ) -> None:
+        """Nothing: every grain stays in the solver."""
+
+
+def run(
+    rules: type[Rules],
+    scene: Scene,
+    grains: GrainField,
+    cells: Cells,
+    schedule: Schedule,
+    *,
+    rng: np.random.Generator,
+    progress: Progress | None = None,
+    record: Recorder | None = None,
+) -> Deposit:
+    """Let the grains fall and pile in the scene's engine under ``rules`` (module
+    docstring). ``rng`` is unused: the release is deterministic and the engines draw
+    nothing at random. ``record`` gets a frame's positions every
+    ``rendering.frame_cycles`` cycles, the first and the last included."""
+    start = time.perf_counter()
+    p, W, H = scene.physics, scene.window.width, float(scene.window.height)
+    steps = stepping(scene)
+    radius = np.asarray(scene.diameter_px())[grains.cls] / 2.0
+    mass = np.asarray(scene.grains.density)[grains.cls] * np.pi * radius**2
+    engine = make_engine(scene, steps, radius, mass)
+    pile = Pile(engine, grains, radius, steps.static_speed, width=W, height=H)
+    model = rules(scene, pile)
+    vx = launch_velocity(scene, grains, cells, steps)
+    n, order = len(grains), schedule.grain_order
+    settled_top = np.zeros(W)  # column tops of the grains that left the solver
+    flights = (
+        Flights(steps.gravity, steps.terminal, W, p.restitution, radius) if model.flies else None
+    )
+    released = t = last_landing = 0
+    still_moving = int(p.rest_fraction * n)  # grains that may still move at the end
+    every = scene.rendering.frame_cycles if record is not None else 0
+    if record is not None and every:
+        record(grains.x, grains.y)
+    while True:
+        if released < n:
+            batch = order[released : released + p.release_rate]
+            released += batch.shape[0]
+            if flights is None:
+                engine.add(batch, grains.x[batch], grains.y[batch], vx[batch], np.zeros(batch.size))
+            else:
+                flights.launch(batch, grains.x[batch], grains.y[batch], vx[batch], t)
+            last_landing = t
+        if flights is not None and len(flights) and t % LANDING_EVERY == 0:
+            if _land(engine, flights, t, settled_top, radius, steps.terminal, W, H):
+                last_landing = t
+        engine.step()
+        t += 1
+        if t % p.cycle:
+            continue
+        g, x, y, ux, uy = engine.state()
+        if record is not None and every and (t // p.cycle) % every == 0:
+            record(*_positions(pile, flights, t, g, x, y))
+        height, speed = H - y, np.hypot(ux, uy)
+        pile.lift_out_of_hollows(g, x, height, speed)
+        if g.size:
+            model.cycle(g, x, height, speed)
+        inside = pile.layer[g] != Layer.FIXED
+        g, x, y, ux, uy = g[inside], x[inside], y[inside], ux[inside], uy[inside]
+        settled_top = pile.settled.column_tops()
+        moving = np.hypot(ux, uy) >= pile.threshold
+        flying = len(flights) if flights is not None else 0
+        if progress is not None:  # done: released, landed and at rest (or fixed)
+            fixed = int((pile.layer == Layer.FIXED).sum())
+            counts = f"{released:,} released, {fixed:,} fixed, {len(engine):,} in the solver"
+            progress(f"simulate: {counts}", released - flying - int(moving.sum()), n)
+        at_rest = int(moving.sum()) <= still_moving  # a few grains jitter for ever
+        if released == n and not flying and (at_rest or t - last_landing > p.settle_steps):
+            break
+    if progress is not None:
+        progress(
+            f"simulate: {n:,} released, {int((pile.layer == Layer.FIXED).sum()):,} fixed", n, n
+        )
+    g, x, y, ux, uy = engine.state()
+    pile.x[g], pile.y[g] = x, y
+    speed = np.hypot(ux, uy)
+    resting = g[speed < pile.threshold]
+    pile.layer[resting[pile.layer[resting] == Layer.DYNAMIC]] = Layer.STATIC
+    surface = np.zeros(W)
+    raise_to(surface, pile.x, H - pile.y + radius)
+    if record is not None and every:
+        record(pile.x, pile.y)
+    return Deposit(
+        x=pile.x,
+        y=pile.y,
+        layer=pile.layer,
+        release_index=schedule.release_index(),
+        surface=surface,
+        steps=engine.steps,
+        body_steps=engine.body_steps,
+        wall_time=time.perf_counter() - start,
+        model=p.model,
+        max_speed=float(speed.max()) if speed.size else 0.0,
+    )
+
+
+def _positions(
+    pile: Pile,
+    flights: Flights | None,
+    t: int,
+    g: NDArray[np.int64],
+    x: NDArray[np.float64],
+    y: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Every grain's position at step ``t``: grains not yet released where they started
+    and fixed ones where they stopped (``pile``), the solver's grains ``g`` at ``(x, y)``,
+    flying grains where their flight has taken them."""
+    fx, fy = pile.x.copy(), pile.y.copy()
+    fx[g], fy[g] = x, y
+    if flights is not None and len(flights):
+        ax, ay, _, _ = flights.at(t)
+        fx[flights.grain], fy[flights.grain] = ax, ay
+    return fx, fy
+
+
+def _land(
+    engine: Engine,
+    flights: Flights,
+    t: int,
+    settled_top: NDArray[np.float64],
+    radius: NDArray[np.float64],
+    terminal: float,
+    W: int,
+    H: float,
+) -> bool:
+    """Hand the flying grains that near the pile to the solver, lifted clear of the grains
+    there and of each other (:func:`clear_of`): the part of a stream that overlapped in
+    flight enters stacked, and queues in the solver. A flight that hit a side wall enters
+    with the velocity it bounced off with (:class:`~sandpic.physics.release.Flights`).
+
+    The pile is the settled grains (``settled_top``, per column) and the solver's grains
+    that have been slowed (falling slower than ``LANDED`` of the terminal speed). Grains
+    still falling at the terminal speed do not count: a flight cannot catch up with them,
+    and counting them let the hand-over climb a falling stream, a margin above each grain
+    handed over, so that a cell's whole stream entered the solver in mid-air (Fig. 17:
+    29,000 bodies falling at the terminal speed 200 steps after the first landing)."""
+    g, x, y, _, vy = engine.state()
+    slowed = vy < LANDED * terminal
+    top = settled_top.copy()
+    raise_to(top, x[slowed], H - y[slowed] + radius[g[slowed]])
+    r = radius[flights.grain]
+    fx, fy, fvy, fvx = flights.at(t)
+    j = column_of(fx, W)
+    below = np.maximum(top[j], np.maximum(top[np.maximum(j - 1, 0)], top[np.minimum(j + 1, W - 1)]))
+    near = H - fy - r <= below + LANDING_MARGIN
+    if not near.any():
+        return False
+    lifted = clear_of(fx[near], fy[near], r[near], x, y, radius[g])
+    landed = flights.land(near)
+    engine.add(landed, fx[near], lifted, fvx[near], fvy[near])
+    return True
+
+
+def clear_of(
+    x: NDArray[np.float64],
+    y: NDArray[np.float64],
+    r: NDArray[np.float64],
+    sx: NDArray[np.float64],
+    sy: NDArray[np.float64],
+    sr: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """The heights (window y) at which grains ``(x, y, r)`` entering the solver overlap
+    neither the grains there ``(sx, sy, sr)`` nor each other by more than ``ENTRY_OVERLAP``
+    of a diameter: in rounds, of every overlapping pair the grain entering higher up is
+    lifted straight up onto the other (a grain already in the solver stays put), until none
+    overlap or ``LIFT_ROUNDS`` rounds have passed (the solver then pushes the rest apart).
+
+    Flights pass through each other (Eq. 2 aims a cell's grains at one outlet), so grains
+    handed over together may lie inside one another; a few pixels above the pile the solver
+    has no time to push them apart before they are buried (overlaps of 0.3-0.5 diameter
+    were left in the hard cases)."""
+    y, n = y.copy(), y.shape[0]
+    reach = 2.0 * max(float(r.max()), float(sr.max()) if sr.size else 0.0)
+    ax, ar = np.concatenate([x, sx]), np.concatenate([r, sr])
+    solver = cKDTree(np.column_stack([sx, sy])) if sx.size else None
+    pairs_at = np.full(n, np.inf)  # heights the candidate pairs were found at
+    for _ in range(LIFT_ROUNDS):
+        if (pairs_at - y).max() > LIFT_SLACK:  # lifted past the candidates found: find again
+            i, j = near_pairs(x, y, solver, reach + LIFT_SLACK)
+            pairs_at = y.copy()
+        ay = np.concatenate([y, sy])
+        touching = ar[i] + ar[j]
+        dx = np.abs(ax[i] - ax[j])
+        over = np.hypot(dx, ay[i] - ay[j]) < touching * (1.0 - ENTRY_OVERLAP)
+        if not over.any():
+            break
+        oi, oj, touching, dx = i[over], j[over], touching[over], dx[over]
+        # i is new; lift it onto j, or j onto it if j is new and higher (ties: the later)
+        swap = (oj < n) & ((ay[oj] < ay[oi]) | ((ay[oj] == ay[oi]) & (oj > oi)))
+        upper, lower = np.where(swap, oj, oi), np.where(swap, oi, oj)
+        np.minimum.at(y, upper, ay[lower] - np.sqrt(touching**2 - dx**2))
+    return np.maximum(y, r)  # never above the window

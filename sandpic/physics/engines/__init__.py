@@ -1,0 +1,164 @@
+"""Physics engines: what steps the grains in the solver for the body models.
+
+The body models (``full``, ``bcre``, ``three_layer``) decide which grains are in the
+solver, and when they enter and leave it; an engine steps them. ``physics.engine`` names
+the engine of a scene, a key of :data:`ENGINES`. Every engine provides the
+:class:`Engine` interface and keeps the units of :mod:`sandpic.physics.units`.
+
+Adding an engine: a module of this package with a class that provides :class:`Engine`
+(constructed as ``cls(scene, steps, radius, mass)``), and one :class:`EngineSpec` in
+:data:`ENGINES`. Its module is imported only when a run uses it, so planning a sweep
+loads no engine.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    from sandpic.physics.units import Stepping
+    from sandpic.scene import Physics, Scene
+
+__all__ = ["ENGINES", "Engine", "EngineSpec", "State", "make_engine", "min_iterations"]
+
+#: ``(grain, x, y, vx, vy)`` of every grain in the solver, sorted by grain index.
+State = tuple[
+    NDArray[np.int64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64],
+    NDArray[np.float64],
+]  # fmt: skip
+
+
+class Engine(Protocol):
+    """The grains in the solver, the window's walls and the settled pile under them.
+
+    Coordinates are window px (x to the right, y down, the floor at ``y = window.height``);
+    velocities are px per step; grains are named by their index in the
+    :class:`~sandpic.grains.GrainField`. Before every step an engine holds each velocity
+    component within the terminal speed ``c`` (vertically ``c - G``; :mod:`sandpic.physics.units`).
+    Grains are non-rotating discs of the radius and mass given at construction; contacts
+    have the scene's ``physics.friction`` and ``physics.restitution``. Same inputs, same
+    results, bit for bit.
+    """
+
+    #: Steps taken so far, and the sum over them of the grains in the solver.
+    steps: int
+    body_steps: int
+
+    def __len__(self) -> int:
+        """Grains in the solver."""
+        ...
+
+    def add(
+        self,
+        grains: NDArray[np.int64],
+        x: NDArray[np.float64],
+        y: NDArray[np.float64],
+        vx: NDArray[np.float64],
+        vy: NDArray[np.float64],
+    ) -> None:
+        """Put ``grains`` in the solver at ``(x, y)`` with velocity ``(vx, vy)``."""
+        ...
+
+    def remove(self, grains: NDArray[np.int64]) -> None:
+        """Take ``grains`` out of the solver for good; the others keep their state."""
+        ...
+
+    def place(
+        self, grains: NDArray[np.int64], x: NDArray[np.float64], y: NDArray[np.float64]
+    ) -> None:
+        """Move ``grains`` (in the solver) to ``(x, y)`` and stop them."""
+        ...
+
+    def state(self) -> State:
+        """``(grain, x, y, vx, vy)`` of every grain in the solver, sorted by grain."""
+        ...
+
+    def step(self, n: int = 1) -> None:
+        """Advance ``n`` steps."""
+        ...
+
+    def set_floor(self, x: NDArray[np.float64], y: NDArray[np.float64]) -> None:
+        """Make the settled pile the polyline through ``(x[k], y[k])`` (window y): no
+        grain sinks into it. The knots ``x`` are the same from call to call."""
+        ...
+
+
+@dataclass(frozen=True)
+class EngineSpec:
+    """A registered engine: its name (the value of ``physics.engine``), the class that
+    implements :class:`Engine` as ``"module:Class"``, what it is, and its checks of the
+    physics keys it reads (``check(physics)`` returns ``(key, problem)`` or None)."""
+
+    name: str
+    target: str
+    summary: str
+    check: Callable[[Physics], tuple[str, str] | None] | None = None
+
+    def make(
+        self,
+        scene: Scene,
+        steps: Stepping,
+        radius: NDArray[np.float64],
+        mass: NDArray[np.float64],
+    ) -> Engine:
+        """A new engine for ``scene``'s window with grains of ``radius`` and ``mass``
+        (indexed by grain) and nothing in the solver."""
+        module, _, name = self.target.partition(":")
+        cls = getattr(importlib.import_module(module), name)
+        engine: Engine = cls(scene, steps, radius, mass)
+        return engine
+
+
+def min_iterations(step_fraction: float) -> int:
+    """The fewest pymunk solver iterations that stay stable at ``step_fraction`` (the
+    largest move a step, as a fraction of the smallest diameter), from the stability
+    table of the hard cases (``benchmarks/bench_stability.py``): 5 up to 0.2, 10 up to
+    0.45 (with 5 at 0.45, friction 0 and 1.5 left overlaps of 0.36-0.45 diameter); beyond
+    0.45 nothing is stable (grains start to pass through segments at 0.55), and
+    ``step_fraction`` stops there.
+
+    Examples
+    --------
+    >>> min_iterations(0.2), min_iterations(0.45)
+    (5, 10)
+    """
+    return 5 if step_fraction <= 0.2 else 10
+
+
+def _pymunk_check(physics: Physics) -> tuple[str, str] | None:
+    fewest = min_iterations(physics.step_fraction)
+    if physics.iterations >= fewest:
+        return None
+    return (
+        "physics.iterations",
+        f"must be >= {fewest} with physics.step_fraction = {physics.step_fraction:g} on "
+        f"the pymunk engine, got {physics.iterations} (fewer leave grains overlapping on "
+        "the hard cases: benchmarks/results/stability.md)",
+    )
+
+
+#: The engines by the name ``physics.engine`` uses.
+ENGINES: dict[str, EngineSpec] = {
+    spec.name: spec
+    for spec in (
+        EngineSpec(
+            "pymunk",
+            "sandpic.physics.engines.pymunk:PymunkEngine",
+            "pymunk 7 (Chipmunk2D): a general rigid-body engine, single-threaded",
+            _pymunk_check,
+        ),
+    )
+}
+
+
+def make_engine(
+    scene: Scene, steps: Stepping, radius: NDArray[np.float64], mass: NDArray[np.float64]
+) -> Engine:
+    """The engine ``scene.physics.engine`` names (:meth:`EngineSpec.make`)."""
+    return ENGINES[scene.physics.engine].make(scene, steps, radius, mass)

@@ -1,0 +1,48 @@
+"""What the rest of sandpic knows of a deposit model: its :class:`Model` descriptor.
+
+A descriptor names the function that runs the model (imported only when a run needs it,
+so that reading scenes and planning sweeps load no physics), the physics keys whose
+default the model sets, its checks of the scene's physics, whether it steps grains in an
+engine (``physics.engine`` applies), and what a run costs (for ``sandpic sweep plan``).
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from sandpic.grains import Deposit
+    from sandpic.scene import Physics
+
+__all__ = ["Model"]
+
+
+@dataclass(frozen=True)
+class Model:
+    """A registered deposit model.
+
+    ``target`` is ``"module:function"``, the function
+    ``f(scene, grains, cells, schedule, *, rng, progress, record) -> Deposit``.
+    ``defaults``: physics keys whose default this model sets (a scene that leaves them
+    out gets these, however it was built). ``check(physics)`` returns ``(key, problem)``
+    for a physics the model cannot run, or None. ``cost = (a, b)``: a run's deposit
+    takes ``a * (grains / 1e5) * (width / 1000) ** b`` seconds on one core of the
+    benchmark machine (:func:`sandpic.sweep.plan.estimate_seconds`).
+    """
+
+    name: str
+    target: str
+    summary: str
+    cost: tuple[float, float]
+    engine: bool = False
+    defaults: Mapping[str, Any] = field(default_factory=dict)
+    check: Callable[[Physics], tuple[str, str] | None] | None = None
+
+    def load(self) -> Callable[..., Deposit]:
+        """The function that runs the model."""
+        module, _, name = self.target.partition(":")
+        run: Callable[..., Deposit] = getattr(importlib.import_module(module), name)
+        return run

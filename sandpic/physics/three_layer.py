@@ -1,0 +1,106 @@
+"""The three-layer model (Sec. 8.1, Algorithm 2): grains leave the solver for good once
+they are buried under a static skin.
+
+Once a cycle of ``physics.cycle`` steps, landed grains are dynamic (``C_d``); slow ones on
+gentle slopes become static (``C_s``, still bodies) and raise ``H_s``; static grains more
+than ``static_thickness_mm`` under ``H_s`` where the static layer is that thick become fixed
+(``C_f``): they leave the solver for good and raise ``H_f``, whose top is the settled
+polyline (:mod:`sandpic.physics.layers`). A grain squeezed into another by more than
+``SQUEEZED`` of a diameter (the weight of a deep heap in the solver presses it) is not at
+rest: it is not made static, nor covered by grains leaving the solver, until the solver has
+pushed it out (fixed, it would keep the overlap for good), for at most ``SQUEEZED_CYCLES``
+cycles in a row: a squeeze that lasts is the steady weight of a deep heap, and holding it
+back kept the heap in the solver and deepened it. A static grain squeezed later may still be
+fixed: holding those back too cost far more than it mended (``benchmarks/physics-notes.md``,
+"Squeezed grains").
+"""
+
+from __future__ import annotations
+
+import math
+from functools import partial
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+from sandpic.grains import Layer
+from sandpic.physics import bodies
+from sandpic.physics.layers import fixed_mask, raise_to, static_mask
+from sandpic.physics.pile import Pile, near_pairs
+from sandpic.scene import Scene
+
+__all__ = ["SQUEEZED", "SQUEEZED_CYCLES", "ThreeLayer", "simulate"]
+
+#: Overlap, as a fraction of the smaller diameter, beyond which a grain is squeezed.
+SQUEEZED = 0.2
+#: Cycles in a row a grain may be held back as squeezed; after that the solver is not
+#: pushing it out (the steady weight of a deep heap), and holding it only deepens the heap.
+SQUEEZED_CYCLES = 5
+
+
+class ThreeLayer(bodies.Rules):
+    """Algorithm 2 once a cycle, with the height fields ``H_s`` (``h_static``) and ``H_f``
+    (``h_fixed``) per pixel column and the squeeze rule (module docstring)."""
+
+    def __init__(self, scene: Scene, pile: Pile) -> None:
+        super().__init__(scene, pile)
+        p, width = scene.physics, scene.window.width
+        self.alpha = math.radians(p.static_angle_deg)
+        self.thickness = p.static_thickness_mm / scene.window.mm_per_px
+        self.h_static, self.h_fixed = np.zeros(width), np.zeros(width)
+        self.squeezed_for = np.zeros(pile.layer.shape[0], np.int32)  # cycles in a row
+
+    def cycle(
+        self,
+        g: NDArray[np.int64],
+        x: NDArray[np.float64],
+        height: NDArray[np.float64],
+        speed: NDArray[np.float64],
+    ) -> None:
+        """One pass of Algorithm 2 over the grains in the solver."""
+        pile = self.pile
+        layer = pile.layer
+        squeezed = self.squeezed(g, x, height)  # not at rest: not made static, not covered
+        self.squeezed_for[g] = np.where(squeezed, self.squeezed_for[g] + 1, 0)
+        squeezed &= self.squeezed_for[g] <= SQUEEZED_CYCLES
+        speed = np.where(squeezed, np.inf, speed)
+        dynamic = layer[g] == Layer.DYNAMIC
+        joins = dynamic & static_mask(
+            x, height, speed, self.h_static, threshold=pile.threshold, alpha=self.alpha
+        )
+        layer[g[joins]] = Layer.STATIC
+        raise_to(self.h_static, x[joins], height[joins])
+        static = layer[g] == Layer.STATIC
+        fix = static & fixed_mask(x, height, self.h_static, self.h_fixed, thickness=self.thickness)
+        if fix.any():
+            left = pile.settle(g, x, height, speed, fix)
+            raise_to(self.h_fixed, x[left], height[left])
+
+    def squeezed(
+        self, g: NDArray[np.int64], x: NDArray[np.float64], height: NDArray[np.float64]
+    ) -> NDArray[np.bool_]:
+        """Which solver grains overlap another grain (in the solver, or fixed at the top of
+        the settled pile) or the floor by more than ``SQUEEZED`` of the smaller diameter:
+        still pressed by the grains above, not yet at rest (fixed, they would keep the
+        overlap for good)."""
+        pile = self.pile
+        r = pile.radius[g]
+        reach = 2.0 * float(pile.radius.max())
+        fixed = np.flatnonzero(pile.layer == Layer.FIXED)
+        fx, fh = pile.x[fixed], pile.height - pile.y[fixed]
+        top = fh + pile.radius[fixed] > pile.settled.at(fx) - reach
+        fixed, fx, fh = fixed[top], fx[top], fh[top]
+        surface = cKDTree(np.column_stack([fx, fh])) if fixed.size else None
+        i, j = near_pairs(x, height, surface, reach)  # j >= len(g): a fixed grain
+        ax, ah = np.concatenate([x, fx]), np.concatenate([height, fh])
+        ar = np.concatenate([r, pile.radius[fixed]])
+        over = ar[i] + ar[j] - np.hypot(ax[i] - ax[j], ah[i] - ah[j])
+        hard = over > SQUEEZED * 2.0 * np.minimum(ar[i], ar[j])
+        squeezed = np.zeros(ax.shape[0], dtype=bool)
+        squeezed[i[hard]] = squeezed[j[hard]] = True
+        return squeezed[: g.shape[0]] | (height < (1.0 - 2.0 * SQUEEZED) * r)
+
+
+#: The ``three_layer`` deposit model (:func:`sandpic.physics.bodies.run` with these rules).
+simulate = partial(bodies.run, ThreeLayer)
