@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 import sandpic
-from sandpic.scene import resolve_scene
+from sandpic.scene_file import resolve_scene
 from sandpic.sweep.plan import run_id
 from sandpic.sweep.task import compute
 

@@ -20,7 +20,7 @@ from typing import Any
 from sandpic.physics import simulate
 from sandpic.physics.stability import MAX_OVERLAP, overlaps
 from sandpic.pipeline import prepare
-from sandpic.scene import resolve_scene
+from sandpic.scene_file import resolve_scene
 
 RESULTS = Path(__file__).parent / "results"
 

@@ -24,7 +24,8 @@ from typing import Any
 from sandpic.physics import MODELS, simulate
 from sandpic.physics.stability import CASES, failures
 from sandpic.pipeline import prepare
-from sandpic.scene import parse_scene, with_values
+from sandpic.scene import parse_scene
+from sandpic.scene_file import with_values
 
 RESULTS = Path(__file__).parent / "results"
 #: The body models, in registry order.

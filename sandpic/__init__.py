@@ -8,7 +8,8 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from sandpic.scene import Scene, SceneError, load_scene, parse_scene
+from sandpic.scene import Scene, SceneError, parse_scene
+from sandpic.scene_file import load_scene
 
 if TYPE_CHECKING:
     from sandpic.pipeline import Result, run_scene

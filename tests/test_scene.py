@@ -7,7 +7,8 @@ from pathlib import Path
 import pytest
 from PIL import Image
 
-from sandpic.scene import PALETTES, SceneError, apply_overrides, load_scene, parse_scene
+from sandpic.scene import PALETTES, SceneError, parse_scene
+from sandpic.scene_file import apply_overrides, load_scene
 
 SCENES = sorted((Path(__file__).parents[1] / "sweeps" / "scenes").glob("*.toml"))
 
@@ -68,7 +69,7 @@ def test_overrides_reach_any_key() -> None:
         ({"physics": {"friction": float("nan")}}, r"physics.friction: must be a finite number"),
         (
             {"physics": {"model": "magic"}},
-            r"physics.model: must be one of .*three_layer; got 'magic'",
+            r"physics.model: unknown model 'magic'",
         ),
         ({"segmentation": {"eccentricity": [0.5, 1.0]}}, r"segmentation.eccentricity: must be < 1"),
         ({"segmentation": {"semi_major": [50, 10]}}, r"semi_major: must be \[low, high\]"),

@@ -9,7 +9,8 @@ from typing import Any
 
 from sandpic.cli.progress import ProgressPrinter
 from sandpic.pipeline import run_scene
-from sandpic.scene import SceneError, load_scene
+from sandpic.scene import SceneError
+from sandpic.scene_file import load_scene
 
 
 def add_parser(subparsers: Any) -> None:

@@ -19,7 +19,8 @@ from pathlib import Path
 from typing import Any
 
 from sandpic.physics import MODELS
-from sandpic.scene import Scene, SceneError, read_scene_file, resolve_scene, scene_tree
+from sandpic.scene import Scene, SceneError, scene_tree
+from sandpic.scene_file import read_scene_file, resolve_scene
 from sandpic.sweep.spec import Axis, Sweep
 
 __all__ = [

@@ -30,7 +30,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from sandpic.scene import SceneError, read_scene_file
+from sandpic.scene import SceneError
+from sandpic.scene_file import read_scene_file
 
 __all__ = ["Axis", "Sweep", "label_of", "load_sweep"]
 

@@ -29,7 +29,8 @@ import xarray as xr
 
 import sandpic
 from sandpic.pipeline import run_scene
-from sandpic.scene import resolve_scene, scene_tree
+from sandpic.scene import scene_tree
+from sandpic.scene_file import resolve_scene
 from sandpic.sweep.plan import file_digest, run_id
 from sandpic.sweep.store import Store
 

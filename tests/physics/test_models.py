@@ -18,7 +18,8 @@ from sandpic.physics.pile import Pile
 from sandpic.physics.stability import CASES, failures, small_scene
 from sandpic.physics.three_layer import SQUEEZED_CYCLES, ThreeLayer
 from sandpic.physics.units import stepping
-from sandpic.scene import Scene, with_values
+from sandpic.scene import Scene
+from sandpic.scene_file import with_values
 
 #: Every model on every engine it can run on.
 RUNS = [

@@ -57,7 +57,7 @@ def test_engine_checks_apply_to_the_body_models_only() -> None:
 
 
 def test_an_unknown_engine_is_named() -> None:
-    with pytest.raises(ValueError, match=r"physics\.engine: must be one of pymunk"):
+    with pytest.raises(ValueError, match=r"physics\.engine: unknown engine 'havok' \(known: "):
         parse_scene({"physics": {"engine": "havok"}})
 
 
