@@ -153,6 +153,11 @@ ENGINES: dict[str, EngineSpec] = {
             "pymunk 7 (Chipmunk2D): a general rigid-body engine, single-threaded",
             _pymunk_check,
         ),
+        EngineSpec(
+            "numba",
+            "sandpic.physics.engines.numba:NumbaEngine",
+            "our own disc solver compiled with numba: pymunk's contact law on arrays",
+        ),
     )
 }
 

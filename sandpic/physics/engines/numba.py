@@ -1,0 +1,503 @@
+"""Our own engine: a disc solver compiled with numba, for non-rotating grains on a height field.
+
+:class:`NumbaEngine` provides :class:`~sandpic.physics.engines.Engine` with the contact law
+of the pymunk engine, so that every scene key keeps its meaning:
+
+- Grains are non-rotating discs; a contact has Coulomb friction ``physics.friction`` and
+  restitution ``physics.restitution``; overlaps beyond a slop of 5 % of the smallest
+  diameter are pushed apart by ``OVERLAP_FIX`` of the overlap a step, through a separate
+  bias velocity that moves grains but gives them no momentum (pymunk's scheme).
+- A step, in px per step: hold each velocity component within the terminal speed, move
+  every grain by its velocity and bias velocity, find the contacts, let gravity act, apply
+  last step's impulses of the contacts that persist (warm starting), then
+  ``physics.iterations`` rounds of sequential impulses over every contact.
+- Broadphase: a uniform grid of cells one large grain wide, rebuilt every step by a
+  counting sort; the grains are renumbered in the grid's order every ``REORDER_EVERY``
+  steps, so that neighbours in space are neighbours in memory.
+- Walls are the window's sides (planes); the settled pile is the polyline of
+  :meth:`NumbaEngine.set_floor`, tested segment by segment under each grain: no shapes.
+- The state is arrays (structure of arrays), the kernels small ``@njit`` functions. They
+  run on one thread in a fixed order: the same inputs give the same bytes.
+
+The kernels compile on first use and are cached on disk (``cache=True``), so only the first
+run on a machine pays for the compilation.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from sandpic.physics.units import Stepping
+from sandpic.scene import Scene
+
+__all__ = ["OVERLAP_FIX", "REORDER_EVERY", "NumbaEngine"]
+
+#: Fraction of an overlap beyond the slop pushed apart per step (as the pymunk engine).
+OVERLAP_FIX = 0.3
+#: Steps between renumberings of the grains in the grid's order.
+REORDER_EVERY = 50
+#: Depth of the settled pile's blocks under their lower knot, px (as the pymunk engine).
+PILE_SKIN = 2.0
+#: Contacts a grain owns at most, for the first allocation (grown when short).
+_CONTACTS_PER_GRAIN = 8
+#: Static partners: the four walls, then the floor's segments.
+_LEFT, _RIGHT, _CEILING, _FLOOR, _SEGMENTS = 0, 1, 2, 3, 4
+
+
+class NumbaEngine:
+    """The grains in the solver as arrays stepped by numba kernels (module docstring)."""
+
+    def __init__(
+        self, scene: Scene, steps: Stepping, radius: NDArray[np.float64], mass: NDArray[np.float64]
+    ) -> None:
+        p, w = scene.physics, scene.window
+        self._radius, self._inv_mass = radius, 1.0 / mass
+        self._width, self._height = float(w.width), float(w.height)
+        self._terminal, self._gravity = steps.terminal, steps.gravity
+        self._iterations = p.iterations
+        self._friction, self._restitution = p.friction, p.restitution
+        self._slop = 0.05 * min(scene.diameter_px())
+        self._cell = float(2.0 * radius.max()) if radius.size else 1.0
+        self._grid_w = int(math.ceil(self._width / self._cell)) + 1
+        self._grid_h = int(math.ceil(self._height / self._cell)) + 1
+        n = radius.shape[0]
+        self._slot_of = np.full(n, -1, np.int64)
+        self._grain = np.zeros(0, np.int64)
+        self._x = np.zeros(0)
+        self._y = np.zeros(0)
+        self._vx = np.zeros(0)
+        self._vy = np.zeros(0)
+        self._bx = np.zeros(0)  # bias velocity of the last solve
+        self._by = np.zeros(0)
+        self._floor_x0, self._floor_dx = 0.0, 1.0
+        self._floor_y = np.full(2, self._height)
+        self._partners = n + _SEGMENTS  # key = owner grain * partners + partner id
+        self._contacts = _Contacts.empty(0)
+        self._first_step = True
+        self.steps = 0
+        self.body_steps = 0
+
+    def __len__(self) -> int:
+        return int(self._grain.shape[0])
+
+    def add(
+        self,
+        grains: NDArray[np.int64],
+        x: NDArray[np.float64],
+        y: NDArray[np.float64],
+        vx: NDArray[np.float64],
+        vy: NDArray[np.float64],
+    ) -> None:
+        """Add grains at ``(x, y)`` with velocity ``(vx, vy)`` px per step."""
+        if (self._slot_of[grains] >= 0).any():
+            raise ValueError("a grain added to the numba engine is in it already")
+        start = self._grain.shape[0]
+        self._grain = np.concatenate([self._grain, grains.astype(np.int64)])
+        self._x = np.concatenate([self._x, x])
+        self._y = np.concatenate([self._y, y])
+        self._vx = np.concatenate([self._vx, vx])
+        self._vy = np.concatenate([self._vy, vy])
+        self._bx = np.concatenate([self._bx, np.zeros(grains.shape[0])])
+        self._by = np.concatenate([self._by, np.zeros(grains.shape[0])])
+        self._slot_of[grains] = np.arange(start, start + grains.shape[0])
+
+    def remove(self, grains: NDArray[np.int64]) -> None:
+        """Take grains out for good; the others keep their state and their contacts'
+        impulses."""
+        if not grains.size:
+            return
+        keep = np.ones(self._grain.shape[0], dtype=bool)
+        keep[self._slot_of[grains]] = False
+        self._slot_of[grains] = -1
+        self._renumber(np.flatnonzero(keep))
+
+    def place(
+        self, grains: NDArray[np.int64], x: NDArray[np.float64], y: NDArray[np.float64]
+    ) -> None:
+        """Move grains to ``(x, y)`` and stop them."""
+        slots = self._slot_of[grains]
+        self._x[slots], self._y[slots] = x, y
+        self._vx[slots] = self._vy[slots] = 0.0
+
+    def state(
+        self,
+    ) -> tuple[
+        NDArray[np.int64],
+        NDArray[np.float64],
+        NDArray[np.float64],
+        NDArray[np.float64],
+        NDArray[np.float64],
+    ]:
+        """``(grain, x, y, vx, vy)`` of every grain in the solver, sorted by grain."""
+        order = np.argsort(self._grain, kind="stable")
+        return (
+            self._grain[order],
+            self._x[order],
+            self._y[order],
+            self._vx[order],
+            self._vy[order],
+        )
+
+    def set_floor(self, x: NDArray[np.float64], y: NDArray[np.float64]) -> None:
+        """The settled pile: the polyline through ``(x[k], y[k])``, knots evenly spaced."""
+        dx = np.diff(x)
+        if x.shape[0] < 2 or not np.allclose(dx, dx[0]):
+            raise ValueError("the numba engine's floor needs evenly spaced knots")
+        self._floor_x0, self._floor_dx = float(x[0]), float(dx[0])
+        self._floor_y = np.minimum(np.asarray(y, np.float64), self._height)
+
+    def step(self, n: int = 1) -> None:
+        """Advance ``n`` steps (module docstring)."""
+        for _ in range(n):
+            if self.steps % REORDER_EVERY == 0 and self._grain.size:
+                self._renumber(self._grid_order())
+            self._step()
+            self.steps += 1
+            self.body_steps += self._grain.shape[0]
+
+    def _step(self) -> None:
+        c = self._terminal
+        _hold_and_move(self._x, self._y, self._vx, self._vy, self._bx, self._by, c, self._gravity)
+        if not self._grain.size:
+            return
+        start, sorted_slots = _grid(self._x, self._y, self._cell, self._grid_w, self._grid_h)
+        old = self._contacts
+        capacity = max(_CONTACTS_PER_GRAIN * self._grain.shape[0], old.size + 64)
+        while True:
+            new = _Contacts.empty(capacity)
+            count = _find_contacts(
+                self._x, self._y, self._radius, self._grain, start, sorted_slots,
+                self._cell, self._grid_w, self._grid_h, self._width, self._height,
+                self._floor_x0, self._floor_dx, self._floor_y, PILE_SKIN, self._partners,
+                new.owner, new.other, new.key, new.nx, new.ny, new.dist,
+            )  # fmt: skip
+            if count <= capacity:
+                break
+            capacity = count
+        new = new.take(count)
+        _prestep(
+            new.owner, new.other, new.nx, new.ny, new.dist, self._vx, self._vy, self._inv_mass,
+            self._grain, self._slop, OVERLAP_FIX, self._restitution, new.mass, new.bias,
+            new.bounce,
+        )  # fmt: skip
+        self._vy += self._gravity
+        if not self._first_step and old.size:
+            _warm_start(
+                old.key, new.key, new.jn, new.jt, old.jn, old.jt, new.owner, new.other,
+                new.nx, new.ny, self._vx, self._vy, self._inv_mass, self._grain,
+            )  # fmt: skip
+        self._first_step = False
+        _solve(
+            new.owner, new.other, new.nx, new.ny, new.mass, new.bias, new.bounce,
+            new.jn, new.jt, new.jb, self._vx, self._vy, self._bx, self._by, self._inv_mass,
+            self._grain, self._friction, self._iterations,
+        )  # fmt: skip
+        self._contacts = new
+
+    def _grid_order(self) -> NDArray[np.int64]:
+        _, sorted_slots = _grid(self._x, self._y, self._cell, self._grid_w, self._grid_h)
+        return sorted_slots
+
+    def _renumber(self, slots: NDArray[np.int64]) -> None:
+        """Keep the grains at ``slots``, in that order (contacts are keyed by grain, so
+        their impulses carry over)."""
+        self._grain = self._grain[slots]
+        self._x, self._y = self._x[slots], self._y[slots]
+        self._vx, self._vy = self._vx[slots], self._vy[slots]
+        self._bx, self._by = self._bx[slots], self._by[slots]
+        self._slot_of[self._grain] = np.arange(self._grain.shape[0])
+        self._contacts = self._contacts.without_grains(self._slot_of, self._partners)
+
+
+class _Contacts:
+    """The contacts of one step, keyed ``owner grain * partners + partner`` (a grain, or
+    ``n + `` a wall or floor segment), sorted by key; ``owner`` and ``other`` are slots
+    (``other < 0``: static)."""
+
+    def __init__(self, **arrays: NDArray) -> None:
+        self.__dict__.update(arrays)
+        self.size = int(arrays["key"].shape[0])
+
+    @classmethod
+    def empty(cls, n: int) -> _Contacts:
+        f = lambda: np.zeros(n)  # noqa: E731
+        i = lambda: np.zeros(n, np.int64)  # noqa: E731
+        return cls(
+            owner=i(), other=i(), key=i(), nx=f(), ny=f(), dist=f(), mass=f(), bias=f(),
+            bounce=f(), jn=f(), jt=f(), jb=f(),
+        )  # fmt: skip
+
+    def take(self, n: int) -> _Contacts:
+        return _Contacts(**{k: v[:n].copy() for k, v in self.__dict__.items() if k != "size"})
+
+    def without_grains(self, slot_of: NDArray[np.int64], partners: int) -> _Contacts:
+        """The contacts whose grains are all still in the solver (impulses kept); their
+        slots are stale until the next search, which only reads keys and impulses."""
+        owner = self.key // partners
+        other = self.key % partners
+        alive = slot_of[owner] >= 0
+        body = other < slot_of.shape[0]
+        alive[body] &= slot_of[other[body]] >= 0
+        return _Contacts(**{k: v[alive] for k, v in self.__dict__.items() if k != "size"})
+
+
+_jit = numba.njit(cache=True, nogil=True, fastmath=False, error_model="numpy")
+
+
+@_jit
+def _hold_and_move(x, y, vx, vy, bx, by, c, gravity):  # type: ignore[no-untyped-def]
+    """Hold velocities within the terminal speed, then move by velocity and bias velocity."""
+    top = c - gravity
+    for i in range(x.shape[0]):
+        vx[i] = min(max(vx[i], -c), c)
+        vy[i] = min(max(vy[i], -c), top)
+        x[i] += vx[i] + bx[i]
+        y[i] += vy[i] + by[i]
+        bx[i] = 0.0
+        by[i] = 0.0
+
+
+@_jit
+def _cell_of(x, y, cell, gw, gh):  # type: ignore[no-untyped-def]
+    cx = min(max(int(math.floor(x / cell)), 0), gw - 1)
+    cy = min(max(int(math.floor(y / cell)), 0), gh - 1)
+    return cy * gw + cx
+
+
+@_jit
+def _grid(x, y, cell, gw, gh):  # type: ignore[no-untyped-def]
+    """Counting sort of the grains by grid cell: ``start[c]..start[c + 1]`` of
+    ``sorted_slots`` are the grains of cell ``c``, rows top to bottom, in slot order."""
+    n = x.shape[0]
+    count = np.zeros(gw * gh + 1, np.int64)
+    cells = np.empty(n, np.int64)
+    for i in range(n):
+        c = _cell_of(x[i], y[i], cell, gw, gh)
+        cells[i] = c
+        count[c + 1] += 1
+    for c in range(gw * gh):
+        count[c + 1] += count[c]
+    start = count.copy()
+    fill = count[:-1].copy()
+    sorted_slots = np.empty(n, np.int64)
+    for i in range(n):
+        c = cells[i]
+        sorted_slots[fill[c]] = i
+        fill[c] += 1
+    return start, sorted_slots
+
+
+@_jit
+def _find_contacts(  # type: ignore[no-untyped-def]
+    x, y, radius, grain, start, sorted_slots, cell, gw, gh, width, height,
+    floor_x0, floor_dx, floor_y, skin, partners, owner, other, key, nx, ny, dist,
+):  # fmt: skip
+    """Every overlapping pair once (the grain met first in grid order owns it), then each
+    grain's walls and floor segments; returns the count (more than the arrays hold: call
+    again with room for it)."""
+    cap = key.shape[0]
+    m = 0
+    n_grains = radius.shape[0]
+    segments = floor_y.shape[0] - 1
+    for a in range(sorted_slots.shape[0]):
+        i = sorted_slots[a]
+        gi = grain[i]
+        xi, yi, ri = x[i], y[i], radius[gi]
+        cx = min(max(int(math.floor(xi / cell)), 0), gw - 1)
+        cy = min(max(int(math.floor(yi / cell)), 0), gh - 1)
+        for oy in range(-1, 2):
+            row = cy + oy
+            if row < 0 or row >= gh:
+                continue
+            for ox in range(-1, 2):
+                col = cx + ox
+                if col < 0 or col >= gw:
+                    continue
+                c = row * gw + col
+                for b in range(start[c], start[c + 1]):
+                    j = sorted_slots[b]
+                    # each pair once: owned by the grain earlier in grid order
+                    if c < cy * gw + cx or (c == cy * gw + cx and b <= a):
+                        continue
+                    gj = grain[j]
+                    dx, dy = x[j] - xi, y[j] - yi
+                    reach = ri + radius[gj]
+                    d2 = dx * dx + dy * dy
+                    if d2 >= reach * reach:
+                        continue
+                    if m < cap:
+                        d = math.sqrt(d2)
+                        if d > 0.0:
+                            nx[m], ny[m] = dx / d, dy / d
+                        else:
+                            nx[m], ny[m] = 0.0, -1.0
+                        dist[m] = d - reach
+                        owner[m], other[m] = i, j
+                        key[m] = gi * partners + gj
+                    m += 1
+        # walls: the normal points from the grain to the wall
+        for wall, depth, wx, wy in (
+            (0, xi - ri, -1.0, 0.0),
+            (1, width - xi - ri, 1.0, 0.0),
+            (2, yi - ri, 0.0, -1.0),
+            (3, height - yi - ri, 0.0, 1.0),
+        ):
+            if depth < 0.0:
+                if m < cap:
+                    nx[m], ny[m], dist[m] = wx, wy, depth
+                    owner[m], other[m] = i, -1
+                    key[m] = gi * partners + n_grains + wall
+                m += 1
+        # the settled pile's blocks under the grain (where the pile has risen)
+        k0 = max(int(math.floor((xi - ri - floor_x0) / floor_dx)) - 1, 0)
+        k1 = min(int(math.floor((xi + ri - floor_x0) / floor_dx)) + 1, segments - 1)
+        for k in range(k0, k1 + 1):
+            ya, yb = floor_y[k], floor_y[k + 1]
+            if ya >= height and yb >= height:
+                continue
+            xa = floor_x0 + k * floor_dx
+            gap, cnx, cny = _disc_block(xi, yi, ri, xa, ya, xa + floor_dx, yb, skin)
+            if gap >= 0.0:
+                continue
+            if m < cap:
+                nx[m], ny[m], dist[m] = cnx, cny, gap
+                owner[m], other[m] = i, -1
+                key[m] = gi * partners + n_grains + 4 + k
+            m += 1
+    return m
+
+
+@_jit
+def _disc_block(cx, cy, r, xa, ya, xb, yb, skin):  # type: ignore[no-untyped-def]
+    """Contact of a disc with the block whose top runs from ``(xa, ya)`` to ``(xb, yb)``
+    and whose sides reach ``skin`` px below its lower knot (the pymunk engine's blocks):
+    ``(gap, nx, ny)``, the normal from the disc towards the block, the gap negative when
+    they overlap. Outside, the closest point of the block's outline; inside, the side the
+    disc's centre is nearest to."""
+    bottom = max(ya, yb) + skin
+    px = (xa, xb, xb, xa)
+    py = (ya, yb, bottom, bottom)
+    inside = True
+    best, bx, by = np.inf, 0.0, 0.0  # closest point of the outline
+    shallow, ox, oy = np.inf, 0.0, 0.0  # nearest side from inside, its outward normal
+    for e in range(4):
+        x0, y0 = px[e], py[e]
+        x1, y1 = px[(e + 1) % 4], py[(e + 1) % 4]
+        sx, sy = x1 - x0, y1 - y0
+        length = math.sqrt(sx * sx + sy * sy)
+        if length == 0.0:
+            continue
+        # the corners run clockwise on screen (y down): outward is (sy, -sx)
+        ux, uy = sy / length, -sx / length
+        side = (cx - x0) * ux + (cy - y0) * uy
+        if side > 0.0:
+            inside = False
+        elif -side < shallow:
+            shallow, ox, oy = -side, ux, uy
+        t = min(max(((cx - x0) * sx + (cy - y0) * sy) / (length * length), 0.0), 1.0)
+        qx, qy = x0 + t * sx, y0 + t * sy
+        d2 = (qx - cx) ** 2 + (qy - cy) ** 2
+        if d2 < best:
+            best, bx, by = d2, qx, qy
+    if inside:
+        return -shallow - r, -ox, -oy
+    d = math.sqrt(best)
+    if d == 0.0:
+        return -r, 0.0, 1.0
+    return d - r, (bx - cx) / d, (by - cy) / d
+
+
+@_jit
+def _prestep(  # type: ignore[no-untyped-def]
+    owner, other, nx, ny, dist, vx, vy, inv_mass, grain, slop, fix, restitution,
+    mass, bias, bounce,
+):  # fmt: skip
+    """Each contact's effective mass, target bias velocity and bounce (before gravity)."""
+    for m in range(owner.shape[0]):
+        i, j = owner[m], other[m]
+        wi = inv_mass[grain[i]]
+        if j >= 0:
+            wj = inv_mass[grain[j]]
+            rvx, rvy = vx[j] - vx[i], vy[j] - vy[i]
+        else:
+            wj = 0.0
+            rvx, rvy = -vx[i], -vy[i]
+        mass[m] = 1.0 / (wi + wj)
+        bias[m] = -fix * min(0.0, dist[m] + slop)
+        bounce[m] = (rvx * nx[m] + rvy * ny[m]) * restitution
+
+
+@_jit
+def _warm_start(  # type: ignore[no-untyped-def]
+    old_key, new_key, new_jn, new_jt, old_jn, old_jt, owner, other, nx, ny, vx, vy,
+    inv_mass, grain,
+):  # fmt: skip
+    """Apply last step's impulses of the contacts that persist (matched by key)."""
+    order = np.argsort(old_key)
+    keys = old_key[order]
+    for m in range(new_key.shape[0]):
+        at = np.searchsorted(keys, new_key[m])
+        if at >= keys.shape[0] or keys[at] != new_key[m]:
+            continue
+        jn, jt = old_jn[order[at]], old_jt[order[at]]
+        new_jn[m], new_jt[m] = jn, jt
+        px = nx[m] * jn - ny[m] * jt
+        py = ny[m] * jn + nx[m] * jt
+        i, j = owner[m], other[m]
+        wi = inv_mass[grain[i]]
+        vx[i] -= px * wi
+        vy[i] -= py * wi
+        if j >= 0:
+            wj = inv_mass[grain[j]]
+            vx[j] += px * wj
+            vy[j] += py * wj
+
+
+@_jit
+def _solve(  # type: ignore[no-untyped-def]
+    owner, other, nx, ny, mass, bias, bounce, jn_acc, jt_acc, jb_acc, vx, vy, bx, by,
+    inv_mass, grain, friction, iterations,
+):  # fmt: skip
+    """Sequential impulses (Gauss-Seidel over the contacts in order): the bias impulse
+    that separates overlaps, the normal impulse with restitution, Coulomb friction."""
+    for _ in range(iterations):
+        for m in range(owner.shape[0]):
+            i, j = owner[m], other[m]
+            n_x, n_y = nx[m], ny[m]
+            wi = inv_mass[grain[i]]
+            if j >= 0:
+                wj = inv_mass[grain[j]]
+                rvx, rvy = vx[j] - vx[i], vy[j] - vy[i]
+                rbx, rby = bx[j] - bx[i], by[j] - by[i]
+            else:
+                wj = 0.0
+                rvx, rvy = -vx[i], -vy[i]
+                rbx, rby = -bx[i], -by[i]
+            k = mass[m]
+            vbn = rbx * n_x + rby * n_y
+            vrn = rvx * n_x + rvy * n_y
+            vrt = -rvx * n_y + rvy * n_x
+            jb_old = jb_acc[m]
+            jb_acc[m] = max(jb_old + (bias[m] - vbn) * k, 0.0)
+            jn_old = jn_acc[m]
+            jn_acc[m] = max(jn_old - (bounce[m] + vrn) * k, 0.0)
+            jt_max = friction * jn_acc[m]
+            jt_old = jt_acc[m]
+            jt_acc[m] = min(max(jt_old - vrt * k, -jt_max), jt_max)
+            db = jb_acc[m] - jb_old
+            dn, dt = jn_acc[m] - jn_old, jt_acc[m] - jt_old
+            px = n_x * dn - n_y * dt
+            py = n_y * dn + n_x * dt
+            bx[i] -= n_x * db * wi
+            by[i] -= n_y * db * wi
+            vx[i] -= px * wi
+            vy[i] -= py * wi
+            if j >= 0:
+                bx[j] += n_x * db * wj
+                by[j] += n_y * db * wj
+                vx[j] += px * wj
+                vy[j] += py * wj
