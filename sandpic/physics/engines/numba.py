@@ -44,6 +44,8 @@ REORDER_EVERY = 50
 PILE_SKIN = 2.0
 #: Contacts a grain owns at most, for the first allocation (grown when short).
 _CONTACTS_PER_GRAIN = 8
+#: Floor segments a pixel of the window's width may hold at most.
+_SEGMENTS_PER_PX = 16
 #: Static partners: the four walls, then the floor's segments.
 _LEFT, _RIGHT, _CEILING, _FLOOR, _SEGMENTS = 0, 1, 2, 3, 4
 
@@ -62,8 +64,8 @@ class NumbaEngine:
         self._friction, self._restitution = p.friction, p.restitution
         self._slop = 0.05 * min(scene.diameter_px())
         self._cell = float(2.0 * radius.max()) if radius.size else 1.0
-        self._grid_w = int(math.ceil(self._width / self._cell)) + 1
-        self._grid_h = int(math.ceil(self._height / self._cell)) + 1
+        self._grid_w = math.ceil(self._width / self._cell) + 1
+        self._grid_h = math.ceil(self._height / self._cell) + 1
         n = radius.shape[0]
         self._slot_of = np.full(n, -1, np.int64)
         self._grain = np.zeros(0, np.int64)
@@ -75,9 +77,10 @@ class NumbaEngine:
         self._by = np.zeros(0)
         self._floor_x0, self._floor_dx = 0.0, 1.0
         self._floor_y = np.full(2, self._height)
-        self._partners = n + _SEGMENTS  # key = owner grain * partners + partner id
-        self._contacts = _Contacts.empty(0)
-        self._first_step = True
+        self._max_segments = _SEGMENTS_PER_PX * (w.width + 1)
+        # a contact's key: owner grain * partners + partner (a grain, a wall, a segment)
+        self._partners = n + _SEGMENTS + self._max_segments
+        self._old, self._new = _Contacts(n, 0), _Contacts(n, 0)
         self.steps = 0
         self.body_steps = 0
 
@@ -147,6 +150,9 @@ class NumbaEngine:
         dx = np.diff(x)
         if x.shape[0] < 2 or not np.allclose(dx, dx[0]):
             raise ValueError("the numba engine's floor needs evenly spaced knots")
+        if x.shape[0] - 1 > self._max_segments:
+            most = self._max_segments
+            raise ValueError(f"the numba engine's floor takes at most {most} segments")
         self._floor_x0, self._floor_dx = float(x[0]), float(dx[0])
         self._floor_y = np.minimum(np.asarray(y, np.float64), self._height)
 
@@ -165,38 +171,38 @@ class NumbaEngine:
         if not self._grain.size:
             return
         start, sorted_slots = _grid(self._x, self._y, self._cell, self._grid_w, self._grid_h)
-        old = self._contacts
-        capacity = max(_CONTACTS_PER_GRAIN * self._grain.shape[0], old.size + 64)
+        old, new = self._new, self._old  # last step's contacts, and this step's buffers
+        new.reserve(_CONTACTS_PER_GRAIN * self._grain.shape[0])
         while True:
-            new = _Contacts.empty(capacity)
             count = _find_contacts(
                 self._x, self._y, self._radius, self._grain, start, sorted_slots,
                 self._cell, self._grid_w, self._grid_h, self._width, self._height,
                 self._floor_x0, self._floor_dx, self._floor_y, PILE_SKIN, self._partners,
-                new.owner, new.other, new.key, new.nx, new.ny, new.dist,
+                new.owner, new.other, new.key, new.nx, new.ny, new.dist, new.first,
+                new.count, new.stamp, self.steps,
             )  # fmt: skip
-            if count <= capacity:
+            if count <= new.capacity:
                 break
-            capacity = count
-        new = new.take(count)
+            new.reserve(count)
+        new.size = count
+        m = slice(0, count)
         _prestep(
-            new.owner, new.other, new.nx, new.ny, new.dist, self._vx, self._vy, self._inv_mass,
-            self._grain, self._slop, OVERLAP_FIX, self._restitution, new.mass, new.bias,
-            new.bounce,
+            new.owner[m], new.other[m], new.nx[m], new.ny[m], new.dist[m], self._vx, self._vy,
+            self._inv_mass, self._grain, self._slop, OVERLAP_FIX, self._restitution,
+            new.mass[m], new.bias[m], new.bounce[m], new.jn[m], new.jt[m], new.jb[m],
         )  # fmt: skip
         self._vy += self._gravity
-        if not self._first_step and old.size:
-            _warm_start(
-                old.key, new.key, new.jn, new.jt, old.jn, old.jt, new.owner, new.other,
-                new.nx, new.ny, self._vx, self._vy, self._inv_mass, self._grain,
-            )  # fmt: skip
-        self._first_step = False
-        _solve(
-            new.owner, new.other, new.nx, new.ny, new.mass, new.bias, new.bounce,
-            new.jn, new.jt, new.jb, self._vx, self._vy, self._bx, self._by, self._inv_mass,
-            self._grain, self._friction, self._iterations,
+        _warm_start(
+            new.key[m], new.jn[m], new.jt[m], new.owner[m], new.other[m], new.nx[m],
+            new.ny[m], self._vx, self._vy, self._inv_mass, self._grain, self._partners,
+            old.key, old.jn, old.jt, old.first, old.count, old.stamp, self.steps - 1,
         )  # fmt: skip
-        self._contacts = new
+        _solve(
+            new.owner[m], new.other[m], new.nx[m], new.ny[m], new.mass[m], new.bias[m],
+            new.bounce[m], new.jn[m], new.jt[m], new.jb[m], self._vx, self._vy, self._bx,
+            self._by, self._inv_mass, self._grain, self._friction, self._iterations,
+        )  # fmt: skip
+        self._old, self._new = old, new
 
     def _grid_order(self) -> NDArray[np.int64]:
         _, sorted_slots = _grid(self._x, self._y, self._cell, self._grid_w, self._grid_h)
@@ -210,46 +216,58 @@ class NumbaEngine:
         self._vx, self._vy = self._vx[slots], self._vy[slots]
         self._bx, self._by = self._bx[slots], self._by[slots]
         self._slot_of[self._grain] = np.arange(self._grain.shape[0])
-        self._contacts = self._contacts.without_grains(self._slot_of, self._partners)
 
 
 class _Contacts:
-    """The contacts of one step, keyed ``owner grain * partners + partner`` (a grain, or
-    ``n + `` a wall or floor segment), sorted by key; ``owner`` and ``other`` are slots
-    (``other < 0``: static)."""
+    """The contacts of one step, in the order they are solved: ``owner`` and ``other`` are
+    slots (``other < 0``: a wall or a block of the settled pile), ``key`` is
+    ``owner grain * partners + partner`` (a grain, or ``n + `` a wall or block), and the
+    contacts a grain owns are ``first[g] .. first[g] + count[g]`` when ``stamp[g]`` is the
+    step's number (the arrays by grain are never cleared). Grown, never shrunk."""
 
-    def __init__(self, **arrays: NDArray) -> None:
-        self.__dict__.update(arrays)
-        self.size = int(arrays["key"].shape[0])
+    _FLOATS = ("nx", "ny", "dist", "mass", "bias", "bounce", "jn", "jt", "jb")
+    _INTS = ("owner", "other", "key")
+    nx: NDArray[np.float64]
+    ny: NDArray[np.float64]
+    dist: NDArray[np.float64]
+    mass: NDArray[np.float64]
+    bias: NDArray[np.float64]
+    bounce: NDArray[np.float64]
+    jn: NDArray[np.float64]
+    jt: NDArray[np.float64]
+    jb: NDArray[np.float64]
+    owner: NDArray[np.int64]
+    other: NDArray[np.int64]
+    key: NDArray[np.int64]
 
-    @classmethod
-    def empty(cls, n: int) -> _Contacts:
-        f = lambda: np.zeros(n)  # noqa: E731
-        i = lambda: np.zeros(n, np.int64)  # noqa: E731
-        return cls(
-            owner=i(), other=i(), key=i(), nx=f(), ny=f(), dist=f(), mass=f(), bias=f(),
-            bounce=f(), jn=f(), jt=f(), jb=f(),
-        )  # fmt: skip
+    def __init__(self, grains: int, capacity: int) -> None:
+        self.capacity, self.size = 0, 0
+        self.first = np.zeros(grains, np.int64)
+        self.count = np.zeros(grains, np.int64)
+        self.stamp = np.full(grains, -2, np.int64)
+        for name in self._FLOATS:
+            setattr(self, name, np.zeros(0))
+        for name in self._INTS:
+            setattr(self, name, np.zeros(0, np.int64))
+        self.reserve(capacity)
 
-    def take(self, n: int) -> _Contacts:
-        return _Contacts(**{k: v[:n].copy() for k, v in self.__dict__.items() if k != "size"})
-
-    def without_grains(self, slot_of: NDArray[np.int64], partners: int) -> _Contacts:
-        """The contacts whose grains are all still in the solver (impulses kept); their
-        slots are stale until the next search, which only reads keys and impulses."""
-        owner = self.key // partners
-        other = self.key % partners
-        alive = slot_of[owner] >= 0
-        body = other < slot_of.shape[0]
-        alive[body] &= slot_of[other[body]] >= 0
-        return _Contacts(**{k: v[alive] for k, v in self.__dict__.items() if k != "size"})
+    def reserve(self, capacity: int) -> None:
+        """Room for ``capacity`` contacts (the contents are not kept)."""
+        if capacity <= self.capacity:
+            return
+        capacity = max(capacity, 2 * self.capacity)
+        for name in self._FLOATS:
+            setattr(self, name, np.zeros(capacity))
+        for name in self._INTS:
+            setattr(self, name, np.zeros(capacity, np.int64))
+        self.capacity = capacity
 
 
 _jit = numba.njit(cache=True, nogil=True, fastmath=False, error_model="numpy")
 
 
 @_jit
-def _hold_and_move(x, y, vx, vy, bx, by, c, gravity):  # type: ignore[no-untyped-def]
+def _hold_and_move(x, y, vx, vy, bx, by, c, gravity):
     """Hold velocities within the terminal speed, then move by velocity and bias velocity."""
     top = c - gravity
     for i in range(x.shape[0]):
@@ -262,14 +280,14 @@ def _hold_and_move(x, y, vx, vy, bx, by, c, gravity):  # type: ignore[no-untyped
 
 
 @_jit
-def _cell_of(x, y, cell, gw, gh):  # type: ignore[no-untyped-def]
-    cx = min(max(int(math.floor(x / cell)), 0), gw - 1)
-    cy = min(max(int(math.floor(y / cell)), 0), gh - 1)
+def _cell_of(x, y, cell, gw, gh):
+    cx = min(max(math.floor(x / cell), 0), gw - 1)
+    cy = min(max(math.floor(y / cell), 0), gh - 1)
     return cy * gw + cx
 
 
 @_jit
-def _grid(x, y, cell, gw, gh):  # type: ignore[no-untyped-def]
+def _grid(x, y, cell, gw, gh):
     """Counting sort of the grains by grid cell: ``start[c]..start[c + 1]`` of
     ``sorted_slots`` are the grains of cell ``c``, rows top to bottom, in slot order."""
     n = x.shape[0]
@@ -292,13 +310,15 @@ def _grid(x, y, cell, gw, gh):  # type: ignore[no-untyped-def]
 
 
 @_jit
-def _find_contacts(  # type: ignore[no-untyped-def]
+def _find_contacts(
     x, y, radius, grain, start, sorted_slots, cell, gw, gh, width, height,
     floor_x0, floor_dx, floor_y, skin, partners, owner, other, key, nx, ny, dist,
+    first, count, stamp, step,
 ):  # fmt: skip
     """Every overlapping pair once (the grain met first in grid order owns it), then each
-    grain's walls and floor segments; returns the count (more than the arrays hold: call
-    again with room for it)."""
+    grain's walls and floor blocks, a grain's contacts together (``first``, ``count`` and
+    ``stamp`` by grain); returns the count (more than the arrays hold: call again with
+    room for it)."""
     cap = key.shape[0]
     m = 0
     n_grains = radius.shape[0]
@@ -306,9 +326,10 @@ def _find_contacts(  # type: ignore[no-untyped-def]
     for a in range(sorted_slots.shape[0]):
         i = sorted_slots[a]
         gi = grain[i]
+        first[gi], stamp[gi] = m, step
         xi, yi, ri = x[i], y[i], radius[gi]
-        cx = min(max(int(math.floor(xi / cell)), 0), gw - 1)
-        cy = min(max(int(math.floor(yi / cell)), 0), gh - 1)
+        cx = min(max(math.floor(xi / cell), 0), gw - 1)
+        cy = min(max(math.floor(yi / cell), 0), gh - 1)
         for oy in range(-1, 2):
             row = cy + oy
             if row < 0 or row >= gh:
@@ -353,8 +374,8 @@ def _find_contacts(  # type: ignore[no-untyped-def]
                     key[m] = gi * partners + n_grains + wall
                 m += 1
         # the settled pile's blocks under the grain (where the pile has risen)
-        k0 = max(int(math.floor((xi - ri - floor_x0) / floor_dx)) - 1, 0)
-        k1 = min(int(math.floor((xi + ri - floor_x0) / floor_dx)) + 1, segments - 1)
+        k0 = max(math.floor((xi - ri - floor_x0) / floor_dx) - 1, 0)
+        k1 = min(math.floor((xi + ri - floor_x0) / floor_dx) + 1, segments - 1)
         for k in range(k0, k1 + 1):
             ya, yb = floor_y[k], floor_y[k + 1]
             if ya >= height and yb >= height:
@@ -368,11 +389,12 @@ def _find_contacts(  # type: ignore[no-untyped-def]
                 owner[m], other[m] = i, -1
                 key[m] = gi * partners + n_grains + 4 + k
             m += 1
+        count[gi] = m - first[gi]
     return m
 
 
 @_jit
-def _disc_block(cx, cy, r, xa, ya, xb, yb, skin):  # type: ignore[no-untyped-def]
+def _disc_block(cx, cy, r, xa, ya, xb, yb, skin):
     """Contact of a disc with the block whose top runs from ``(xa, ya)`` to ``(xb, yb)``
     and whose sides reach ``skin`` px below its lower knot (the pymunk engine's blocks):
     ``(gap, nx, ny)``, the normal from the disc towards the block, the gap negative when
@@ -412,11 +434,12 @@ def _disc_block(cx, cy, r, xa, ya, xb, yb, skin):  # type: ignore[no-untyped-def
 
 
 @_jit
-def _prestep(  # type: ignore[no-untyped-def]
+def _prestep(
     owner, other, nx, ny, dist, vx, vy, inv_mass, grain, slop, fix, restitution,
-    mass, bias, bounce,
+    mass, bias, bounce, jn, jt, jb,
 ):  # fmt: skip
-    """Each contact's effective mass, target bias velocity and bounce (before gravity)."""
+    """Each contact's effective mass, target bias velocity and bounce (before gravity);
+    its impulses start at zero."""
     for m in range(owner.shape[0]):
         i, j = owner[m], other[m]
         wi = inv_mass[grain[i]]
@@ -429,26 +452,41 @@ def _prestep(  # type: ignore[no-untyped-def]
         mass[m] = 1.0 / (wi + wj)
         bias[m] = -fix * min(0.0, dist[m] + slop)
         bounce[m] = (rvx * nx[m] + rvy * ny[m]) * restitution
+        jn[m] = jt[m] = jb[m] = 0.0
 
 
 @_jit
-def _warm_start(  # type: ignore[no-untyped-def]
-    old_key, new_key, new_jn, new_jt, old_jn, old_jt, owner, other, nx, ny, vx, vy,
-    inv_mass, grain,
+def _find_old(key, owner, old_key, old_first, old_count, old_stamp, old_step):
+    """Where contact ``key`` of grain ``owner`` was last step, or -1."""
+    if old_stamp[owner] != old_step:
+        return -1
+    for e in range(old_first[owner], old_first[owner] + old_count[owner]):
+        if old_key[e] == key:
+            return e
+    return -1
+
+
+@_jit
+def _warm_start(
+    key, jn, jt, owner, other, nx, ny, vx, vy, inv_mass, grain, partners,
+    old_key, old_jn, old_jt, old_first, old_count, old_stamp, old_step,
 ):  # fmt: skip
-    """Apply last step's impulses of the contacts that persist (matched by key)."""
-    order = np.argsort(old_key)
-    keys = old_key[order]
-    for m in range(new_key.shape[0]):
-        at = np.searchsorted(keys, new_key[m])
-        if at >= keys.shape[0] or keys[at] != new_key[m]:
+    """Apply last step's impulses of the contacts that persist: the same pair, owned by
+    either grain last step (matched by key)."""
+    for m in range(key.shape[0]):
+        gi = grain[owner[m]]
+        e = _find_old(key[m], gi, old_key, old_first, old_count, old_stamp, old_step)
+        if e < 0 and other[m] >= 0:
+            gj = grain[other[m]]
+            back = gj * partners + gi
+            e = _find_old(back, gj, old_key, old_first, old_count, old_stamp, old_step)
+        if e < 0:
             continue
-        jn, jt = old_jn[order[at]], old_jt[order[at]]
-        new_jn[m], new_jt[m] = jn, jt
-        px = nx[m] * jn - ny[m] * jt
-        py = ny[m] * jn + nx[m] * jt
+        jn[m], jt[m] = old_jn[e], old_jt[e]
+        px = nx[m] * jn[m] - ny[m] * jt[m]
+        py = ny[m] * jn[m] + nx[m] * jt[m]
         i, j = owner[m], other[m]
-        wi = inv_mass[grain[i]]
+        wi = inv_mass[gi]
         vx[i] -= px * wi
         vy[i] -= py * wi
         if j >= 0:
@@ -458,7 +496,7 @@ def _warm_start(  # type: ignore[no-untyped-def]
 
 
 @_jit
-def _solve(  # type: ignore[no-untyped-def]
+def _solve(
     owner, other, nx, ny, mass, bias, bounce, jn_acc, jt_acc, jb_acc, vx, vy, bx, by,
     inv_mass, grain, friction, iterations,
 ):  # fmt: skip
