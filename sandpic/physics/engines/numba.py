@@ -34,10 +34,15 @@ from numpy.typing import NDArray
 from sandpic.physics.units import Stepping
 from sandpic.scene import Scene
 
-__all__ = ["OVERLAP_FIX", "REORDER_EVERY", "NumbaEngine"]
+__all__ = ["OVERLAP_FIX", "REORDER_EVERY", "STRIPS", "NumbaEngine"]
 
 #: Fraction of an overlap beyond the slop pushed apart per step (as the pymunk engine).
 OVERLAP_FIX = 0.3
+#: Strips of the grid whose contacts are solved in parallel, every other one at a time
+#: (fixed, so that the result does not depend on the number of threads).
+STRIPS = 32
+#: Contacts from which the solver runs on several threads (fewer: one is faster).
+PARALLEL = 20_000
 #: Steps between renumberings of the grains in the grid's order.
 REORDER_EVERY = 50
 #: Depth of the settled pile's blocks under their lower knot, px (as the pymunk engine).
@@ -66,6 +71,8 @@ class NumbaEngine:
         self._cell = float(2.0 * radius.max()) if radius.size else 1.0
         self._grid_w = math.ceil(self._width / self._cell) + 1
         self._grid_h = math.ceil(self._height / self._cell) + 1
+        self._strip = max(2, math.ceil(self._grid_w / STRIPS))  # columns of a strip
+        self._strip_start = np.zeros(math.ceil(self._grid_w / self._strip) + 1, np.int64)
         n = radius.shape[0]
         self._slot_of = np.full(n, -1, np.int64)
         self._grain = np.zeros(0, np.int64)
@@ -170,16 +177,16 @@ class NumbaEngine:
         _hold_and_move(self._x, self._y, self._vx, self._vy, self._bx, self._by, c, self._gravity)
         if not self._grain.size:
             return
-        start, sorted_slots = _grid(self._x, self._y, self._cell, self._grid_w, self._grid_h)
+        start, sorted_slots = self._sorted()
         old, new = self._new, self._old  # last step's contacts, and this step's buffers
         new.reserve(_CONTACTS_PER_GRAIN * self._grain.shape[0])
         while True:
             count = _find_contacts(
                 self._x, self._y, self._radius, self._grain, start, sorted_slots,
-                self._cell, self._grid_w, self._grid_h, self._width, self._height,
-                self._floor_x0, self._floor_dx, self._floor_y, PILE_SKIN, self._partners,
-                new.owner, new.other, new.key, new.nx, new.ny, new.dist, new.first,
-                new.count, new.stamp, self.steps,
+                self._cell, self._grid_w, self._grid_h, self._strip, self._width,
+                self._height, self._floor_x0, self._floor_dx, self._floor_y, PILE_SKIN,
+                self._partners, new.owner, new.other, new.key, new.nx, new.ny, new.dist,
+                new.first, new.count, new.stamp, self.steps, self._strip_start,
             )  # fmt: skip
             if count <= new.capacity:
                 break
@@ -197,16 +204,22 @@ class NumbaEngine:
             new.ny[m], self._vx, self._vy, self._inv_mass, self._grain, self._partners,
             old.key, old.jn, old.jt, old.first, old.count, old.stamp, self.steps - 1,
         )  # fmt: skip
-        _solve(
+        solve = (
+            _solve_parallel if numba.get_num_threads() > 1 and count > PARALLEL else _solve_serial
+        )
+        solve(
             new.owner[m], new.other[m], new.nx[m], new.ny[m], new.mass[m], new.bias[m],
             new.bounce[m], new.jn[m], new.jt[m], new.jb[m], self._vx, self._vy, self._bx,
             self._by, self._inv_mass, self._grain, self._friction, self._iterations,
+            self._strip_start,
         )  # fmt: skip
         self._old, self._new = old, new
 
+    def _sorted(self) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        return _grid(self._x, self._y, self._cell, self._grid_w, self._grid_h, self._strip)
+
     def _grid_order(self) -> NDArray[np.int64]:
-        _, sorted_slots = _grid(self._x, self._y, self._cell, self._grid_w, self._grid_h)
-        return sorted_slots
+        return self._sorted()[1]
 
     def _renumber(self, slots: NDArray[np.int64]) -> None:
         """Keep the grains at ``slots``, in that order (contacts are keyed by grain, so
@@ -280,24 +293,33 @@ def _hold_and_move(x, y, vx, vy, bx, by, c, gravity):
 
 
 @_jit
-def _cell_of(x, y, cell, gw, gh):
-    cx = min(max(math.floor(x / cell), 0), gw - 1)
-    cy = min(max(math.floor(y / cell), 0), gh - 1)
-    return cy * gw + cx
+def _index(col, row, sw, gh):
+    """A grid cell's place in the grid's order: strip by strip (``sw`` columns each), in a
+    strip row by row from the top, in a row left to right."""
+    return (col // sw) * (gh * sw) + row * sw + col % sw
 
 
 @_jit
-def _grid(x, y, cell, gw, gh):
+def _cell_of(x, y, cell, gw, gh, sw):
+    cx = min(max(math.floor(x / cell), 0), gw - 1)
+    cy = min(max(math.floor(y / cell), 0), gh - 1)
+    return _index(cx, cy, sw, gh)
+
+
+@_jit
+def _grid(x, y, cell, gw, gh, sw):
     """Counting sort of the grains by grid cell: ``start[c]..start[c + 1]`` of
-    ``sorted_slots`` are the grains of cell ``c``, rows top to bottom, in slot order."""
+    ``sorted_slots`` are the grains of cell ``c`` (in the grid's order, :func:`_index`),
+    in slot order."""
     n = x.shape[0]
-    count = np.zeros(gw * gh + 1, np.int64)
+    cells_total = ((gw + sw - 1) // sw) * sw * gh
+    count = np.zeros(cells_total + 1, np.int64)
     cells = np.empty(n, np.int64)
     for i in range(n):
-        c = _cell_of(x[i], y[i], cell, gw, gh)
+        c = _cell_of(x[i], y[i], cell, gw, gh, sw)
         cells[i] = c
         count[c + 1] += 1
-    for c in range(gw * gh):
+    for c in range(cells_total):
         count[c + 1] += count[c]
     start = count.copy()
     fill = count[:-1].copy()
@@ -311,16 +333,19 @@ def _grid(x, y, cell, gw, gh):
 
 @_jit
 def _find_contacts(
-    x, y, radius, grain, start, sorted_slots, cell, gw, gh, width, height,
+    x, y, radius, grain, start, sorted_slots, cell, gw, gh, sw, width, height,
     floor_x0, floor_dx, floor_y, skin, partners, owner, other, key, nx, ny, dist,
-    first, count, stamp, step,
+    first, count, stamp, step, strip_start,
 ):  # fmt: skip
     """Every overlapping pair once (the grain met first in grid order owns it), then each
     grain's walls and floor blocks, a grain's contacts together (``first``, ``count`` and
     ``stamp`` by grain); returns the count (more than the arrays hold: call again with
-    room for it)."""
+    room for it). The contacts of strip ``s`` of the grid are
+    ``strip_start[s] .. strip_start[s + 1]``: their grains lie in it and the strips beside."""
     cap = key.shape[0]
     m = 0
+    strip = 0
+    strip_start[0] = 0
     n_grains = radius.shape[0]
     segments = floor_y.shape[0] - 1
     for a in range(sorted_slots.shape[0]):
@@ -330,6 +355,10 @@ def _find_contacts(
         xi, yi, ri = x[i], y[i], radius[gi]
         cx = min(max(math.floor(xi / cell), 0), gw - 1)
         cy = min(max(math.floor(yi / cell), 0), gh - 1)
+        while strip < cx // sw:
+            strip += 1
+            strip_start[strip] = m
+        own = _index(cx, cy, sw, gh)
         for oy in range(-1, 2):
             row = cy + oy
             if row < 0 or row >= gh:
@@ -338,11 +367,12 @@ def _find_contacts(
                 col = cx + ox
                 if col < 0 or col >= gw:
                     continue
-                c = row * gw + col
+                c = _index(col, row, sw, gh)
+                if c < own:  # each pair once: owned by the grain earlier in grid order
+                    continue
                 for b in range(start[c], start[c + 1]):
                     j = sorted_slots[b]
-                    # each pair once: owned by the grain earlier in grid order
-                    if c < cy * gw + cx or (c == cy * gw + cx and b <= a):
+                    if c == own and b <= a:
                         continue
                     gj = grain[j]
                     dx, dy = x[j] - xi, y[j] - yi
@@ -390,6 +420,9 @@ def _find_contacts(
                 key[m] = gi * partners + n_grains + 4 + k
             m += 1
         count[gi] = m - first[gi]
+    while strip < strip_start.shape[0] - 1:
+        strip += 1
+        strip_start[strip] = m
     return m
 
 
@@ -496,46 +529,98 @@ def _warm_start(
 
 
 @_jit
-def _solve(
+def _impulse(
+    m,
+    owner,
+    other,
+    nx,
+    ny,
+    mass,
+    bias,
+    bounce,
+    jn_acc,
+    jt_acc,
+    jb_acc,
+    vx,
+    vy,
+    bx,
+    by,
+    inv_mass,
+    grain,
+    friction,
+):
+    """One contact's impulses (sequential impulses): the bias impulse that separates an
+    overlap, the normal impulse with restitution, Coulomb friction."""
+    i, j = owner[m], other[m]
+    n_x, n_y = nx[m], ny[m]
+    wi = inv_mass[grain[i]]
+    if j >= 0:
+        wj = inv_mass[grain[j]]
+        rvx, rvy = vx[j] - vx[i], vy[j] - vy[i]
+        rbx, rby = bx[j] - bx[i], by[j] - by[i]
+    else:
+        wj = 0.0
+        rvx, rvy = -vx[i], -vy[i]
+        rbx, rby = -bx[i], -by[i]
+    k = mass[m]
+    vbn = rbx * n_x + rby * n_y
+    vrn = rvx * n_x + rvy * n_y
+    vrt = -rvx * n_y + rvy * n_x
+    jb_old = jb_acc[m]
+    jb_acc[m] = max(jb_old + (bias[m] - vbn) * k, 0.0)
+    jn_old = jn_acc[m]
+    jn_acc[m] = max(jn_old - (bounce[m] + vrn) * k, 0.0)
+    jt_max = friction * jn_acc[m]
+    jt_old = jt_acc[m]
+    jt_acc[m] = min(max(jt_old - vrt * k, -jt_max), jt_max)
+    db = jb_acc[m] - jb_old
+    dn, dt = jn_acc[m] - jn_old, jt_acc[m] - jt_old
+    px = n_x * dn - n_y * dt
+    py = n_y * dn + n_x * dt
+    bx[i] -= n_x * db * wi
+    by[i] -= n_y * db * wi
+    vx[i] -= px * wi
+    vy[i] -= py * wi
+    if j >= 0:
+        bx[j] += n_x * db * wj
+        by[j] += n_y * db * wj
+        vx[j] += px * wj
+        vy[j] += py * wj
+
+
+@numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")
+def _solve_parallel(
     owner, other, nx, ny, mass, bias, bounce, jn_acc, jt_acc, jb_acc, vx, vy, bx, by,
-    inv_mass, grain, friction, iterations,
+    inv_mass, grain, friction, iterations, strip_start,
 ):  # fmt: skip
-    """Sequential impulses (Gauss-Seidel over the contacts in order): the bias impulse
-    that separates overlaps, the normal impulse with restitution, Coulomb friction."""
+    """Sequential impulses over the contacts, ``iterations`` times: the strips of one
+    parity at a time, in parallel (two strips apart, no grain is in both), each strip's
+    contacts in order; so the result does not depend on the number of threads."""
+    strips = strip_start.shape[0] - 1
     for _ in range(iterations):
-        for m in range(owner.shape[0]):
-            i, j = owner[m], other[m]
-            n_x, n_y = nx[m], ny[m]
-            wi = inv_mass[grain[i]]
-            if j >= 0:
-                wj = inv_mass[grain[j]]
-                rvx, rvy = vx[j] - vx[i], vy[j] - vy[i]
-                rbx, rby = bx[j] - bx[i], by[j] - by[i]
-            else:
-                wj = 0.0
-                rvx, rvy = -vx[i], -vy[i]
-                rbx, rby = -bx[i], -by[i]
-            k = mass[m]
-            vbn = rbx * n_x + rby * n_y
-            vrn = rvx * n_x + rvy * n_y
-            vrt = -rvx * n_y + rvy * n_x
-            jb_old = jb_acc[m]
-            jb_acc[m] = max(jb_old + (bias[m] - vbn) * k, 0.0)
-            jn_old = jn_acc[m]
-            jn_acc[m] = max(jn_old - (bounce[m] + vrn) * k, 0.0)
-            jt_max = friction * jn_acc[m]
-            jt_old = jt_acc[m]
-            jt_acc[m] = min(max(jt_old - vrt * k, -jt_max), jt_max)
-            db = jb_acc[m] - jb_old
-            dn, dt = jn_acc[m] - jn_old, jt_acc[m] - jt_old
-            px = n_x * dn - n_y * dt
-            py = n_y * dn + n_x * dt
-            bx[i] -= n_x * db * wi
-            by[i] -= n_y * db * wi
-            vx[i] -= px * wi
-            vy[i] -= py * wi
-            if j >= 0:
-                bx[j] += n_x * db * wj
-                by[j] += n_y * db * wj
-                vx[j] += px * wj
-                vy[j] += py * wj
+        for parity in range(2):
+            for t in numba.prange((strips - parity + 1) // 2):
+                s = 2 * t + parity
+                for m in range(strip_start[s], strip_start[s + 1]):
+                    _impulse(
+                        m, owner, other, nx, ny, mass, bias, bounce, jn_acc, jt_acc, jb_acc,
+                        vx, vy, bx, by, inv_mass, grain, friction,
+                    )  # fmt: skip
+
+
+@_jit
+def _solve_serial(
+    owner, other, nx, ny, mass, bias, bounce, jn_acc, jt_acc, jb_acc, vx, vy, bx, by,
+    inv_mass, grain, friction, iterations, strip_start,
+):  # fmt: skip
+    """:func:`_solve` on one thread, in the same order: the same bytes."""
+    strips = strip_start.shape[0] - 1
+    for _ in range(iterations):
+        for parity in range(2):
+            for t in range((strips - parity + 1) // 2):
+                s = 2 * t + parity
+                for m in range(strip_start[s], strip_start[s + 1]):
+                    _impulse(
+                        m, owner, other, nx, ny, mass, bias, bounce, jn_acc, jt_acc, jb_acc,
+                        vx, vy, bx, by, inv_mass, grain, friction,
+                    )  # fmt: skip
