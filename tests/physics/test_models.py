@@ -1,12 +1,17 @@
 """The pymunk deposit models on the hard cases of the physics issue, in every model.
 
-Every case checks: no NaN, no grain outside the window, every grain of the region in the
-deposit (with its class and colour, counts per class equal), final overlap between grains
-under 0.3 diameter, and the kinetic energy decayed to rest. Windows are small so the
-suite stays fast.
+Every case checks (:func:`check`): no NaN, no grain outside the window, every grain of the
+region in the deposit once and in the region's order, so that each keeps its class and
+colour (a deposit holds positions by grain index; class and colour are the grain's: its
+release index must be the schedule's, and a deposit whose grains took each other's places
+fails the overlap check, which sizes each grain by its own class), final overlap between
+grains under 0.3 diameter, and the kinetic energy decayed to rest. Windows are small so
+the suite stays fast.
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -55,9 +60,12 @@ def tall_scene() -> dict:
     return {**small_scene(), "window": {"width": 40, "height": 120, "init_height": 60}}
 
 
-def check(scene: Scene, grains: GrainField, deposit: Deposit) -> None:
-    """The hard cases' checks."""
+def check(scene: Scene, grains: GrainField, deposit: Deposit, order: Schedule) -> None:
+    """The hard cases' checks: :func:`failures` finds nothing, and grain ``i`` of the
+    deposit is grain ``i`` of the region (with its class and colour): released where the
+    schedule released it."""
     assert failures(scene, grains, deposit) == []
+    assert np.array_equal(deposit.release_index, order.release_index())
 
 
 @pytest.mark.parametrize("model", MODELS)
@@ -65,7 +73,7 @@ def check(scene: Scene, grains: GrainField, deposit: Deposit) -> None:
 def test_hard_case(case: str, model: str) -> None:
     scene, grains, cells, order = prepare(CASES[case], model)
     deposit = deposit_of(scene, grains, cells, order)
-    check(scene, grains, deposit)
+    check(scene, grains, deposit, order)
     if case == "pile more than 100 grains deep":
         assert len(np.unique(grains.cls)) == 4
         if model != "heightfield":
@@ -77,7 +85,7 @@ def test_hard_case(case: str, model: str) -> None:
 def test_a_tall_narrow_pile_keeps_its_grains_apart(model: str) -> None:
     """The tall scene, with the hard cases' checks."""
     scene, grains, cells, order = prepare(tall_scene(), model)
-    check(scene, grains, deposit_of(scene, grains, cells, order))
+    check(scene, grains, deposit_of(scene, grains, cells, order), order)
 
 
 @pytest.mark.parametrize("model", MODELS)
@@ -101,7 +109,22 @@ def test_special_cells(model: str) -> None:
         cell,
     )  # cell 4 holds no grain
     order = Schedule(np.array([0, 1, 2, 3, 4], np.int32), np.lexsort((y, cell)).astype(np.int64))
-    check(scene, grains, deposit_of(scene, grains, cells, order))
+    check(scene, grains, deposit_of(scene, grains, cells, order), order)
+
+
+@pytest.mark.parametrize("model", PHYSICS)
+def test_the_checks_find_grains_in_each_others_places(model: str) -> None:
+    """A sound deposit passes :func:`check`; the same positions given to the grains in
+    release order (so that each class lies where grains of other sizes settled), or release
+    indices that are not the schedule's, fail it."""
+    scene, grains, cells, order = prepare(small_scene(), model)
+    deposit = deposit_of(scene, grains, cells, order)
+    check(scene, grains, deposit, order)
+    moved = order.grain_order
+    with pytest.raises(AssertionError, match="overlap"):
+        check(scene, grains, replace(deposit, x=deposit.x[moved], y=deposit.y[moved]), order)
+    with pytest.raises(AssertionError):
+        check(scene, grains, replace(deposit, release_index=order.grain_order.copy()), order)
 
 
 def test_three_layer_fixes_grains_and_leaves_a_static_skin() -> None:
