@@ -1,17 +1,18 @@
-"""Cost of the pymunk deposit models against the number of grains (the paper's Fig. 12),
-and the shape of piles against friction (Fig. 9).
+"""Cost of the body models against the number of grains (the paper's Fig. 12), on each
+engine side by side, and the shape of piles against friction (Fig. 9).
 
 Every size uses the same scene recipe: a region 50 px high whose width grows with the
 number of grains (``grains / 50`` px), the default tessellation and ellipse cover, in a
 window three times the region's height, so the cost per grain should stay flat. Each run
 is a fresh process (peak memory is the child's maximum resident set). Records wall time,
-steps, body-steps and peak memory per model and size into ``benchmarks/results/
-physics.json`` and plots time against grains into ``physics.png``.
+steps, body-steps, microseconds per body-step and peak memory per model, engine, engine
+threads and size into ``benchmarks/results/physics.json`` and plots time against grains into
+``physics.png``. At each size the engines and thread counts run one after the other.
 
-Run from the repository root (sizes and models are options)::
+Run from the repository root (sizes, models, engines and threads are options)::
 
     PYTHONPATH=. python benchmarks/bench_physics.py --sizes 5000 10000 25000 45000 \
-        --full-up-to 45000
+        --full-up-to 45000 --engines pymunk numba --threads 1 2
 """
 
 from __future__ import annotations
@@ -39,13 +40,15 @@ REGION_HEIGHT = 50
 RESULTS = Path(__file__).parent / "results"
 
 
-def scene_for(grains: int, model: str, friction: float = 0.4) -> dict[str, Any]:
+def scene_for(
+    grains: int, model: str, friction: float = 0.4, engine: str = "pymunk"
+) -> dict[str, Any]:
     """The benchmark scene with ``grains`` grains."""
     width = grains // REGION_HEIGHT
     return {
         "seed": 1,
         "window": {"width": width, "height": 3 * REGION_HEIGHT, "init_height": REGION_HEIGHT},
-        "physics": {"model": model, "friction": friction},
+        "physics": {"model": model, "friction": friction, "engine": engine},
     }
 
 
@@ -72,12 +75,21 @@ def _child(raw: dict[str, Any], queue: Any) -> None:
     queue.put(run(raw))
 
 
-def in_child(raw: dict[str, Any]) -> dict[str, Any]:
-    """:func:`run` in a fresh process, so peak memory is this run's alone."""
+def in_child(raw: dict[str, Any], threads: int = 1) -> dict[str, Any]:
+    """:func:`run` in a fresh process, so peak memory is this run's alone; the numba
+    engine in it uses ``threads`` threads."""
     ctx = multiprocessing.get_context("spawn")
     queue = ctx.Queue()
     process = ctx.Process(target=_child, args=(raw, queue))
-    process.start()
+    before = os.environ.get("NUMBA_NUM_THREADS")
+    os.environ["NUMBA_NUM_THREADS"] = str(threads)
+    try:
+        process.start()
+    finally:
+        if before is None:
+            del os.environ["NUMBA_NUM_THREADS"]
+        else:
+            os.environ["NUMBA_NUM_THREADS"] = before
     result: dict[str, Any] = queue.get()
     process.join()
     return result
@@ -93,6 +105,13 @@ def slope_angles(surface: list[float]) -> float:
     return float(np.degrees(np.arctan(np.median(slopes)))) if slopes.size else 0.0
 
 
+def _name(row: dict[str, Any]) -> str:
+    """A row's model and engine (and the numba engine's threads, beyond one)."""
+    engine = row.get("engine", "pymunk")
+    threads = row.get("threads", 1)
+    return f"{row['model']} {engine}" + (f" x{threads}" if threads > 1 else "")
+
+
 def _command() -> str:
     command = shlex.join(sys.orig_argv)
     pythonpath = os.environ.get("PYTHONPATH")
@@ -106,9 +125,11 @@ def plot(rows: list[dict[str, Any]], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6, 4))
-    for model in sorted({r["model"] for r in rows}):
-        mine = sorted((r for r in rows if r["model"] == model), key=lambda r: r["grains"])
-        ax.plot([r["grains"] for r in mine], [r["wall_s"] for r in mine], "o-", label=model)
+    for name in sorted({_name(r) for r in rows}):
+        mine = sorted((r for r in rows if _name(r) == name), key=lambda r: r["grains"])
+        ax.plot([r["grains"] for r in mine], [r["wall_s"] for r in mine], "o-", label=name)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
     ax.set_xlabel("grains")
     ax.set_ylabel("wall time of the deposit model, s")
     ax.set_title("sandpic physics cost (cf. the paper's Fig. 12)")
@@ -122,6 +143,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[5000, 10000, 25000, 45000])
     parser.add_argument("--models", nargs="+", default=["three_layer", "bcre", "full"])
+    parser.add_argument("--engines", nargs="+", default=["pymunk"])
+    parser.add_argument("--threads", type=int, nargs="+", default=[1], help="numba threads")
     parser.add_argument("--full-up-to", type=int, default=45000, help="largest size for full")
     parser.add_argument("--friction-grains", type=int, default=10000, help="0 skips Fig. 9")
     parser.add_argument("--output", type=Path, default=RESULTS / "physics.json")
@@ -129,27 +152,41 @@ def main() -> None:
 
     rows: list[dict[str, Any]] = []
     friction: list[dict[str, Any]] = []
+    runs = [
+        (engine, threads)
+        for engine in args.engines
+        for threads in (args.threads if engine == "numba" else [1])
+    ]
     for grains in args.sizes:
         for model in args.models:
             if model == "full" and grains > args.full_up_to:
                 continue
-            result = in_child(scene_for(grains, model))
-            result.pop("surface")
-            rows.append({"model": model, **result})
-            write(args.output, rows, friction)
-            print(
-                f"{model:<12} {result['grains']:>8,} grains {result['wall_s']:8.1f} s "
-                f"{result['steps']:>6} steps {result['body_steps']:.3g} body-steps "
-                f"{result['peak_mib']:7.0f} MiB",
-                flush=True,
-            )
+            for engine, threads in runs:
+                result = in_child(scene_for(grains, model, engine=engine), threads)
+                result.pop("surface")
+                result["us_per_body_step"] = 1e6 * result["wall_s"] / result["body_steps"]
+                rows.append({"model": model, "engine": engine, "threads": threads, **result})
+                write(args.output, rows, friction)
+                print(
+                    f"{model:<12} {engine:<6} {threads} {result['grains']:>8,} grains "
+                    f"{result['wall_s']:8.1f} s {result['steps']:>6} steps "
+                    f"{result['body_steps']:.3g} body-steps "
+                    f"{result['us_per_body_step']:6.2f} us/body-step "
+                    f"{result['peak_mib']:7.0f} MiB",
+                    flush=True,
+                )
     if args.friction_grains:
-        for mu in (0.1, 0.4, 0.9):
-            result = in_child(scene_for(args.friction_grains, "three_layer", friction=mu))
-            angle = slope_angles(result["surface"])
-            friction.append({"friction": mu, "slope_deg": angle, "wall_s": result["wall_s"]})
-            write(args.output, rows, friction)
-            print(f"friction {mu}: flank slope {angle:.1f} degrees", flush=True)
+        for engine in args.engines:
+            for mu in (0.1, 0.4, 0.9):
+                raw = scene_for(args.friction_grains, "three_layer", friction=mu, engine=engine)
+                result = in_child(raw)
+                angle = slope_angles(result["surface"])
+                wall = result["wall_s"]
+                friction.append(
+                    {"engine": engine, "friction": mu, "slope_deg": angle, "wall_s": wall}
+                )
+                write(args.output, rows, friction)
+                print(f"{engine} friction {mu}: flank slope {angle:.1f} degrees", flush=True)
     report = write(args.output, rows, friction)
     plot(rows, args.output.with_suffix(".png"))
     for name, value in report["ratios"].items():
@@ -160,18 +197,20 @@ def main() -> None:
 def write(path: Path, rows: list[dict[str, Any]], friction: list[dict[str, Any]]) -> dict[str, Any]:
     """Write the report so far (after every run: a stopped benchmark keeps its numbers)."""
 
-    def at(model: str, grains: int) -> float | None:
-        hits = [r["wall_s"] for r in rows if r["model"] == model and r["grains"] == grains]
+    def at(name: str, grains: int) -> float | None:
+        hits = [r["wall_s"] for r in rows if _name(r) == name and r["grains"] == grains]
         return hits[0] if hits else None
 
     ratios = {}
-    for model in sorted({r["model"] for r in rows}):
-        small, big = at(model, 25000), at(model, 225000)
+    for name in sorted({_name(r) for r in rows}):
+        small, big = at(name, 25000), at(name, 225000)
         if small and big:
-            ratios[f"{model} 225k / 25k"] = big / small
-    full45, tl45 = at("full", 45000), at("three_layer", 45000)
-    if full45 and tl45:
-        ratios["full / three_layer at 45k"] = full45 / tl45
+            ratios[f"{name} 225k / 25k"] = big / small
+    for name in sorted({_name(r) for r in rows if r["model"] == "three_layer"}):
+        engine = name.removeprefix("three_layer ")
+        full45, tl45 = at("full pymunk", 45000), at(name, 45000)
+        if full45 and tl45:
+            ratios[f"full pymunk / three_layer {engine} at 45k"] = full45 / tl45
     report = {
         "benchmark": "physics",
         "scene": f"region {REGION_HEIGHT} px high, width = grains / {REGION_HEIGHT}, window 3x",

@@ -1,8 +1,10 @@
 """Running a plan on Dask: one task per missing run, results stored as they arrive.
 
 Without a scheduler address, an embedded :class:`distributed.LocalCluster` (worker
-processes with one thread each, as many as cores, listening on 127.0.0.1); with one, a
-running Dask scheduler. Each run is a task keyed by its id (a run is computed once
+processes with one thread each, as many as cores, listening on 127.0.0.1; each run's
+engine may use the cores the workers leave, ``NUMBA_NUM_THREADS`` = cores // workers, so
+that workers times engine threads never exceed the cores: a run's result does not depend
+on it); with one, a running Dask scheduler (whose workers set their own). Each run is a task keyed by its id (a run is computed once
 however many sweeps ask for it at a time); a run that raised is tried ``retries`` times
 more, and one whose worker died goes to another worker (up to Dask's
 ``distributed.scheduler.allowed-failures``). ``timeout`` and ``memory_mib`` limit each run
@@ -136,14 +138,17 @@ def _client(workers: int | None, scheduler: str | None) -> Iterator[Client]:
         with client:
             yield client
         return
+    cores = os.cpu_count() or 1
+    n_workers = workers or cores
     with (
         dask.config.set({"distributed.worker.daemon": False}),  # runs may have a process
         LocalCluster(
-            n_workers=workers or os.cpu_count() or 1,
+            n_workers=n_workers,
             threads_per_worker=1,
             processes=True,
             host="127.0.0.1",
             dashboard_address="127.0.0.1:0",
+            env={"NUMBA_NUM_THREADS": str(max(1, cores // n_workers))},
         ) as cluster,
         Client(cluster) as client,
     ):
