@@ -4,15 +4,15 @@ Without a scheduler address, an embedded :class:`distributed.LocalCluster` (work
 processes with one thread each, as many as cores, listening on 127.0.0.1; each run's
 engine may use the cores the workers leave, ``NUMBA_NUM_THREADS`` = cores // workers, so
 that workers times engine threads never exceed the cores: a run's result does not depend
-on it); with one, a running Dask scheduler (whose workers set their own). Each run is a task keyed by its id (a run is computed once
-however many sweeps ask for it at a time); a run that raised is tried ``retries`` times
-more, and one whose worker died goes to another worker (up to Dask's
-``distributed.scheduler.allowed-failures``). ``timeout`` and ``memory_mib`` limit each run
-(:mod:`sandpic.sweep.limits`). Each worker
-writes the run files of its runs (:mod:`sandpic.sweep.task`); the process running the
-sweep writes the plan, the failure records and the consolidated dataset, rebuilt every
-``refresh`` seconds (less often when rebuilding takes over a tenth of that: 8 s for
-1,000 run files) and at the end.
+on it); with one, a running Dask scheduler (whose workers set their own). Each run is a
+task keyed by its id (a run is computed once however many sweeps ask for it at a time);
+a run that raised is tried ``retries`` times more, and one whose worker died goes to
+another worker (up to Dask's ``distributed.scheduler.allowed-failures``). ``timeout`` and
+``memory_mib`` limit each run (:mod:`sandpic.sweep.limits`). Each worker writes the run
+files of its runs (:mod:`sandpic.sweep.task`); the process running the sweep writes the
+plan, the failure records and the consolidated dataset, rebuilt every ``refresh`` seconds
+(less often when rebuilding takes over a tenth of that: 8 s for 1,000 run files) and at
+the end.
 """
 
 from __future__ import annotations
