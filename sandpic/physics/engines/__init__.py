@@ -40,7 +40,9 @@ class Engine(Protocol):
     Coordinates are window px (x to the right, y down, the floor at ``y = window.height``);
     velocities are px per step; grains are named by their index in the
     :class:`~sandpic.grains.GrainField`. Before every step an engine holds each velocity
-    component within the terminal speed ``c`` (vertically ``c - G``; :mod:`sandpic.physics.units`).
+    component within the terminal speed ``c`` (vertically ``c - G``), moves the grains, then
+    lets gravity and the contacts act (:mod:`sandpic.physics.units`): contacts may leave a
+    component above ``c`` until the next step's hold.
     Grains are non-rotating discs of the radius and mass given at construction; contacts
     have the scene's ``physics.friction`` and ``physics.restitution``. Same inputs, same
     results, bit for bit.
