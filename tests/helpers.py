@@ -16,3 +16,13 @@ def sandpic(*args: str | Path, cwd: Path) -> subprocess.CompletedProcess[str]:
         text=True,
         timeout=600,
     )
+
+
+def assert_bad_input(done: subprocess.CompletedProcess[str], *fragments: str) -> None:
+    """The command refused its input: exit status 2 and one line ``sandpic: error: ...``
+    on standard error holding every fragment, no traceback, nothing on standard output."""
+    assert done.returncode == 2, (done.returncode, done.stderr)
+    assert done.stderr.startswith("sandpic: error: ") and done.stderr.count("\n") == 1, done.stderr
+    assert "Traceback" not in done.stderr and done.stdout == ""
+    for fragment in fragments:
+        assert fragment in done.stderr, (fragment, done.stderr)

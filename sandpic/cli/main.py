@@ -1,8 +1,11 @@
 """Entry point of the ``sandpic`` command: parse arguments, dispatch, turn bad input into exit 2.
 
 Every subcommand module has ``add_parser(subparsers)`` and ``run(args) -> int``. Bad input
-(:class:`~sandpic.scene.SceneError`, or a ``ValueError`` from a stage that found a scene it
-cannot build) prints one line ``sandpic: error: ...`` and exits with status 2, no traceback.
+is a :class:`~sandpic.scene.SceneError`: it prints one line ``sandpic: error: ...`` and exits
+with status 2, no traceback. Only that class: a subcommand turns what it knows to be bad
+input into one (``render`` does so with a stage's ``ValueError`` about the scene it is
+given, naming the scene file), and any other exception, a bare ``ValueError`` from deep in
+the code included, is a bug and keeps its traceback (exit status 1). Ctrl-C exits with 130.
 """
 
 from __future__ import annotations
