@@ -68,6 +68,10 @@ def run_sweep(args: argparse.Namespace) -> int:
     out = args.out if args.out is not None else Path("results") / plan.sweep.name
     if out.exists() and not out.is_dir():
         raise SceneError(f"{out}: --out: is not a folder")
+    made = next(p for p in (out, *out.absolute().parents) if p.exists())  # what exists of it
+    if not made.is_dir() or not os.access(made, os.W_OK):
+        problem = "is not a folder" if not made.is_dir() else "is not writable"
+        raise SceneError(f"{out}: --out: cannot write output: {made} {problem}")
     if args.workers is not None and args.workers < 1:
         raise SceneError(f"--workers: must be >= 1, got {args.workers}")
     if args.workers is not None and args.scheduler is not None:

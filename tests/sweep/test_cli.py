@@ -8,7 +8,10 @@ import h5py
 import pytest
 import xarray as xr
 
-from tests.helpers import sandpic
+from sandpic.sweep.plan import plan_sweep
+from sandpic.sweep.spec import load_sweep
+from sandpic.sweep.store import Store
+from tests.helpers import assert_bad_input, sandpic
 
 
 def test_plan_run_status(sweep_file: Path, tmp_path: Path) -> None:
@@ -81,3 +84,57 @@ def test_an_unreachable_scheduler_exits_2_and_writes_nothing(
         done.stderr
     )
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize(
+    ("flags", "message"),
+    [
+        (["--workers", "0"], "--workers: must be >= 1, got 0"),
+        (
+            ["--workers", "2", "--scheduler", "tcp://127.0.0.1:9"],
+            "--workers: the embedded cluster's size; a --scheduler has its own workers",
+        ),
+        (["--timeout", "0"], "--timeout: must be > 0, got 0"),
+        (["--timeout", "nan"], "--timeout: must be > 0, got nan"),
+        (["--memory-limit", "-5"], "--memory-limit: must be > 0, got -5"),
+        (["--retries", "-1"], "--retries: must be >= 0, got -1"),
+    ],
+)
+def test_sweep_run_flags_are_checked_before_anything_runs(
+    sweep_file: Path, tmp_path: Path, flags: list[str], message: str
+) -> None:
+    """Each of ``sweep run``'s flag checks: exit 2, one line naming the flag, no cluster
+    started (the bad ``--scheduler`` address is never dialled) and no results folder."""
+    done = sandpic("sweep", "run", sweep_file, "--out", tmp_path / "out", *flags, cwd=tmp_path)
+    assert_bad_input(done, message)
+    assert not (tmp_path / "out").exists()
+
+
+def test_sweep_run_out_must_be_a_folder_it_can_write(sweep_file: Path, tmp_path: Path) -> None:
+    """``--out`` naming a file, or a folder under a file (a path nothing can create: the
+    tests run as root, for whom no permission bit makes a folder read-only), is refused
+    before a cluster starts; the file is left as it was."""
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder\n")
+    done = sandpic("sweep", "run", sweep_file, "--out", blocker, cwd=tmp_path)
+    assert_bad_input(done, f"{blocker}: --out: is not a folder")
+    done = sandpic("sweep", "run", sweep_file, "--out", blocker / "out", cwd=tmp_path)
+    assert_bad_input(done, f"{blocker / 'out'}: --out: cannot write output: {blocker} is not")
+    assert blocker.read_text() == "not a folder\n"
+
+
+def test_another_sweeps_folder_is_refused_and_left_alone(sweep_file: Path, tmp_path: Path) -> None:
+    """A results folder belongs to the sweep file whose plan it holds: running another
+    sweep file into it exits 2 naming that sweep, and leaves its plan untouched."""
+    store = Store(tmp_path / "out")
+    store.write_plan(plan_sweep(load_sweep(sweep_file)))
+    plan_bytes = store.plan_file.read_bytes()
+    other = tmp_path / "other.toml"
+    other.write_text(sweep_file.read_text())  # the same runs, but another sweep file
+    done = sandpic("sweep", "run", other, "--out", store.root, cwd=tmp_path)
+    assert_bad_input(
+        done, f"{store.root}: --out: holds the results of another sweep ({sweep_file})"
+    )
+    assert store.plan_file.read_bytes() == plan_bytes
+    assert sorted(p.name for p in store.root.iterdir()) == ["plan.json", "runs"]
+    assert not list(store.runs.iterdir())
