@@ -42,7 +42,10 @@ def run(args: argparse.Namespace) -> int:
         raise SceneError(f"{args.results}: no run matches {' '.join(args.where)}")
     axes = {axis["name"]: tuple(axis["keys"]) for axis in store.read_plan()["axes"]}
     grid = layout(rows, axes, row=args.rows, col=args.cols)
-    made = write_catalog(store, rows, grid, args.output)
+    try:
+        made = write_catalog(store, rows, grid, args.output)
+    except OSError as exc:
+        raise SceneError(f"cannot write output: {exc}") from None
     print(
         f"{args.output}: index.html, contact-sheet.png ({len(grid.row_labels)} x "
         f"{len(grid.col_labels)}); {made['pictures']} of {made['runs']} runs pictured, "

@@ -9,6 +9,7 @@ from typing import Any
 
 from sandpic.cli.show import add_results_option, open_run
 from sandpic.scene import SceneError
+from sandpic.sweep.browse import results_folders
 from sandpic.sweep.compare import compare
 
 
@@ -25,6 +26,9 @@ def add_parser(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     if args.output.exists() and not args.output.is_dir():
         raise SceneError(f"{args.output}: -o: is not a folder")
+    for root in results_folders(args.results):  # reading never writes into a results folder
+        if args.output.resolve().is_relative_to(root.resolve()):
+            raise SceneError(f"{args.output}: -o: must be outside the results folder {root}")
     a, b = open_run(args.a, args.results), open_run(args.b, args.results)
     try:
         report = compare(a, b, args.output)

@@ -49,9 +49,12 @@ def add_results_option(p: argparse.ArgumentParser) -> None:
 
 
 def open_run(prefix: str, given: list[Path]) -> xr.Dataset:
-    """The stored run an id prefix names, loaded (the file is closed again)."""
+    """The stored run an id prefix names, loaded (the file is closed again); a file that is
+    not a whole run file of that id (truncated, or another run's) is refused."""
     store, run_id = find_run(prefix, results_folders(given))
     path = store.run_path(run_id)
+    if store.read_run(run_id) is None:
+        raise SceneError(f"{path}: unreadable run file: not a whole run file of run {run_id}")
     try:
         with xr.open_dataset(path, engine="h5netcdf") as ds:
             return ds.load()

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
+import pytest
 import xarray as xr
 from PIL import Image
 
@@ -13,7 +15,7 @@ from sandpic.sweep.plan import plan_sweep
 from sandpic.sweep.spec import load_sweep
 from sandpic.sweep.store import Store
 from sandpic.sweep.task import compute
-from tests.helpers import sandpic
+from tests.helpers import assert_bad_input, sandpic
 
 
 def ids(store: Store) -> list[str]:
@@ -139,3 +141,82 @@ def test_show_animation_writes_every_frame(
     )
     assert plain.returncode == 2 and "no frames recorded" in plain.stderr
     assert not (tmp_path / "b.gif").exists() and not (tmp_path / "q.png").exists()
+
+
+def test_catalog_output_problems_exit_2(results: Store, tmp_path: Path) -> None:
+    """``catalog -o``: a file, a folder inside the results folder (reading never writes
+    there), and a folder nothing can create (under a regular file: the tests run as root,
+    for whom no permission bit makes a folder read-only) each exit 2 with one line; the
+    file is left as it was and nothing is made in the results folder."""
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder\n")
+    before = sorted(p.relative_to(results.root) for p in results.root.rglob("*"))
+    for out, message in (
+        (blocker, f"{blocker}: -o: is not a folder"),
+        (results.root / "catalog", "-o: must be outside the results folder"),
+        (blocker / "catalog", "cannot write output: "),
+    ):
+        assert_bad_input(sandpic("catalog", results.root, "-o", out, cwd=tmp_path), message)
+    assert blocker.read_text() == "not a folder\n"
+    assert sorted(p.relative_to(results.root) for p in results.root.rglob("*")) == before
+
+
+def test_compare_output_problems_exit_2(results: Store, tmp_path: Path) -> None:
+    """``compare -o``: the same three problems as the catalog's, the same answers."""
+    a, b = ids(results)[:2]
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder\n")
+    before = sorted(p.relative_to(results.root) for p in results.root.rglob("*"))
+    for out, message in (
+        (blocker, f"{blocker}: -o: is not a folder"),
+        (results.root / "cmp", "-o: must be outside the results folder"),
+        (blocker / "cmp", "cannot write output: "),
+    ):
+        done = sandpic("compare", a, b, "-o", out, "--results", results.root, cwd=tmp_path)
+        assert_bad_input(done, message)
+    assert blocker.read_text() == "not a folder\n"
+    assert sorted(p.relative_to(results.root) for p in results.root.rglob("*")) == before
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--frame-ms", "0"], "--frame-ms: must be >= 1, got 0"),
+        (["--frame-ms", "-40"], "--frame-ms: must be >= 1, got -40"),
+        (["--animation", "a.mp4"], "a.mp4: --animation must be a .gif or .webp file"),
+        (["--animation", "a"], "a: --animation must be a .gif or .webp file"),
+    ],
+)
+def test_show_flags_exit_2_and_write_nothing(
+    results: Store, tmp_path: Path, args: list[str], message: str
+) -> None:
+    """``show``'s checks of ``--frame-ms`` and of the animation's suffix, made before the
+    run is read: exit 2, one line, neither picture nor sidecar written."""
+    run_id = ids(results)[0]
+    done = sandpic("show", run_id, "-o", "p.png", *args, "--results", results.root, cwd=tmp_path)
+    assert_bad_input(done, message)
+    assert not list(tmp_path.glob("p.*")) and not list(tmp_path.glob("a*"))
+
+
+def test_show_output_problems_exit_2(results: Store, tmp_path: Path) -> None:
+    """``show -o`` not a PNG, or in a folder nothing can create: exit 2, one line."""
+    run_id = ids(results)[0]
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder\n")
+    for out, message in (
+        (tmp_path / "p.jpg", "p.jpg: output must be a .png file"),
+        (blocker / "p.png", "cannot write output: "),
+    ):
+        done = sandpic("show", run_id, "-o", out, "--results", results.root, cwd=tmp_path)
+        assert_bad_input(done, message)
+    assert not list(tmp_path.glob("p.*")) and blocker.read_text() == "not a folder\n"
+
+
+def test_show_refuses_another_runs_file_under_this_id(results: Store, tmp_path: Path) -> None:
+    """A whole run file at another run's place (its ``run_id`` is not the one its name
+    says) is not shown as that run: exit 2, one line, nothing written."""
+    done_ids = ids(results)
+    shutil.copy(results.run_path(done_ids[0]), results.run_path(done_ids[3]))  # the failed one
+    done = sandpic("show", done_ids[3], "-o", "p.png", "--results", results.root, cwd=tmp_path)
+    assert_bad_input(done, f"not a whole run file of run {done_ids[3]}")
+    assert not list(tmp_path.glob("p.*"))
