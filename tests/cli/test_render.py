@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from tests.helpers import sandpic
+from tests.helpers import assert_bad_input, sandpic
 
 SMALL = """
 seed = 3
@@ -97,3 +97,15 @@ def test_missing_scene_and_unreadable_image(tmp_path: Path) -> None:
     assert done.returncode == 2
     assert "s.toml: regions.0.initialization.image: cannot read image" in done.stderr
     assert "Traceback" not in done.stderr and not (tmp_path / "x.png").exists()
+
+
+def test_cannot_write_output_is_one_line_exit_2(scene: Path, tmp_path: Path) -> None:
+    """A picture or a debug folder where nothing can be created (under a regular file: the
+    tests run as root, for whom no permission bit makes a folder read-only) exits 2 with
+    "cannot write output", one line, and leaves the file as it was."""
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder\n")
+    for args in (["-o", blocker / "pic.png"], ["-o", "pic.png", "--debug-dir", blocker / "dbg"]):
+        done = sandpic("render", scene, "-q", *args, cwd=tmp_path)
+        assert_bad_input(done, "cannot write output: ")
+    assert blocker.read_text() == "not a folder\n"
