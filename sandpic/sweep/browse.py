@@ -1,7 +1,8 @@
 """Browsing results: a sweep's runs as records, filtered and sorted; runs found by id prefix.
 
 A record is one planned run: its id, its values by dotted key, ``status`` (done, failed,
-missing), ``error`` (why it failed), ``model`` and the metrics of :data:`METRICS`
+corrupt or missing, as :meth:`~sandpic.sweep.store.Store.status` has them), ``error`` (why it
+failed), ``model`` and the metrics of :data:`METRICS`
 (None where the run is not stored). Reads go through :class:`~sandpic.sweep.store.Store`
 and never write.
 """
@@ -53,9 +54,13 @@ def records(store: Store) -> list[dict[str, Any]]:
     for run in doc["runs"]:
         run_id = run["id"]
         stored = store.read_run(run_id)
-        status = "done" if stored else "failed" if run_id in failed else "missing"
+        status, error = ("done", "") if stored else ("missing", "")
+        if stored is None and store.run_path(run_id).exists():
+            status, error = "corrupt", f"unreadable run file {store.run_path(run_id)}"
+        elif stored is None and run_id in failed:
+            status, error = "failed", failed[run_id]
         record: dict[str, Any] = {"id": run_id, **run["values"], "status": status}
-        record["error"] = failed.get(run_id, "") if stored is None else ""
+        record["error"] = error
         record["model"] = stored.model if stored else run["values"].get("physics.model", "")
         for name in METRICS:
             value = stored.metrics[name] if stored else math.nan

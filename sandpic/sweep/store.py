@@ -155,8 +155,11 @@ class Store:
             raise SceneError(f"{self.root}: not a sweep results folder (no plan.json)") from None
         except (OSError, ValueError) as exc:
             raise SceneError(f"{self.plan_file}: unreadable: {exc}") from None
-        for run in doc.get("runs", []):
-            self.run_path(str(run.get("id")))  # every id must be one
+        problem = _plan_problem(doc)
+        if problem is not None:
+            raise SceneError(f"{self.plan_file}: unreadable: not a sweep plan: {problem}")
+        for run in doc["runs"]:
+            self.run_path(run["id"])  # every id must be one
         return doc
 
     def read_run(self, run_id: str) -> RunFile | None:
@@ -176,12 +179,16 @@ class Store:
         return RunFile(path, (shape[0], shape[1], shape[2]), surface, metrics, model)
 
     def failures(self) -> dict[str, str]:
-        """The recorded error of every failed run, by id."""
+        """The recorded error of every failed run, by id. A record that is not one (not
+        JSON, no error, or the id of another run than its file's name) is left out: that
+        run counts as missing, and is run again like a failed one."""
         out = {}
         for path in sorted(self.runs.glob("*.error.json")):
+            run_id = path.name.removesuffix(".error.json")
             try:
                 doc = json.loads(path.read_text(encoding="utf-8"))
-                out[str(doc["id"])] = str(doc["error"])
+                if doc["id"] == run_id:
+                    out[run_id] = str(doc["error"])
             except (OSError, ValueError, KeyError, TypeError):
                 continue
         return out
@@ -273,6 +280,41 @@ class Store:
             coords=coords,
             attrs={"sweep": doc["sweep"], "scene": doc["scene"], "description": doc["description"]},
         )
+
+
+#: What :meth:`Store.write_plan` writes: the plan's fields, an axis's, a run's, and their types.
+_PLAN: dict[str, type] = {
+    "sweep": str,
+    "scene": str,
+    "description": str,
+    "axes": list,
+    "runs": list,
+}
+_AXIS: dict[str, type] = {"name": str, "keys": list, "values": list, "zipped": bool}
+_RUN: dict[str, type] = {"id": str, "index": list, "values": dict}
+_JSON_NAMES = {str: "a string", list: "a list", dict: "an object", bool: "true or false"}
+
+
+def _plan_problem(doc: Any) -> str | None:
+    """What keeps ``doc`` (a parsed plan.json) from being a plan as written, or None."""
+    if not isinstance(doc, dict):
+        return f"must be an object, got {type(doc).__name__}"
+    for key, kind in _PLAN.items():
+        if not isinstance(doc.get(key), kind):
+            return f"{key}: must be {_JSON_NAMES[kind]}"
+    for name, fields in (("axes", _AXIS), ("runs", _RUN)):
+        for i, item in enumerate(doc[name]):
+            for key, kind in fields.items():
+                if not isinstance(item, dict) or not isinstance(item.get(key), kind):
+                    return f"{name}[{i}].{key}: must be {_JSON_NAMES[kind]}"
+    sizes = [len(axis["values"]) for axis in doc["axes"]]
+    for i, run in enumerate(doc["runs"]):
+        index = run["index"]
+        if len(index) != len(sizes) or not all(
+            type(k) is int and 0 <= k < n for k, n in zip(index, sizes, strict=True)
+        ):
+            return f"runs[{i}].index: must be a place on the axes, got {index}"
+    return None
 
 
 def _axis_coords(axis: dict[str, Any]) -> dict[str, Any]:

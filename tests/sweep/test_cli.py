@@ -138,3 +138,16 @@ def test_another_sweeps_folder_is_refused_and_left_alone(sweep_file: Path, tmp_p
     assert store.plan_file.read_bytes() == plan_bytes
     assert sorted(p.name for p in store.root.iterdir()) == ["plan.json", "runs"]
     assert not list(store.runs.iterdir())
+
+
+def test_an_unreadable_plan_exits_2_and_is_left_alone(sweep_file: Path, tmp_path: Path) -> None:
+    """A plan.json that is JSON but not a plan (it gave a traceback): ``sweep status`` and
+    ``sweep run`` into its folder exit 2 with one line naming it, and leave it as it was."""
+    store = Store(tmp_path / "out")
+    store.runs.mkdir(parents=True)
+    store.plan_file.write_text("[1, 2]")
+    problem = f"{store.plan_file}: unreadable: not a sweep plan: must be an object, got list"
+    assert_bad_input(sandpic("sweep", "status", store.root, cwd=tmp_path), problem)
+    done = sandpic("sweep", "run", sweep_file, "--out", store.root, cwd=tmp_path)
+    assert_bad_input(done, problem)
+    assert store.plan_file.read_text() == "[1, 2]" and not list(store.runs.iterdir())

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import json
 import re
+import shutil
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import h5py
 import numpy as np
@@ -13,10 +16,12 @@ import xarray as xr
 
 from sandpic.pipeline import run_scene
 from sandpic.scene import SceneError
+from sandpic.sweep.browse import records
 from sandpic.sweep.plan import plan_sweep
 from sandpic.sweep.spec import load_sweep
 from sandpic.sweep.store import Store
 from sandpic.sweep.task import compute
+from tests.sweep.conftest import TINY
 
 
 @pytest.fixture
@@ -106,3 +111,128 @@ def test_a_plan_naming_paths_is_refused(stored: tuple) -> None:
         store.read_plan()
     with pytest.raises(SceneError, match="not a run id"):
         store.status()
+
+
+def test_a_whole_run_file_of_another_run_counts_as_corrupt(stored: tuple) -> None:
+    """A valid run file whose ``run_id`` is another run's (copied, or renamed by hand) is
+    not taken for the run its name says: not read, ``corrupt`` in the status, the run
+    table and the dataset (a black picture and NaN metrics there, not the other run's)."""
+    store, runs = stored
+    shutil.copy(store.run_path(runs[0].id), store.run_path(runs[1].id))
+    assert store.read_run(runs[1].id) is None
+    assert store.status()[runs[1].id] == (
+        "corrupt",
+        f"unreadable run file {store.run_path(runs[1].id)}",
+    )
+    assert store.status()[runs[0].id] == ("done", "")
+    record = {r["id"]: r for r in records(store)}[runs[1].id]
+    assert record["status"] == "corrupt" and record["wall_time"] is None
+    ds = store.build_dataset()
+    at = {"physics.friction": 0.2, "seed": 2}
+    assert ds.status.sel(at).item() == "corrupt"
+    assert not ds.image.sel(at).values.any() and np.isnan(ds.wall_time.sel(at).item())
+
+
+def test_malformed_failure_records_are_left_out(stored: tuple) -> None:
+    """Failure records that are not JSON, lack the error, are not an object, or name
+    another run than their file does are left out (those runs count as missing and are
+    run again); a good one beside them is read, and nothing raises."""
+    store, runs = stored
+    store.write_failure(runs[2].id, "RuntimeError: boom")
+    good = store.error_path(runs[2].id).read_text()
+    bad = {
+        "not json": "{id: ",
+        "no error": json.dumps({"id": runs[1].id}),
+        "a list": json.dumps([runs[1].id, "boom"]),
+        "another run's": json.dumps({"id": runs[2].id, "error": "RuntimeError: elsewhere"}),
+    }
+    for text in bad.values():
+        store.error_path(runs[1].id).write_text(text)
+        assert store.failures() == {runs[2].id: "RuntimeError: boom"}, text
+        status = store.status()
+        assert status[runs[1].id] == ("missing", "") and status[runs[2].id][0] == "failed"
+        assert store.build_dataset().status.values.tolist() == [
+            ["done", "missing"],
+            ["failed", "done"],
+        ]
+    assert store.error_path(runs[2].id).read_text() == good
+
+
+def changed(change: Callable[[dict[str, Any]], object]) -> Callable[[dict[str, Any]], bytes]:
+    """A spoiler of plan.json: the plan as written, with ``change`` made to it."""
+
+    def spoil(doc: dict[str, Any]) -> bytes:
+        change(doc)
+        return json.dumps(doc).encode()
+
+    return spoil
+
+
+@pytest.mark.parametrize(
+    ("spoil", "problem"),
+    [
+        (lambda doc: b"\xff\xfe\x00", "unreadable: 'utf-8' codec can't decode"),
+        (lambda doc: json.dumps(doc).encode()[:50], "unreadable: Unterminated string"),
+        (lambda doc: b"[1, 2]", "not a sweep plan: must be an object, got list"),
+        (changed(lambda doc: doc.pop("sweep")), "not a sweep plan: sweep: must be a string"),
+        (
+            changed(lambda doc: doc["axes"][1].pop("zipped")),
+            "not a sweep plan: axes[1].zipped: must be true or false",
+        ),
+        (
+            changed(lambda doc: doc["runs"][0].update(values=[1])),
+            "not a sweep plan: runs[0].values: must be an object",
+        ),
+        (
+            changed(lambda doc: doc["runs"][3].update(index=[1, 2])),  # two values an axis
+            "not a sweep plan: runs[3].index: must be a place on the axes, got [1, 2]",
+        ),
+        (None, "unreadable: [Errno 21] Is a directory"),
+    ],
+    ids=["not-utf8", "truncated", "list", "no-sweep", "axis", "values", "index", "folder"],
+)
+def test_an_unreadable_plan_is_one_line(
+    stored: tuple, spoil: Callable[[dict[str, Any]], bytes] | None, problem: str
+) -> None:
+    """Every way a plan.json can be unreadable, from bytes that are not text to a plan
+    whose run sits off its axes, raises one ``SceneError`` line naming the file and the
+    problem, from every reader (status, the run table, the dataset)."""
+    store, _ = stored
+    doc = json.loads(store.plan_file.read_text())
+    store.plan_file.unlink()
+    if spoil is None:
+        store.plan_file.mkdir()
+    else:
+        store.plan_file.write_bytes(spoil(doc))
+    for read in (store.read_plan, store.status, lambda: records(store), store.build_dataset):
+        with pytest.raises(SceneError) as caught:
+            read()
+        message = str(caught.value)
+        assert message.startswith(f"{store.plan_file}: ") and problem in message, message
+        assert "\n" not in message
+
+
+def test_pictures_of_different_sizes_are_padded_to_the_largest(tmp_path: Path) -> None:
+    """A sweep over the window's size: the dataset's pictures are the largest run's
+    height and width, each run's picture at the top left and black past it, and its
+    surface NaN past its own columns."""
+    (tmp_path / "tiny.toml").write_text(TINY)
+    (tmp_path / "s.toml").write_text(
+        'scene = "tiny.toml"\n[zip.size]\n"window.width" = [60, 80]\n"window.height" = [40, 56]\n'
+    )
+    plan = plan_sweep(load_sweep(tmp_path / "s.toml"))
+    store = Store(tmp_path / "out")
+    store.write_plan(plan)
+    for run in plan.runs:
+        store.write_run(compute(str(run.scene.source), run.values, run.id))
+    ds = xr.open_dataset(store.write_dataset(), engine="h5netcdf").load()
+    assert ds.image.shape == (2, 56, 80, 3) and ds.surface.shape == (2, 80)
+    small, large = (xr.open_dataset(store.run_path(r.id), engine="h5netcdf") for r in plan.runs)
+    assert small.image.shape == (40, 60, 3) and small.image.values.any()
+    picture = ds.image.values[0]
+    assert np.array_equal(picture[:40, :60], small.image.values)
+    assert not picture[40:].any() and not picture[:, 60:].any()
+    assert np.array_equal(ds.image.values[1], large.image.values)
+    assert np.array_equal(ds.surface.values[0, :60], small.surface.values)
+    assert np.isnan(ds.surface.values[0, 60:]).all()
+    assert np.array_equal(ds.surface.values[1], large.surface.values)
