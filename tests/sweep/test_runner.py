@@ -72,3 +72,43 @@ def test_failed_runs_are_recorded_with_their_reason_and_retried(
     assert (retried.done, retried.failed) == (4, 0)
     assert not list(store.runs.glob("*.error.json"))
     assert {s for s, _ in store.status().values()} == {"done"}
+
+
+def dataset_now(store: Store) -> dict[str, str] | None:
+    """The status of every run in the dataset on disk now, by id; None if there is none."""
+    if not store.dataset.exists():
+        return None
+    with xr.open_dataset(store.dataset, engine="h5netcdf") as ds:
+        return dict(zip(ds.run_id.values.ravel(), ds.status.values.ravel(), strict=True))
+
+
+def test_the_dataset_is_rebuilt_while_the_runs_go_on(
+    sweep_file: Path, scheduler: str, tmp_path: Path
+) -> None:
+    """``refresh`` seconds after the start (here 0) the dataset is rebuilt as soon as a run
+    has ended, before the sweep's end: at the second progress line it is on disk, every
+    run done in it has a whole run file and the others are missing. With a refresh longer
+    than the sweep, no progress line sees a dataset. Either way the end's has every run."""
+    plan = plan_sweep(load_sweep(sweep_file))
+    ids = {r.id for r in plan.runs}
+    for refresh, name in ((0.0, "often"), (3600.0, "at-the-end")):
+        store = Store(tmp_path / name)
+        seen: list[tuple[dict[str, str] | None, set[str]]] = []
+
+        def report(line: str, final: bool, store: Store = store, seen: list = seen) -> None:
+            if line.startswith("runs [") and not final:  # a progress line, after a run ended
+                whole = {i for i in ids if store.read_run(i) is not None}
+                seen.append((dataset_now(store), whole))
+
+        outcome = run_plan(plan, store, scheduler=scheduler, refresh=refresh, report=report)
+        assert outcome.done == 4 and len(seen) == 4
+        assert seen[0][0] is None  # the first progress line comes before any rebuild
+        if refresh == 0.0:
+            status, whole = seen[1]
+            assert status is not None and set(status) == ids
+            done = {i for i, s in status.items() if s == "done"}
+            assert done and done <= whole
+            assert {status[i] for i in ids - done} <= {"missing"}
+        else:
+            assert all(status is None for status, _ in seen)
+        assert dataset_now(store) == dict.fromkeys(ids, "done")
