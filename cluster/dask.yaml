@@ -4,8 +4,9 @@
 # Validated against distributed's own schema by tests/cluster/test_configs.py.
 distributed:
   scheduler:
-    # A run whose worker died this many times is given up and recorded as failed
-    # (KilledWorker); sandpic's own --retries cover a run that raised.
+    # A run whose worker died more than this many times (three times) is given up and
+    # recorded as failed, "worker died" (KilledWorker); sandpic's --retries cover a run
+    # that raised.
     allowed-failures: 2
     # Workers that stop answering for this long are presumed dead; their runs go elsewhere.
     worker-ttl: 5 minutes

@@ -5,8 +5,8 @@ processes with one thread each, as many as cores, listening on 127.0.0.1); with 
 running Dask scheduler. Each run is a task keyed by its id (a run is computed once
 however many sweeps ask for it at a time); a run that raised is tried ``retries`` times
 more, and one whose worker died goes to another worker (up to Dask's
-``distributed.scheduler.allowed-failures``). ``timeout`` and ``memory_mib`` limit each run
-(:mod:`sandpic.sweep.limits`). Each worker
+``distributed.scheduler.allowed-failures``; past it, the run fails with "worker died").
+``timeout`` and ``memory_mib`` limit each run (:mod:`sandpic.sweep.limits`). Each worker
 writes the run files of its runs (:mod:`sandpic.sweep.task`); the process running the
 sweep writes the plan, the failure records and the consolidated dataset, rebuilt every
 ``refresh`` seconds (less often when rebuilding takes over a tenth of that: 8 s for
@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import dask
 from distributed import Client, Future, LocalCluster, as_completed
+from distributed.scheduler import KilledWorker
 
 from sandpic.scene import SceneError
 from sandpic.sweep.plan import Plan, Run
@@ -114,8 +115,7 @@ def _collect(futures: dict[Future, Run], store: Store, progress: _Progress, refr
         if future.status == "finished":  # the worker stored it
             progress.done += 1
         else:
-            exc = future.exception()
-            store.write_failure(run.id, f"{type(exc).__name__}: {exc}")
+            store.write_failure(run.id, _reason(future.exception()))
             progress.failed += 1
         future.release()
         progress.show()
@@ -123,6 +123,16 @@ def _collect(futures: dict[Future, Run], store: Store, progress: _Progress, refr
             began = time.monotonic()
             store.write_dataset()
             next_refresh = time.monotonic() + max(refresh, 9 * (time.monotonic() - began))
+
+
+def _reason(exc: BaseException) -> str:
+    """A failed run's record: its exception, or how often its worker died under it."""
+    if isinstance(exc, KilledWorker):
+        return (
+            f"worker died: {exc.allowed_failures + 1} workers died running it (Dask's "
+            f"distributed.scheduler.allowed-failures is {exc.allowed_failures})"
+        )
+    return f"{type(exc).__name__}: {exc}"
 
 
 @contextmanager

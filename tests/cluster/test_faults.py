@@ -12,11 +12,15 @@ import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+import psutil
 import pytest
 import xarray as xr
 
+from sandpic.sweep.plan import plan_sweep
+from sandpic.sweep.spec import load_sweep
 from sandpic.sweep.store import Store
 from tests.helpers import sandpic
 
@@ -44,10 +48,18 @@ DASK = str(Path(sys.executable).parent / "dask")
 
 
 class DaskCluster:
-    """A scheduler and ``workers`` worker processes (no nanny: a killed worker stays dead)."""
+    """A scheduler and ``workers`` worker processes (no nanny: a killed worker stays dead),
+    with ``env`` added to their environment and ``worker_args`` to each worker's command."""
 
-    def __init__(self, folder: Path, workers: int) -> None:
-        self.env = {**os.environ, "DASK_CONFIG": str(CLUSTER / "dask.yaml")}
+    def __init__(
+        self,
+        folder: Path,
+        workers: int,
+        *,
+        env: dict[str, str] | None = None,
+        worker_args: tuple[str, ...] = (),
+    ) -> None:
+        self.env = {**os.environ, "DASK_CONFIG": str(CLUSTER / "dask.yaml"), **(env or {})}
         file = folder / "scheduler.json"
         self.scheduler = self._start(
             [
@@ -83,6 +95,7 @@ class DaskCluster:
                     "--no-nanny",
                     "--name",
                     f"w{i}",
+                    *worker_args,
                 ],
                 folder / f"worker-{i}.log",
             )
@@ -127,25 +140,20 @@ def sweep(tmp_path: Path) -> Path:
     return path
 
 
-def start_sweep(sweep: Path, out: Path, address: str) -> subprocess.Popen[str]:
+def start_sweep(
+    sweep: Path, out: Path, address: str | None, *, session: bool = False
+) -> subprocess.Popen[str]:
+    """``sandpic sweep run`` on the scheduler at ``address`` (None: an embedded cluster of
+    two workers); ``session``: in a process group of its own, as a terminal's job."""
+    where = ["--scheduler", address] if address is not None else ["--workers", "2"]
+    command = [sys.executable, "-m", "sandpic", "sweep", "run", str(sweep), "--out", str(out)]
     return subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "sandpic",
-            "sweep",
-            "run",
-            str(sweep),
-            "--out",
-            str(out),
-            "--scheduler",
-            address,
-            "-q",
-        ],
+        [*command, *where, "-q"],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
         cwd=sweep.parent,
+        start_new_session=session,
     )
 
 
@@ -272,9 +280,7 @@ def test_runs_that_raise_exceed_memory_or_hang_fail_alone(
 ) -> None:
     from PIL import Image
 
-    from sandpic.sweep.plan import plan_sweep
     from sandpic.sweep.runner import run_plan
-    from sandpic.sweep.spec import load_sweep
 
     for name, grey in (("a.png", 90), ("b.png", 160)):
         Image.new("RGB", (60, 40), (grey, grey, grey)).save(tmp_path / name)
@@ -302,3 +308,182 @@ def test_runs_that_raise_exceed_memory_or_hang_fail_alone(
     assert "exceeded its timeout of 30 s" in status[3][1]
     assert "MemoryError: the run exceeded its memory limit of 400 MiB" in status[4][1]
     assert every_visible_file_is_whole(store)
+
+
+#: The worker preload that makes a run raise once (see its docstring).
+PRELOAD = Path(__file__).with_name("faults_preload.py")
+#: Runs of a fraction of a second (heightfield): the retry test waits for them.
+QUICK = SCENE.replace('model = "three_layer"', 'model = "heightfield"')
+#: One run of a minute or more (three_layer, 30,000 grains): killed twice, it never ends.
+LONG = SCENE.replace("width = 80", "width = 300").replace("height = 60", "height = 200")
+LONG = LONG.replace("init_height = 25", "init_height = 100")
+
+
+@pytest.fixture
+def faulty_cluster(tmp_path: Path) -> Iterator[tuple[DaskCluster, Path]]:
+    """Two workers with the fault preload, and the folder of its fault files."""
+    faults = tmp_path / "faults"
+    faults.mkdir()
+    c = DaskCluster(
+        tmp_path,
+        workers=2,
+        env={"SANDPIC_FAULTS": str(faults)},
+        worker_args=("--preload", str(PRELOAD)),
+    )
+    yield c, faults
+    c.close()
+
+
+def test_a_run_that_raised_once_is_stored_on_retry(
+    faulty_cluster: tuple[DaskCluster, Path], tmp_path: Path
+) -> None:
+    """A run that raises on its first attempt: with ``--retries 0`` it is recorded as
+    failed with its exception and ``sweep run`` exits 1; run again with ``--retries 1``
+    (it raises once more, then succeeds) it is stored, its failure record is gone and the
+    exit status is 0. The attempt log shows each fault was made: raised, raised, computed."""
+    cluster, faults = faulty_cluster
+    (tmp_path / "scene.toml").write_text(QUICK)
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text('scene = "scene.toml"\n[grid]\nseed = [1, 2]\n')
+    flaky, fine = (r.id for r in plan_sweep(load_sweep(sweep)).runs)
+    store = Store(tmp_path / "out")
+
+    def sweep_run(retries: int) -> subprocess.CompletedProcess[str]:
+        (faults / flaky).touch()  # its next attempt raises
+        done = sandpic(
+            "sweep",
+            "run",
+            sweep,
+            "--out",
+            store.root,
+            "--scheduler",
+            cluster.address,
+            "--retries",
+            str(retries),
+            "-q",
+            cwd=tmp_path,
+        )
+        assert not (faults / flaky).exists()  # the fault was made
+        return done
+
+    once = sweep_run(0)
+    assert once.returncode == 1, once.stderr
+    assert "1 of 2 runs stored, 1 failed" in once.stderr
+    error = f"RuntimeError: injected fault: run {flaky} raised once"
+    assert store.status() == {flaky: ("failed", error), fine: ("done", "")}
+    assert store.error_path(flaky).is_file()
+
+    again = sweep_run(1)
+    assert again.returncode == 0, again.stderr
+    assert "2 of 2 runs stored, 0 failed" in again.stderr
+    assert store.status() == {flaky: ("done", ""), fine: ("done", "")}
+    assert not store.error_path(flaky).exists()
+    attempts = (faults / "attempts.log").read_text().splitlines()
+    assert [a.split()[2] for a in attempts if a.startswith(flaky)] == [
+        "raised",
+        "raised",
+        "computed",
+    ]
+    assert [a.split()[2] for a in attempts if a.startswith(fine)] == ["computed"]
+
+
+def running_on(client: Any, key: str, besides: str | None = None, timeout: float = 120) -> str:
+    """The address of the worker executing ``key`` (from the workers' own call stacks:
+    executing, not queued), waiting until one other than ``besides`` does."""
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            stacks = client.call_stack(keys=[key])
+        except Exception:  # the task is not submitted yet, or a worker has just died
+            stacks = {}
+        where = [w for w, keys in stacks.items() if key in keys and w != besides]
+        if where:
+            return str(where[0])
+        assert time.monotonic() < deadline, f"{key} did not run (besides on {besides})"
+        time.sleep(0.1)
+
+
+def test_a_run_whose_workers_die_moves_then_fails_as_worker_died(tmp_path: Path) -> None:
+    """Dask's ``allowed-failures`` set to 1: the worker running the run is killed, the run
+    goes on another worker; that one killed too, the run has killed one worker more than
+    allowed and is recorded as failed, "worker died", and ``sweep run`` exits 1."""
+    cluster = DaskCluster(
+        tmp_path, workers=2, env={"DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": "1"}
+    )
+    try:
+        (tmp_path / "scene.toml").write_text(LONG)
+        sweep = tmp_path / "sweep.toml"
+        sweep.write_text('scene = "scene.toml"\n[grid]\nseed = [1]\n')
+        (run,) = plan_sweep(load_sweep(sweep)).runs
+        key = f"sandpic-run-{run.id}"
+        store = Store(tmp_path / "out")
+        process = start_sweep(sweep, store.root, cluster.address)
+        from distributed import Client
+
+        with Client(cluster.address, timeout=30) as client:
+            names = {a: w["name"] for a, w in client.scheduler_info()["workers"].items()}
+            first = running_on(client, key)
+            cluster.workers[int(names[first][1:])].kill()
+            second = running_on(client, key, besides=first)
+            assert second != first and second in names
+            cluster.workers[int(names[second][1:])].kill()
+        _, err = process.communicate(timeout=300)
+    finally:
+        cluster.close()
+    assert process.returncode == 1, err
+    assert "0 of 1 runs stored, 1 failed" in err
+    assert store.status()[run.id] == (
+        "failed",
+        "worker died: 2 workers died running it "
+        "(Dask's distributed.scheduler.allowed-failures is 1)",
+    )
+    assert sorted(p.name for p in store.runs.iterdir()) == [f"{run.id}.error.json"]
+
+
+def live_processes_in_group(pgid: int) -> list[psutil.Process]:
+    """Processes of the process group ``pgid`` that are still running (not zombies)."""
+    out = []
+    for p in psutil.process_iter():
+        try:
+            if os.getpgid(p.pid) == pgid and p.status() != psutil.STATUS_ZOMBIE:
+                out.append(p)
+        except (ProcessLookupError, psutil.NoSuchProcess):
+            continue
+    return out
+
+
+def test_ctrl_c_during_a_sweep_then_resume(sweep: Path, tmp_path: Path) -> None:
+    """Ctrl-C (SIGINT to the job's whole process group, as a terminal sends it) during
+    ``sweep run`` on its embedded cluster: exit 130, "sandpic: interrupted" last, no worker
+    left running; every visible file whole (the run files, the plan, and the dataset laid
+    out on the way out with only whole runs done); a second ``sweep run`` keeps what was
+    stored, runs the rest and leaves no temporary file."""
+    store = Store(tmp_path / "out")
+    process = start_sweep(sweep, store.root, None, session=True)
+    wait_for_runs(store, 1)
+    os.killpg(process.pid, signal.SIGINT)
+    _, err = process.communicate(timeout=120)
+    assert process.returncode == 130, err
+    assert err.rstrip().endswith("sandpic: interrupted")
+    deadline = time.monotonic() + 60
+    while live_processes_in_group(process.pid):
+        assert time.monotonic() < deadline, live_processes_in_group(process.pid)
+        time.sleep(0.2)
+
+    assert every_visible_file_is_whole(store)
+    stored = {p.stem for p in store.runs.glob("*.h5")}
+    assert 1 <= len(stored) < 6
+    assert len(json.loads(store.plan_file.read_text())["runs"]) == 6
+    with xr.open_dataset(store.dataset, engine="h5netcdf") as ds:
+        done = set(ds.run_id.values[ds.status.values == "done"].tolist())
+    assert done and done <= stored
+
+    before = {p.name: p.stat().st_mtime_ns for p in store.runs.glob("*.h5")}
+    again = sandpic("sweep", "run", sweep, "--out", store.root, "--workers", "2", cwd=tmp_path)
+    assert again.returncode == 0, again.stderr
+    assert f"{len(before)} of 6 runs already stored; {6 - len(before)} to run" in again.stderr
+    status = store.status()
+    assert {s for s, _ in status.values()} == {"done"}
+    after = {p.name: p.stat().st_mtime_ns for p in store.runs.glob("*.h5")}
+    assert {k: v for k, v in after.items() if k in before} == before
+    assert sorted(p.name for p in store.runs.iterdir()) == sorted(f"{i}.h5" for i in status)
