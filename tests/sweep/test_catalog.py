@@ -11,11 +11,15 @@ from typing import Any
 
 import numpy as np
 import pytest
+import xarray as xr
 from PIL import Image
 
 from sandpic.sweep.browse import records
 from sandpic.sweep.catalog import layout, seamless_tile
+from sandpic.sweep.plan import plan_sweep
+from sandpic.sweep.spec import load_sweep
 from sandpic.sweep.store import Store
+from sandpic.sweep.task import compute
 from tests.helpers import sandpic
 
 CHROMIUM, CHROMEDRIVER = shutil.which("chromium"), shutil.which("chromedriver")
@@ -135,3 +139,119 @@ def test_catalog_in_a_real_browser(browser: Any, results: Store, catalog: Path) 
     picture = driver.find_element(By.CSS_SELECTOR, "img")
     assert driver.execute_script("return arguments[0].naturalWidth", picture) == 60
     assert "physics.friction" in driver.page_source and "git_commit" in driver.page_source
+
+
+#: A small Fig. 18 (pattern rows over strips, mirrored; heightfield): 240 x 160, 14,400 grains.
+PATTERN = """
+seed = 1
+colours = [[28, 40, 80], [200, 60, 50], [240, 200, 90], [245, 240, 225]]
+[window]
+width = 240
+height = 160
+init_height = 60
+[initialization]
+tessellation = "strips"
+cell_height = [3, 8]
+[segmentation]
+method = "pattern"
+separator = 2
+[[segmentation.rows]]
+semi_major = [20, 12]
+eccentricity = [0.5, 0.7]
+[[segmentation.rows]]
+semi_major = [14, 8]
+eccentricity = [0.6, 0.8]
+[physics]
+model = "heightfield"
+[rendering]
+mirror = true
+background = [245, 240, 225]
+"""
+
+
+@pytest.fixture(scope="module")
+def patterns(tmp_path_factory: pytest.TempPathFactory) -> tuple[Store, Path]:
+    """Real runs of the pattern scene and of the same scene cut into random ellipses
+    (two seeds each), stored, and ``sandpic catalog`` of them (read only by the tests)."""
+    tmp_path = tmp_path_factory.mktemp("patterns")
+    (tmp_path / "pattern.toml").write_text(PATTERN)
+    (tmp_path / "s.toml").write_text(
+        'scene = "pattern.toml"\n[grid]\n"segmentation.method" = ["pattern", "ellipses"]\n'
+        "seed = [1, 2]\n"
+    )
+    plan = plan_sweep(load_sweep(tmp_path / "s.toml"))
+    store = Store(tmp_path / "results" / "s")
+    store.write_plan(plan)
+    for run in plan.runs:
+        store.write_run(compute(str(run.scene.source), run.values, run.id))
+    out = tmp_path / "catalog"
+    done = sandpic("catalog", store.root, "-o", out, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "4 of 4 runs pictured, 2 pattern tiles" in done.stderr
+    return store, out
+
+
+def test_pattern_runs_get_tiles_that_repeat_along_x(patterns: tuple[Store, Path]) -> None:
+    """Only the pattern runs get ``tiles/<id>.png``, linked from their page. Each tile is
+    its run's picture less the sky rows, the wall margins (a fiftieth of the width) and
+    ``overlap`` columns, with every row's first ``overlap`` columns quilted: the columns
+    that follow the tile's end in the picture up to a cut, then the picture's own, the cut
+    moving at most one column from row to row. So each row runs on from the tile's last
+    column into its first as it does in the picture."""
+    store, out = patterns
+    rows = records(store)
+    pattern_ids = {r["id"] for r in rows if r["segmentation.method"] == "pattern"}
+    assert sorted(p.stem for p in (out / "tiles").glob("*.png")) == sorted(pattern_ids)
+    for r in rows:
+        page = (out / "runs" / f"{r['id']}.html").read_text()
+        assert (f'src="../tiles/{r["id"]}.png"' in page) == (r["id"] in pattern_ids)
+    for run_id in pattern_ids:
+        with xr.open_dataset(store.run_path(run_id), engine="h5netcdf") as ds:
+            picture = ds.image.values
+        tile = np.asarray(Image.open(out / "tiles" / f"{run_id}.png"))
+        margin, overlap = 240 // 50, (240 - 2 * (240 // 50)) // 8
+        period = 240 - 2 * margin - overlap
+        sky = int(np.argmin((picture == picture[0, 0]).all(axis=(1, 2))))
+        assert 0 < sky < 160 and tile.shape == (160 - sky, period, 3)
+        inner = picture[sky:, margin : 240 - margin]
+        assert np.array_equal(tile[:, overlap:], inner[:, overlap:period])
+        cuts = []
+        for y in range(tile.shape[0]):
+            fits = [
+                c
+                for c in range(overlap + 1)
+                if np.array_equal(tile[y, :c], inner[y, period : period + c])
+                and np.array_equal(tile[y, c:overlap], inner[y, c:overlap])
+            ]
+            assert fits, f"row {y} of tile {run_id} is not a cut between the two"
+            cuts.append(fits)
+        # some choice of cuts moves by at most one column a row (rows where the two agree
+        # allow several): walk them top to bottom
+        reachable = set(cuts[0])
+        for fits in cuts[1:]:
+            reachable = {c for c in fits if any(abs(c - p) <= 1 for p in reachable)}
+            assert reachable, f"the cut of tile {run_id} jumps"
+        # and the seam does not show: from the last column to the first the colours change
+        # about as much as between neighbouring columns (grainy sand: ~40 levels), less than
+        # across a straight cut of the same columns (1.6-2.2 times that on these runs)
+        inner_jump = np.mean([jump(tile[:, j], tile[:, j + 1]) for j in range(period - 1)])
+        seam, straight = jump(tile[:, -1], tile[:, 0]), jump(inner[:, period - 1], inner[:, 0])
+        assert seam < 1.3 * inner_jump and seam < straight, (seam, inner_jump, straight)
+
+
+def jump(left: np.ndarray, right: np.ndarray) -> float:
+    """Mean absolute difference of two columns of pixels."""
+    return float(np.abs(left.astype(int) - right.astype(int)).mean())
+
+
+def test_a_pattern_runs_page_shows_its_tile(browser: Any, patterns: tuple[Store, Path]) -> None:
+    """In a real browser, a pattern run's page loads its tile (offline, relative path)."""
+    from selenium.webdriver.common.by import By
+
+    store, out = patterns
+    run_id = next(r["id"] for r in records(store) if r["segmentation.method"] == "pattern")
+    browser.get((out / "runs" / f"{run_id}.html").as_uri())
+    assert severe(browser) == []
+    tile = browser.find_element(By.CSS_SELECTOR, 'img[alt="tile"]')
+    width = np.asarray(Image.open(out / "tiles" / f"{run_id}.png")).shape[1]
+    assert browser.execute_script("return arguments[0].naturalWidth", tile) == width > 0
