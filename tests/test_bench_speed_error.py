@@ -4,7 +4,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+import pytest
+import xarray as xr
+
 from benchmarks.bench_speed_error import analyse, write
+from sandpic.metrics import MEASURES, errors
 from sandpic.sweep.plan import plan_sweep
 from sandpic.sweep.spec import load_sweep
 from sandpic.sweep.store import Store
@@ -12,7 +17,16 @@ from sandpic.sweep.task import compute
 from tests.sweep.conftest import TINY
 
 
+def load(store: Store, run_id: str) -> xr.Dataset:
+    with xr.open_dataset(store.run_path(run_id), engine="h5netcdf") as ds:
+        return ds.load()
+
+
 def test_report_of_a_small_study(tmp_path: Path) -> None:
+    """``analyse`` on a real 2-variant x 3-seed study: each error, spread and ratio is the
+    docstring's comparison of the stored runs (computed here with ``metrics.errors``),
+    the times and speed-ups are the stored deposit times', the Pareto flags follow the
+    reported numbers, and ``write`` leaves its three files."""
     (tmp_path / "tiny.toml").write_text(TINY)
     (tmp_path / "s.toml").write_text(
         'scene = "tiny.toml"\n[grid]\nseed = [1, 2, 3]\n'
@@ -26,10 +40,30 @@ def test_report_of_a_small_study(tmp_path: Path) -> None:
     report = analyse(store)
     reference, fast = report["rows"]
     assert reference["variant"] == {"physics.model": "bcre"}
-    # the reference compared with its other seeds is exactly its own spread
-    assert all(c["ratio"] in (None, 1.0) for k in reference["by_kind"].values() for c in k.values())
-    assert reference["speedup"] == 1.0 and fast["speedup"] > 1.0
-    assert fast["pareto"]  # the fastest is always on the front
+    assert fast["variant"] == {"physics.model": "heightfield"}
+    # each variant's error on each measure is its runs against the reference's runs of the
+    # other seeds, and the spread the reference's runs against each other: computed here
+    runs = {(r.values["physics.model"], r.values["seed"]): load(store, r.id) for r in plan.runs}
+
+    def mean_error(model: str, measure: str) -> float:
+        pairs = [(s, t) for s in (1, 2, 3) for t in (1, 2, 3) if s != t]
+        return float(np.mean([errors(runs[model, s], runs["bcre", t])[measure] for s, t in pairs]))
+
+    for measure in MEASURES:
+        cell = fast["by_kind"][0][measure]
+        error, spread = mean_error("heightfield", measure), mean_error("bcre", measure)
+        assert cell["error"] == pytest.approx(error) and cell["spread"] == pytest.approx(spread)
+        assert cell["ratio"] == (pytest.approx(error / spread) if spread > 0 else None)
+    # times are the runs' stored deposit times (never compared: speed is not a test's)
+    for row, model in ((reference, "bcre"), (fast, "heightfield")):
+        times = [float(runs[model, s].deposit_time) for s in (1, 2, 3)]
+        assert row["deposit_s"] == pytest.approx(np.mean(times))
+        assert row["speedup"] == pytest.approx(reference["deposit_s"] / row["deposit_s"])
+    # the front is the rows no other row is both as fast as and as close as, one of them better
+    points = [(r["deposit_s"], r["mean_ratio"]) for r in report["rows"]]
+    for row, (t, e) in zip(report["rows"], points, strict=True):
+        beaten = any(t2 <= t and e2 <= e and (t2, e2) != (t, e) for t2, e2 in points)
+        assert row["pareto"] == (not beaten)
     write(report, tmp_path / "report")
     for name in ("speed_error.json", "speed_error.md", "speed_error.png"):
         assert (tmp_path / "report" / name).stat().st_size > 100

@@ -20,13 +20,20 @@ def result() -> Result:
 
 
 def test_every_grain_of_the_region_is_deposited_per_class(result: Result) -> None:
-    grains, deposit = result.grains, result.deposit
+    """One grain per pixel of the region, every one released once and deposited inside
+    the window; all four classes present, and the pile holds each at its own size: its
+    area under the surface is the grains' disc areas, class by class, over the packing
+    fraction (the heightfield model pours each batch's area exactly)."""
+    grains, deposit, scene = result.grains, result.deposit, result.scene
     assert len(grains) == 200 * 60 == len(deposit)
     assert np.isfinite(deposit.x).all() and np.isfinite(deposit.y).all()
     assert (deposit.x >= 0).all() and (deposit.x < 200).all()
     assert (deposit.y >= 0).all() and (deposit.y < 140).all()
     assert sorted(deposit.release_index) == list(range(len(grains)))
-    assert np.bincount(grains.cls, minlength=4).sum() == len(grains)
+    counts = np.bincount(grains.cls)
+    assert counts.shape == (4,) and (counts > 0).all()
+    discs = counts * np.pi * np.asarray(scene.diameter_px()) ** 2 / 4
+    assert deposit.surface.sum() == pytest.approx(discs.sum() / scene.physics.packing, rel=1e-9)
 
 
 def test_picture_shows_the_sand(result: Result) -> None:

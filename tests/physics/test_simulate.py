@@ -1,10 +1,8 @@
-import dataclasses
-
 import numpy as np
 import pytest
 
-from sandpic.grains import Cells, GrainField, Schedule, ShapeKind
-from sandpic.physics import MODELS, heightfield, simulate
+from sandpic.grains import Cells, Deposit, GrainField, Schedule, ShapeKind
+from sandpic.physics import MODELS, simulate
 from sandpic.scene import Physics, Scene, Window
 
 
@@ -33,18 +31,37 @@ def make_inputs(model: str = "heightfield") -> tuple[Scene, GrainField, Cells, S
     return scene, grains, cells, Schedule(np.arange(2, dtype=np.int32), order)
 
 
-def test_heightfield_is_registered():
-    assert MODELS["heightfield"] is heightfield.simulate
+#: The models the README documents (``physics.model``).
+DOCUMENTED = ("heightfield", "bcre", "three_layer", "full")
 
 
-def test_simulate_dispatches_on_the_scene_model():
-    scene, grains, cells, schedule = make_inputs()
-    deposit = simulate(scene, grains, cells, schedule, rng=np.random.default_rng(3))
-    direct = heightfield.simulate(scene, grains, cells, schedule, rng=np.random.default_rng(3))
-    assert deposit.model == "heightfield"
-    for field in dataclasses.fields(deposit):
-        if field.name != "wall_time":
-            np.testing.assert_array_equal(getattr(deposit, field.name), getattr(direct, field.name))
+@pytest.fixture(scope="module")
+def deposits() -> dict[str, Deposit]:
+    """``simulate`` of the same two cells with each documented model named by the scene."""
+    out = {}
+    for model in DOCUMENTED:
+        scene, grains, cells, schedule = make_inputs(model)
+        out[model] = simulate(scene, grains, cells, schedule, rng=np.random.default_rng(3))
+    return out
+
+
+@pytest.mark.parametrize("model", DOCUMENTED)
+def test_simulate_runs_the_model_the_scene_names(deposits: dict[str, Deposit], model: str) -> None:
+    """Each documented model is registered, and ``simulate`` runs the one the scene's
+    ``physics.model`` names: its deposit carries that name and every grain."""
+    assert model in MODELS
+    assert deposits[model].model == model and len(deposits[model]) == 400
+
+
+@pytest.mark.parametrize("model", DOCUMENTED[1:])
+def test_the_pymunk_models_do_not_deposit_as_the_heightfield(
+    deposits: dict[str, Deposit], model: str
+) -> None:
+    """A dispatch that ran one model whatever the scene named would give every model the
+    same deposit: the heightfield pours each cell's grains as cones at its outlet, the
+    pymunk models let them fall and collide in the solver."""
+    a, b = deposits["heightfield"], deposits[model]
+    assert not (np.array_equal(a.x, b.x) and np.array_equal(a.y, b.y))
 
 
 def test_simulate_forwards_progress():

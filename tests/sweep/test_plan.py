@@ -3,13 +3,15 @@ estimate follows the benchmark."""
 
 from __future__ import annotations
 
+import hashlib
 import json
+import re
 import shutil
 from pathlib import Path
 
 from benchmarks.bench_physics import RESULTS, scene_for
-from sandpic.scene import parse_scene
-from sandpic.sweep.plan import estimate_seconds, plan_sweep, run_id
+from sandpic.scene import parse_scene, scene_tree
+from sandpic.sweep.plan import estimate_seconds, plan_sweep
 from sandpic.sweep.spec import load_sweep
 from tests.sweep.conftest import TINY
 
@@ -80,10 +82,25 @@ def test_ids_hash_input_file_contents_not_names(tmp_path: Path) -> None:
     assert ids(s) != before  # other bytes: another run
 
 
-def test_run_id_is_short_hex(sweep_file: Path) -> None:
-    run = plan_sweep(load_sweep(sweep_file)).runs[0]
-    assert run_id(run.scene) == run.id
-    assert len(run.id) == 16 and int(run.id, 16) >= 0
+def test_run_id_is_the_documented_hash(tmp_path: Path) -> None:
+    """The README's recipe, followed here with hashlib: the first 16 lowercase hex digits
+    of the SHA-256 of the resolved scene (defaults filled in, the seed included) as sorted
+    compact JSON, with each input file replaced by the SHA-256 of its bytes."""
+    image = tmp_path / "sky.png"
+    shutil.copy(ASSETS / "fig16-desert.png", image)
+    (tmp_path / "tiny.toml").write_text(TINY + '[rendering]\nbackground_image = "sky.png"\n')
+    s = tmp_path / "s.toml"
+    s.write_text('scene = "tiny.toml"\n[grid]\nseed = [11]\n')
+    run = plan_sweep(load_sweep(s)).runs[0]
+    image_digest = hashlib.sha256(image.read_bytes()).hexdigest()
+    tree = scene_tree(
+        run.scene, path=lambda p: {"sha256": hashlib.sha256(p.read_bytes()).hexdigest()}
+    )
+    assert tree["rendering"]["background_image"] == {"sha256": image_digest}
+    assert tree["seed"] == 11 and tree["physics"]["friction"] == 0.4  # a default, filled in
+    text = json.dumps(tree, sort_keys=True, separators=(",", ":"))
+    assert re.fullmatch(r"[0-9a-f]{16}", run.id)
+    assert run.id == hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def test_estimates_follow_the_benchmark() -> None:

@@ -11,6 +11,8 @@ import pytest
 import xarray as xr
 from PIL import Image
 
+from sandpic.grains import Layer
+from sandpic.pipeline import run_scene
 from sandpic.sweep.plan import plan_sweep
 from sandpic.sweep.spec import load_sweep
 from sandpic.sweep.store import Store
@@ -48,7 +50,12 @@ def test_browse_table_json_filters(results: Store, tmp_path: Path) -> None:
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "unknown key" in bad.stderr
 
 
-def test_show_exports_picture_summary_and_provenance(results: Store, tmp_path: Path) -> None:
+def test_show_exports_picture_summary_and_provenance(
+    sweep_file: Path, results: Store, tmp_path: Path
+) -> None:
+    """``show`` by an id prefix writes the stored picture and a sidecar whose grain counts
+    by class, colour and layer are those of the run's own grains (the scene run again
+    here), its parameters and its commit; ./results is where it looks by default."""
     run_id = ids(results)[0]
     out = tmp_path / "pic.png"
     done = sandpic("show", run_id[:8], "-o", out, "--results", results.root, cwd=tmp_path)
@@ -57,7 +64,18 @@ def test_show_exports_picture_summary_and_provenance(results: Store, tmp_path: P
     assert np.array_equal(np.asarray(Image.open(out)), stored.image.values)
     info = json.loads(out.with_suffix(".json").read_text())
     assert info["id"] == run_id and info["grains"]["count"] == 1200
-    assert sum(info["grains"]["by_class"].values()) == 1200
+    run = plan_sweep(load_sweep(sweep_file)).runs[0]
+    assert run.id == run_id
+    again = run_scene(run.scene)
+    for name, labels, values in (
+        ("by_class", "S", again.grains.cls),
+        ("by_colour", "C", again.grains.colour),
+    ):
+        assert info["grains"][name] == {
+            f"{labels}{k + 1}": int((values == k).sum()) for k in range(4)
+        }
+    layers = {layer.name.lower(): int((again.deposit.layer == layer).sum()) for layer in Layer}
+    assert info["grains"]["by_layer"] == layers
     assert info["provenance"]["params"]["physics"]["friction"] == 0.2
     assert info["provenance"]["git_commit"]
     # the default place to look is ./results
