@@ -54,5 +54,9 @@ def test_ctrl_c_exits_130(
         raise KeyboardInterrupt
 
     monkeypatch.setattr(browse, "run", interrupted)
-    assert main.main(["browse", "anywhere"]) == 130
+    try:
+        status = main.main(["browse", "anywhere"])
+    except KeyboardInterrupt:  # escaping here would stop pytest itself, not fail a test
+        pytest.fail("Ctrl-C escaped main")
+    assert status == 130
     assert capsys.readouterr().err == "sandpic: interrupted\n"

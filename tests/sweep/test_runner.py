@@ -112,3 +112,19 @@ def test_the_dataset_is_rebuilt_while_the_runs_go_on(
         else:
             assert all(status is None for status, _ in seen)
         assert dataset_now(store) == dict.fromkeys(ids, "done")
+
+
+def test_a_killed_writers_temporary_file_is_removed_by_the_next_attempt(
+    sweep_file: Path, scheduler: str, tmp_path: Path
+) -> None:
+    """A run file's temporary name left by a writer that died before renaming it (a
+    worker killed mid-write) is deleted once that run has been run again; what is left
+    in ``runs/`` is the run files."""
+    plan = plan_sweep(load_sweep(sweep_file))
+    store = Store(tmp_path / "out")
+    store.write_plan(plan)
+    leftover = store.runs / f".{plan.runs[1].id}.h5.99999.12345.tmp"
+    leftover.write_bytes(b"\x89HDF\r\n\x1a\n half a run")
+    outcome = run_plan(plan, store, scheduler=scheduler)
+    assert outcome.done == 4 and not leftover.exists()
+    assert sorted(p.name for p in store.runs.iterdir()) == sorted(f"{r.id}.h5" for r in plan.runs)
