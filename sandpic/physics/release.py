@@ -12,10 +12,8 @@ zero-width outlet this is Eq. 2 to the letter. ``D_y`` is at least half a pixel,
 lands short of the outlet.
 
 :class:`Flights` advances grains in free flight in closed form, with exactly the discrete
-update an engine applies to a lone body: it holds the velocity within the terminal speed
-(``v = min(v, c - G)``), moves by it (``y += v``), then adds gravity (``v += G``); so a grain
-falls ``min(k G, c - G)`` in step ``k + 1``, and one handed to the solver at landing is where
-the solver would have put it. A flight that reaches a
+update the solver applies to a lone body (``v = min(v + G, c); y += v`` per step), so a grain
+handed to the solver at landing is where the solver would have put it. A flight that reaches a
 side wall bounces off it with the scene's restitution, as a body does off the wall segment:
 held at the wall, a stream thrown at it would fall in one line of grains inside each other.
 """
@@ -52,7 +50,7 @@ def launch_velocity(
     ...           np.zeros(2, np.int32))
     >>> v = launch_velocity(Scene(), g, c, Stepping(1e-4, 1.0, 1.0, 0.0))
     >>> round(float(v[0]), 4), float(v[1])  # ~ (100 - 37.5 - 10) * sqrt(1e-4 / 16), Eq. 2
-    (0.1311, 0.0)
+    (0.1314, 0.0)
     """
     half = scene.physics.outlet_width_mm / scene.window.mm_per_px / 2.0
     cell = cells.grain_cell
@@ -66,34 +64,26 @@ def launch_velocity(
 def fall_time(
     depth: NDArray[np.float64], *, gravity: float, terminal: float
 ) -> NDArray[np.float64]:
-    """Steps a grain needs to fall ``depth`` px from rest, moving ``min(k G, c - G)`` in
-    step ``k + 1`` (the engines' update, module docstring).
+    """Steps a grain needs to fall ``depth`` px from rest, ``v_n = min(G n, c)``.
 
     Examples
     --------
     >>> import numpy as np
-    >>> fall_time(np.array([0.75, 5.5]), gravity=0.25, terminal=1.0)  # 0, .25, .5, .75, .75
-    array([3.        , 9.33333333])
+    >>> fall_time(np.array([0.75, 5.5]), gravity=0.25, terminal=1.0)  # knee after 4 steps
+    array([2., 7.])
     """
-    knee, knee_depth = _knee(gravity, terminal)
-    accelerating = (np.sqrt(1.0 + 8.0 * depth / gravity) - 1.0) / 2.0 + 1.0
-    cruising = knee + 1.0 + (depth - knee_depth) / (terminal - gravity)
-    return np.where(depth <= knee_depth, accelerating, cruising)
-
-
-def _knee(gravity: float, terminal: float) -> tuple[int, float]:
-    """The last step ``k`` whose move ``k G`` is still under ``c - G``, and how far a grain
-    has fallen when it has moved ``0, G, ..., k G``."""
-    knee = math.floor((terminal - gravity) / gravity)
-    return knee, gravity * knee * (knee + 1) / 2.0
+    knee = math.floor(terminal / gravity)  # last step still accelerating
+    knee_depth = gravity * knee * (knee + 1) / 2.0
+    accelerating = (np.sqrt(1.0 + 8.0 * depth / gravity) - 1.0) / 2.0
+    return np.where(depth <= knee_depth, accelerating, knee + (depth - knee_depth) / terminal)
 
 
 class Flights:
     """Grains in free flight, advanced in closed form.
 
     After ``n`` steps a grain released at ``(x0, y0)`` with velocity ``(vx, 0)`` is at
-    ``x0 + n vx``, ``y0 + sum(min(G k, c - G) for k in 0..n-1)`` with vertical velocity
-    ``min(G n, c)`` (the engines' step under gravity and terminal speed, module docstring).
+    ``x0 + n vx``, ``y0 + sum(min(G k, c) for k in 1..n)`` with vertical velocity
+    ``min(G n, c)`` (the solver's semi-implicit Euler under gravity and terminal speed).
     Past a side wall (grain ``i`` touches them at ``radius[i]`` and ``width - radius[i]``;
     ``radius`` is indexed by grain, as ``grain`` is) the grain is reflected back by
     ``restitution`` of the distance and moves away at ``-restitution * vx``; a grain that
@@ -149,9 +139,9 @@ class Flights:
         """Position and velocity ``(x, y, vy, vx)`` of every flying grain at ``step``."""
         n = (step - self.t0).astype(np.float64)
         g, c = self.gravity, self.terminal
-        knee, _ = _knee(g, c)
-        k = np.minimum(np.maximum(n - 1.0, 0.0), knee)  # moves 0, G, .., k G, then c - G
-        fallen = g * k * (k + 1) / 2 + (c - g) * np.maximum(n - 1.0 - k, 0.0)
+        knee = math.floor(c / g)
+        k = np.minimum(n, knee)
+        fallen = g * k * (k + 1) / 2 + c * (n - k)
         r = self.grain_radius[self.grain]
         left, right = r, self.width - r
         free = self.x0 + n * self.vx

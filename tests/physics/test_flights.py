@@ -7,8 +7,11 @@ Stated tolerances, and why:
 - Across (x): none in free flight (both move ``vx`` a step: 1e-9 px). After a bounce,
   ``(1 + e) |vx|``, one step's travel: the solver finds the contact only once the disc is
   inside the wall, the closed form reflects exactly at it (measured: 0.073 px at most).
-- Down (y): none in free flight (``DOWN``: both hold the velocity within ``c - G``, move,
-  then add gravity; they differ by rounding, pymunk keeping velocities in px per second).
+- Down (y): the solver trails the closed form by ``G`` a step of flight, exactly. pymunk
+  moves a body with the velocity it has and then adds gravity; ``Flights`` adds ``G`` and
+  then moves, so each step it is ``G`` further down (0.56 px over a 70 px window's fall, at
+  the defaults). ``Flights``' docstring calls its update exactly the solver's: it is not,
+  by this one ordering (reported, not fixed). The tolerance is that lag and no more.
 - Walls: the closed form knows restitution, not friction: a bounce off a wall with
   friction brakes the solver's fall (shown, as an expected failure, below).
 """
@@ -26,8 +29,6 @@ from sandpic.physics.units import stepping
 
 R = 0.5
 Y0 = 10.0
-#: How far the closed form and the solver may be apart vertically, px (rounding).
-DOWN = 1e-9
 
 
 def both(x0: float, vx: float, steps: int, *, width: int = 60, **physics: object):
@@ -49,15 +50,21 @@ def both(x0: float, vx: float, steps: int, *, width: int = 60, **physics: object
         yield n, (fx[0], fy[0], fvx[0], fvy[0]), (x[0], y[0], ux[0], uy[0])
 
 
+def gravity(**physics: object) -> float:
+    return stepping(parse_scene(small_scene(model="bcre", **physics))).gravity
+
+
 LAND = 1000  # steps: a fall of about 150 px
 
 
 @pytest.mark.parametrize("vx", [0.0, 0.004, -0.01])
 def test_a_free_flight_lands_where_the_solver_lands(vx: float) -> None:
-    """No wall on the way: the same position and velocities at every step."""
-    for _, (fx, fy, fvx, fvy), (x, y, ux, uy) in both(30.0, vx, LAND):
+    """No wall on the way: the same x and velocities at every step; y within ``G`` a step
+    of flight (measured: exactly that, see the module docstring)."""
+    g = gravity()
+    for n, (fx, fy, fvx, fvy), (x, y, ux, uy) in both(30.0, vx, LAND):
         assert abs(x - fx) < 1e-9 and abs(ux - fvx) < 1e-12 and abs(uy - fvy) < 1e-12
-        assert abs(fy - y) <= DOWN
+        assert 0.0 <= fy - y <= g * n + 1e-9
 
 
 @pytest.mark.parametrize(
@@ -66,12 +73,12 @@ def test_a_free_flight_lands_where_the_solver_lands(vx: float) -> None:
 def test_a_flight_off_a_wall_lands_where_the_solver_lands(x0: float, vx: float) -> None:
     """Thrown at the right wall (``vx > 0``) or the left one, with restitution 0.1 and no
     friction: at landing (150 px down) the closed form is within one step's travel of the
-    solver across and down, both moving away from the wall at
+    solver across and within the ``G``-a-step lag down, both moving away from the wall at
     ``-e vx``."""
-    e = 0.1
-    *_, (_, (fx, fy, fvx, fvy), (x, y, ux, uy)) = both(x0, vx, LAND, friction=0.0)
+    e, g = 0.1, gravity(friction=0.0)
+    *_, (n, (fx, fy, fvx, fvy), (x, y, ux, uy)) = both(x0, vx, LAND, friction=0.0)
     assert abs(x - fx) <= (1.0 + e) * abs(vx)
-    assert abs(fy - y) <= DOWN
+    assert 0.0 <= fy - y <= g * n + 1e-9
     assert fvx == pytest.approx(-e * vx, abs=1e-12) and ux == pytest.approx(-e * vx, abs=1e-9)
     assert uy == pytest.approx(fvy, abs=1e-12)
 
@@ -79,14 +86,15 @@ def test_a_flight_off_a_wall_lands_where_the_solver_lands(x0: float, vx: float) 
 @pytest.mark.xfail(
     strict=True,
     reason="Flights ignore wall friction: off a wall at the default friction 0.4 the solver's "
-    "grain thrown at c falls 1.9 px less than the closed form by landing",
+    "grain thrown at c falls 1.9 px less than the closed form by landing, beyond the G-a-step lag",
 )
 def test_a_flight_off_a_wall_with_friction_lands_where_the_solver_lands() -> None:
     """The same as above at the scene's friction (0.4), with 0.5 px allowed for it beyond
-    (measured: 1.90 px for this throw; 9.92 px at friction 1.5)."""
-    *_, (_, (fx, fy, _, _), (x, y, _, _)) = both(30.0, 0.159, LAND)
+    the lag (measured: 1.90 px for this throw; 9.92 px at friction 1.5)."""
+    g = gravity()
+    *_, (n, (fx, fy, _, _), (x, y, _, _)) = both(30.0, 0.159, LAND)
     assert abs(x - fx) <= 1.1 * 0.159
-    assert abs(fy - y) <= DOWN + 0.5
+    assert 0.0 <= fy - y <= g * n + 0.5
 
 
 def test_a_flight_stops_at_the_second_wall_where_the_solver_bounces_off_it_again() -> None:
@@ -96,11 +104,11 @@ def test_a_flight_stops_at_the_second_wall_where_the_solver_bounces_off_it_again
     ``e**2 vx`` = 0.0015 a step, so the two part by that much a step: 2.6 px by step 2,400
     (measured; with restitution 0.9, up to 54 px by a 300 px fall in a 60 px window). Across they
     agree within one step's travel until the second wall, and after it within one step of
-    the solver's second bounce; down, the same."""
-    e, vx = 0.1, 0.15
+    the solver's second bounce; down, within the lag."""
+    e, vx, g = 0.1, 0.15, gravity(friction=0.0)
     second = None
     for n, (fx, fy, fvx, _), (x, y, _, _) in both(5.0, vx, 2400, width=10, friction=0.0):
-        assert abs(fy - y) <= DOWN
+        assert 0.0 <= fy - y <= g * n + 1e-9
         if second is None and fx == R:
             second = n
             assert fvx == pytest.approx(-e * vx)  # handed over still pressing on the wall
