@@ -52,8 +52,19 @@ def scene_for(
     }
 
 
+def warm_up(engine: str) -> None:
+    """Run a tiny scene on ``engine`` first, so that loading (or compiling) its kernels is
+    not timed with the run (the numba engine's first run on a machine compiles them)."""
+    tiny = scene_for(500, "full", engine=engine)
+    tiny["window"] = {"width": 40, "height": 30, "init_height": 10}
+    scene = parse_scene(tiny)
+    p = prepare(scene)
+    simulate(scene, p.grains, p.cells, p.schedule, rng=p.rng)
+
+
 def run(raw: dict[str, Any]) -> dict[str, Any]:
-    """Simulate one scene; wall time of the deposit model alone."""
+    """Simulate one scene; wall time of the deposit model alone (after :func:`warm_up`)."""
+    warm_up(raw["physics"].get("engine", "pymunk"))
     scene = parse_scene(raw)
     p = prepare(scene)
     grains = p.grains
