@@ -528,99 +528,58 @@ def _warm_start(
             vy[j] += py * wj
 
 
-@_jit
-def _impulse(
-    m,
-    owner,
-    other,
-    nx,
-    ny,
-    mass,
-    bias,
-    bounce,
-    jn_acc,
-    jt_acc,
-    jb_acc,
-    vx,
-    vy,
-    bx,
-    by,
-    inv_mass,
-    grain,
-    friction,
-):
-    """One contact's impulses (sequential impulses): the bias impulse that separates an
-    overlap, the normal impulse with restitution, Coulomb friction."""
-    i, j = owner[m], other[m]
-    n_x, n_y = nx[m], ny[m]
-    wi = inv_mass[grain[i]]
-    if j >= 0:
-        wj = inv_mass[grain[j]]
-        rvx, rvy = vx[j] - vx[i], vy[j] - vy[i]
-        rbx, rby = bx[j] - bx[i], by[j] - by[i]
-    else:
-        wj = 0.0
-        rvx, rvy = -vx[i], -vy[i]
-        rbx, rby = -bx[i], -by[i]
-    k = mass[m]
-    vbn = rbx * n_x + rby * n_y
-    vrn = rvx * n_x + rvy * n_y
-    vrt = -rvx * n_y + rvy * n_x
-    jb_old = jb_acc[m]
-    jb_acc[m] = max(jb_old + (bias[m] - vbn) * k, 0.0)
-    jn_old = jn_acc[m]
-    jn_acc[m] = max(jn_old - (bounce[m] + vrn) * k, 0.0)
-    jt_max = friction * jn_acc[m]
-    jt_old = jt_acc[m]
-    jt_acc[m] = min(max(jt_old - vrt * k, -jt_max), jt_max)
-    db = jb_acc[m] - jb_old
-    dn, dt = jn_acc[m] - jn_old, jt_acc[m] - jt_old
-    px = n_x * dn - n_y * dt
-    py = n_y * dn + n_x * dt
-    bx[i] -= n_x * db * wi
-    by[i] -= n_y * db * wi
-    vx[i] -= px * wi
-    vy[i] -= py * wi
-    if j >= 0:
-        bx[j] += n_x * db * wj
-        by[j] += n_y * db * wj
-        vx[j] += px * wj
-        vy[j] += py * wj
-
-
-@numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")
-def _solve_parallel(
+def _solve(
     owner, other, nx, ny, mass, bias, bounce, jn_acc, jt_acc, jb_acc, vx, vy, bx, by,
     inv_mass, grain, friction, iterations, strip_start,
 ):  # fmt: skip
     """Sequential impulses over the contacts, ``iterations`` times: the strips of one
     parity at a time, in parallel (two strips apart, no grain is in both), each strip's
-    contacts in order; so the result does not depend on the number of threads."""
+    contacts in order, so the result does not depend on the number of threads. Each
+    contact: the bias impulse that separates an overlap, the normal impulse with
+    restitution, Coulomb friction. Compiled twice: :data:`_solve_parallel`, and
+    :data:`_solve_serial`, where ``prange`` is ``range`` (the same order, the same bytes)."""
     strips = strip_start.shape[0] - 1
     for _ in range(iterations):
         for parity in range(2):
             for t in numba.prange((strips - parity + 1) // 2):
                 s = 2 * t + parity
                 for m in range(strip_start[s], strip_start[s + 1]):
-                    _impulse(
-                        m, owner, other, nx, ny, mass, bias, bounce, jn_acc, jt_acc, jb_acc,
-                        vx, vy, bx, by, inv_mass, grain, friction,
-                    )  # fmt: skip
+                    i, j = owner[m], other[m]
+                    n_x, n_y = nx[m], ny[m]
+                    wi = inv_mass[grain[i]]
+                    if j >= 0:
+                        wj = inv_mass[grain[j]]
+                        rvx, rvy = vx[j] - vx[i], vy[j] - vy[i]
+                        rbx, rby = bx[j] - bx[i], by[j] - by[i]
+                    else:
+                        wj = 0.0
+                        rvx, rvy = -vx[i], -vy[i]
+                        rbx, rby = -bx[i], -by[i]
+                    k = mass[m]
+                    vbn = rbx * n_x + rby * n_y
+                    vrn = rvx * n_x + rvy * n_y
+                    vrt = -rvx * n_y + rvy * n_x
+                    jb_old = jb_acc[m]
+                    jb_acc[m] = max(jb_old + (bias[m] - vbn) * k, 0.0)
+                    jn_old = jn_acc[m]
+                    jn_acc[m] = max(jn_old - (bounce[m] + vrn) * k, 0.0)
+                    jt_max = friction * jn_acc[m]
+                    jt_old = jt_acc[m]
+                    jt_acc[m] = min(max(jt_old - vrt * k, -jt_max), jt_max)
+                    db = jb_acc[m] - jb_old
+                    dn, dt = jn_acc[m] - jn_old, jt_acc[m] - jt_old
+                    px = n_x * dn - n_y * dt
+                    py = n_y * dn + n_x * dt
+                    bx[i] -= n_x * db * wi
+                    by[i] -= n_y * db * wi
+                    vx[i] -= px * wi
+                    vy[i] -= py * wi
+                    if j >= 0:
+                        bx[j] += n_x * db * wj
+                        by[j] += n_y * db * wj
+                        vx[j] += px * wj
+                        vy[j] += py * wj
 
 
-@_jit
-def _solve_serial(
-    owner, other, nx, ny, mass, bias, bounce, jn_acc, jt_acc, jb_acc, vx, vy, bx, by,
-    inv_mass, grain, friction, iterations, strip_start,
-):  # fmt: skip
-    """:func:`_solve` on one thread, in the same order: the same bytes."""
-    strips = strip_start.shape[0] - 1
-    for _ in range(iterations):
-        for parity in range(2):
-            for t in range((strips - parity + 1) // 2):
-                s = 2 * t + parity
-                for m in range(strip_start[s], strip_start[s + 1]):
-                    _impulse(
-                        m, owner, other, nx, ny, mass, bias, bounce, jn_acc, jt_acc, jb_acc,
-                        vx, vy, bx, by, inv_mass, grain, friction,
-                    )  # fmt: skip
+_solve_parallel = numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")(_solve)
+_solve_serial = _jit(_solve)
