@@ -408,8 +408,8 @@ def _find_contacts(
         k1 = min(math.floor((xi + ri - floor_x0) / floor_dx) + 1, segments - 1)
         for k in range(k0, k1 + 1):
             ya, yb = floor_y[k], floor_y[k + 1]
-            if ya >= height and yb >= height:
-                continue
+            if (ya >= height and yb >= height) or yi + ri <= min(ya, yb):
+                continue  # no block yet, or the disc is wholly above the block's top
             xa = floor_x0 + k * floor_dx
             gap, cnx, cny = _disc_block(xi, yi, ri, xa, ya, xa + floor_dx, yb, skin)
             if gap >= 0.0:
