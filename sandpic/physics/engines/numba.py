@@ -15,9 +15,14 @@ of the pymunk engine, so that every scene key keeps its meaning:
   counting sort; the grains are renumbered in the grid's order every ``REORDER_EVERY``
   steps, so that neighbours in space are neighbours in memory.
 - Walls are the window's sides (planes); the settled pile is the polyline of
-  :meth:`NumbaEngine.set_floor`, tested segment by segment under each grain: no shapes.
-- The state is arrays (structure of arrays), the kernels small ``@njit`` functions. They
-  run on one thread in a fixed order: the same inputs give the same bytes.
+  :meth:`NumbaEngine.set_floor` with the pymunk engine's blocks under it (``PILE_SKIN``
+  deep), tested under each grain that reaches them: no shapes.
+- The state is arrays (structure of arrays), the kernels small ``@njit`` functions. The
+  contacts are solved in ``STRIPS`` strips of the grid, every other strip at a time (two
+  strips apart, no grain is in both): on several threads the strips of one parity run in
+  parallel, on one thread (or with fewer than ``PARALLEL`` contacts) in the same order, so
+  the same inputs give the same bytes whatever the number of threads
+  (``NUMBA_NUM_THREADS``, or ``numba.set_num_threads``).
 
 The kernels compile on first use and are cached on disk (``cache=True``), so only the first
 run on a machine pays for the compilation.
@@ -51,8 +56,8 @@ PILE_SKIN = 2.0
 _CONTACTS_PER_GRAIN = 8
 #: Floor segments a pixel of the window's width may hold at most.
 _SEGMENTS_PER_PX = 16
-#: Static partners: the four walls, then the floor's segments.
-_LEFT, _RIGHT, _CEILING, _FLOOR, _SEGMENTS = 0, 1, 2, 3, 4
+#: Static partners: the four walls (left, right, ceiling, floor), then the floor's segments.
+_SEGMENTS = 4
 
 
 class NumbaEngine:
