@@ -36,6 +36,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from sandpic.physics.engines import State
 from sandpic.physics.units import Stepping
 from sandpic.scene import Scene
 
@@ -138,15 +139,7 @@ class NumbaEngine:
         self._x[slots], self._y[slots] = x, y
         self._vx[slots] = self._vy[slots] = 0.0
 
-    def state(
-        self,
-    ) -> tuple[
-        NDArray[np.int64],
-        NDArray[np.float64],
-        NDArray[np.float64],
-        NDArray[np.float64],
-        NDArray[np.float64],
-    ]:
+    def state(self) -> State:
         """``(grain, x, y, vx, vy)`` of every grain in the solver, sorted by grain."""
         order = np.argsort(self._grain, kind="stable")
         return (

@@ -29,6 +29,7 @@ import pymunk
 import pymunk.batch
 from numpy.typing import NDArray
 
+from sandpic.physics.engines import State
 from sandpic.physics.units import Stepping
 from sandpic.scene import Scene
 
@@ -196,15 +197,7 @@ class PymunkEngine:
         order = np.argsort(ids, kind="stable")
         self._ids, self._grain_of_id = ids[order], grain[order]
 
-    def state(
-        self,
-    ) -> tuple[
-        NDArray[np.int64],
-        NDArray[np.float64],
-        NDArray[np.float64],
-        NDArray[np.float64],
-        NDArray[np.float64],
-    ]:
+    def state(self) -> State:
         """``(grain, x, y, vx, vy)`` of every simulated grain, velocities in px per step,
         sorted by grain index. One batch read, no Python loop over bodies."""
         if not self._bodies:
