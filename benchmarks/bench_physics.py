@@ -1,5 +1,6 @@
 """Cost of the body models against the number of grains (the paper's Fig. 12), on each
-engine side by side, and the shape of piles against friction (Fig. 9).
+engine side by side, and the shape of piles against friction (Fig. 9: ``three_layer``
+unless ``--friction-models`` says otherwise).
 
 Every size uses the same scene recipe: a region 50 px high whose width grows with the
 number of grains (``grains / 50`` px), the default tessellation and ellipse cover, in a
@@ -18,6 +19,7 @@ Run from the repository root (sizes, models, engines and threads are options)::
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import multiprocessing
 import os
@@ -158,6 +160,7 @@ def main() -> None:
     parser.add_argument("--threads", type=int, nargs="+", default=[1], help="numba threads")
     parser.add_argument("--full-up-to", type=int, default=45000, help="largest size for full")
     parser.add_argument("--friction-grains", type=int, default=10000, help="0 skips Fig. 9")
+    parser.add_argument("--friction-models", nargs="+", default=["three_layer"])
     parser.add_argument("--output", type=Path, default=RESULTS / "physics.json")
     args = parser.parse_args()
 
@@ -187,17 +190,22 @@ def main() -> None:
                     flush=True,
                 )
     if args.friction_grains:
-        for engine in args.engines:
-            for mu in (0.1, 0.4, 0.9):
-                raw = scene_for(args.friction_grains, "three_layer", friction=mu, engine=engine)
-                result = in_child(raw)
-                angle = slope_angles(result["surface"])
-                wall = result["wall_s"]
-                friction.append(
-                    {"engine": engine, "friction": mu, "slope_deg": angle, "wall_s": wall}
-                )
-                write(args.output, rows, friction)
-                print(f"{engine} friction {mu}: flank slope {angle:.1f} degrees", flush=True)
+        for model, engine, mu in itertools.product(
+            args.friction_models, args.engines, (0.1, 0.4, 0.9)
+        ):
+            result = in_child(scene_for(args.friction_grains, model, friction=mu, engine=engine))
+            angle = slope_angles(result["surface"])
+            friction.append(
+                {
+                    "model": model,
+                    "engine": engine,
+                    "friction": mu,
+                    "slope_deg": angle,
+                    "wall_s": result["wall_s"],
+                }
+            )
+            write(args.output, rows, friction)
+            print(f"{model} {engine} friction {mu}: flank slope {angle:.1f} degrees", flush=True)
     report = write(args.output, rows, friction)
     plot(rows, args.output.with_suffix(".png"))
     for name, value in report["ratios"].items():

@@ -22,16 +22,17 @@ grains where it has them, flying grains where their flight has taken them.
 
 from __future__ import annotations
 
+import math
 import time
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial import cKDTree
 
 from sandpic.grains import Cells, Deposit, GrainField, Layer, Progress, Recorder, Schedule
 from sandpic.physics.engines import Engine, make_engine
 from sandpic.physics.layers import column_of, raise_to
-from sandpic.physics.pile import Pile, near_pairs
+from sandpic.physics.pile import Pile
 from sandpic.physics.release import Flights, launch_velocity
 from sandpic.physics.units import stepping
 from sandpic.scene import Scene
@@ -48,8 +49,6 @@ LANDED = 0.3
 ENTRY_OVERLAP = 0.05
 #: Most rounds of lifting grains entering the solver clear of each other.
 LIFT_ROUNDS = 100
-#: Lift, px, after which the grains near a lifted grain are looked up again.
-LIFT_SLACK = 2.0
 
 
 class Rules:
@@ -246,24 +245,79 @@ def clear_of(
     handed over together may lie inside one another; a few pixels above the pile the solver
     has no time to push them apart before they are buried (overlaps of 0.3-0.5 diameter
     were left in the hard cases)."""
-    y, n = y.copy(), y.shape[0]
     reach = 2.0 * max(float(r.max()), float(sr.max()) if sr.size else 0.0)
-    ax, ar = np.concatenate([x, sx]), np.concatenate([r, sr])
-    solver = cKDTree(np.column_stack([sx, sy])) if sx.size else None
-    pairs_at = np.full(n, np.inf)  # heights the candidate pairs were found at
-    for _ in range(LIFT_ROUNDS):
-        if (pairs_at - y).max() > LIFT_SLACK:  # lifted past the candidates found: find again
-            i, j = near_pairs(x, y, solver, reach + LIFT_SLACK)
-            pairs_at = y.copy()
-        ay = np.concatenate([y, sy])
-        touching = ar[i] + ar[j]
-        dx = np.abs(ax[i] - ax[j])
-        over = np.hypot(dx, ay[i] - ay[j]) < touching * (1.0 - ENTRY_OVERLAP)
-        if not over.any():
+    x, y, r, sx, sy, sr = (np.ascontiguousarray(a, np.float64) for a in (x, y, r, sx, sy, sr))
+    lifted = _lift_clear(x, y, r, sx, sy, sr, reach, 1.0 - ENTRY_OVERLAP, LIFT_ROUNDS)
+    return np.maximum(lifted, r)  # never above the window
+
+
+@numba.njit(cache=True)
+def _lift_clear(
+    x: NDArray[np.float64],
+    y: NDArray[np.float64],
+    r: NDArray[np.float64],
+    sx: NDArray[np.float64],
+    sy: NDArray[np.float64],
+    sr: NDArray[np.float64],
+    reach: float,
+    clear: float,
+    rounds: int,
+) -> NDArray[np.float64]:  # pragma: no cover - compiled
+    """:func:`clear_of`'s rounds. A pair overlaps when its centres are closer than
+    ``clear`` of the touching distance; every overlapping pair of a round is found on a
+    grid of cells ``reach`` wide (no pair is farther apart) and lifts its upper grain from
+    the heights of the round before: the outcome does not depend on the order of pairs."""
+    n, m = x.shape[0], sx.shape[0]
+    y = y.copy()
+    x0 = min(x.min(), sx.min()) if m else x.min()
+    width = math.floor(((max(x.max(), sx.max()) if m else x.max()) - x0) / reach) + 1
+    # the solver's grains, binned once (they do not move): cell = (column, row)
+    key = np.empty(m, np.int64)
+    y0 = sy.min() if m else 0.0
+    for k in range(m):
+        row, col = math.floor((sy[k] - y0) / reach), math.floor((sx[k] - x0) / reach)
+        key[k] = row * width + col
+    order = np.argsort(key, kind="mergesort")
+    sorted_key = key[order]
+    by_x = np.argsort(x, kind="mergesort")
+    for _ in range(rounds):
+        low = y.copy()
+        overlaps = False
+        for i in range(n):
+            ci = math.floor((x[i] - x0) / reach)
+            # against the solver's grains in the 3 x 3 cells around i
+            if m:
+                ri = math.floor((y[i] - y0) / reach)
+                for dr in range(-1, 2):
+                    for dc in range(-1, 2):
+                        c = ci + dc
+                        if c < 0 or c >= width:
+                            continue
+                        cell = (ri + dr) * width + c
+                        a = np.searchsorted(sorted_key, cell)
+                        while a < m and sorted_key[a] == cell:
+                            j = order[a]
+                            a += 1
+                            touching = r[i] + sr[j]
+                            dx = abs(x[i] - sx[j])
+                            if math.hypot(dx, y[i] - sy[j]) < touching * clear:
+                                overlaps = True
+                                low[i] = min(low[i], sy[j] - math.sqrt(touching**2 - dx**2))
+        # the entering grains against each other, in order of x (they move only up)
+        for p in range(n):
+            for q in range(p + 1, n):
+                a, b = by_x[p], by_x[q]
+                dx = abs(x[a] - x[b])
+                if x[b] - x[a] > reach:
+                    break
+                if a > b:
+                    a, b = b, a
+                touching = r[a] + r[b]
+                if math.hypot(dx, y[a] - y[b]) < touching * clear:
+                    overlaps = True
+                    upper, lower = (b, a) if y[b] <= y[a] else (a, b)  # ties: the later
+                    low[upper] = min(low[upper], y[lower] - math.sqrt(touching**2 - dx**2))
+        if not overlaps:
             break
-        oi, oj, touching, dx = i[over], j[over], touching[over], dx[over]
-        # i is new; lift it onto j, or j onto it if j is new and higher (ties: the later)
-        swap = (oj < n) & ((ay[oj] < ay[oi]) | ((ay[oj] == ay[oi]) & (oj > oi)))
-        upper, lower = np.where(swap, oj, oi), np.where(swap, oi, oj)
-        np.minimum.at(y, upper, ay[lower] - np.sqrt(touching**2 - dx**2))
-    return np.maximum(y, r)  # never above the window
+        y = low
+    return y

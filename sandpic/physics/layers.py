@@ -13,6 +13,9 @@ centre at ``j + 0.5``.
 
 from __future__ import annotations
 
+import math
+
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -108,39 +111,138 @@ class Envelope:
         other.width, other.x, other.heights = self.width, self.x, self.heights.copy()
         return other
 
-    def knots_of(
-        self, x: NDArray[np.float64], radius: NDArray[np.float64]
-    ) -> list[tuple[NDArray[np.int64], NDArray[np.bool_]]]:
-        """For each offset, the knot of every disc at that offset from its first knot,
-        and which discs reach it: a disc reaches the knots within its radius and the
-        next knot out on each side (there, at its centre's height: the polyline then
-        falls beside the disc's equator, not across its lower half)."""
-        k = self.KNOTS_PER_PX
-        reach_out = radius + 1.0 / k
-        first = np.floor((x - reach_out) * k).astype(np.int64) + 1
-        spans = int(np.ceil(2.0 * float(reach_out.max()) * k)) + 1 if radius.size else 0
-        out = []
-        for offset in range(spans):
-            knot = first + offset
-            reach = (knot / k < x + reach_out) & (knot >= 0) & (knot < self.x.shape[0])
-            out.append((np.clip(knot, 0, self.x.shape[0] - 1), reach))
-        return out
-
     def raise_over(
         self, x: NDArray[np.float64], y: NDArray[np.float64], radius: NDArray[np.float64]
     ) -> None:
-        """Raise the envelope over discs centred at ``(x, y)`` (y = height), in place."""
-        for knot, reach in self.knots_of(x, radius):
-            dx = self.x[knot[reach]] - x[reach]
-            lift = y[reach] + np.sqrt(np.maximum(radius[reach] ** 2 - dx**2, 0.0))
-            np.maximum.at(self.heights, knot[reach], lift)
+        """Raise the envelope over discs centred at ``(x, y)`` (y = height), in place.
+
+        A disc reaches the knots within its radius and the next knot out on each side
+        (there, at its centre's height: the polyline then falls beside the disc's equator,
+        not across its lower half)."""
+        _raise_over(self.heights, _f64(x), _f64(y), _f64(radius), self.KNOTS_PER_PX)
+
+    def lowest_near(
+        self, x: NDArray[np.float64], radius: NDArray[np.float64], value: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """Per knot, the lowest ``value`` of the discs that reach it or a knot beside it
+        (infinite where none do)."""
+        k = self.KNOTS_PER_PX
+        return _lowest_near(self.heights.shape[0], _f64(x), _f64(radius), _f64(value), k)
+
+    def reaches_above(
+        self,
+        x: NDArray[np.float64],
+        radius: NDArray[np.float64],
+        value: NDArray[np.float64],
+        per_knot: NDArray[np.float64],
+    ) -> NDArray[np.bool_]:
+        """Which discs reach a knot whose ``per_knot`` their ``value`` exceeds."""
+        k = self.KNOTS_PER_PX
+        return _reaches_above(_f64(x), _f64(radius), _f64(value), _f64(per_knot), k)
 
     def at(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Height of the polyline through the knots at each ``x``."""
-        return np.interp(x, self.x, self.heights)
+        """Height of the polyline through the knots at each ``x`` (``np.interp`` to the
+        bit, found by index: the knots are evenly spaced)."""
+        return _polyline_at(_f64(x), self.heights, self.KNOTS_PER_PX)
 
     def column_tops(self) -> NDArray[np.float64]:
         """Highest knot over each pixel column (its two edges included)."""
         k = self.KNOTS_PER_PX
         inner = self.heights[:-1].reshape(self.width, k).max(axis=1)
         return np.maximum(inner, self.heights[k::k])
+
+
+@numba.njit(cache=True)
+def _polyline_at(
+    x: NDArray[np.float64], heights: NDArray[np.float64], per_px: int
+) -> NDArray[np.float64]:  # pragma: no cover - compiled
+    """``np.interp(x, arange(len(heights)) / per_px, heights)`` with the same arithmetic:
+    the knot left of ``x`` is ``floor(x * per_px)`` (exact: ``per_px`` is a power of two)."""
+    last = heights.shape[0] - 1
+    end = last / per_px
+    out = np.empty(x.shape[0])
+    for i in range(x.shape[0]):
+        xi = x[i]
+        if xi > end or xi == end:
+            out[i] = heights[last]
+        elif xi < 0.0:
+            out[i] = heights[0]
+        else:
+            j = math.floor(xi * per_px)
+            left = j / per_px
+            if left == xi:
+                out[i] = heights[j]
+            else:
+                slope = (heights[j + 1] - heights[j]) / ((j + 1) / per_px - left)
+                out[i] = slope * (xi - left) + heights[j]
+    return out
+
+
+def _f64(a: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``a`` as the contiguous float64 array the kernels are compiled for."""
+    return np.ascontiguousarray(a, np.float64)
+
+
+@numba.njit(cache=True, inline="always")
+def _knots_reached(x: float, radius: float, per_px: int, count: int) -> tuple[int, int]:
+    """The knots ``[first, stop)`` of ``count`` that a disc reaches
+    (:meth:`Envelope.raise_over`)."""
+    reach_out = radius + 1.0 / per_px
+    first = math.floor((x - reach_out) * per_px) + 1
+    end = x + reach_out
+    stop = first
+    while stop / per_px < end:
+        stop += 1
+    return max(first, 0), min(stop, count)
+
+
+@numba.njit(cache=True)
+def _raise_over(
+    heights: NDArray[np.float64],
+    x: NDArray[np.float64],
+    y: NDArray[np.float64],
+    radius: NDArray[np.float64],
+    per_px: int,
+) -> None:  # pragma: no cover - compiled
+    for i in range(x.shape[0]):
+        first, stop = _knots_reached(x[i], radius[i], per_px, heights.shape[0])
+        for knot in range(first, stop):
+            dx = knot / per_px - x[i]
+            lift = y[i] + math.sqrt(max(radius[i] ** 2 - dx**2, 0.0))
+            heights[knot] = max(heights[knot], lift)
+
+
+@numba.njit(cache=True)
+def _lowest_near(
+    count: int,
+    x: NDArray[np.float64],
+    radius: NDArray[np.float64],
+    value: NDArray[np.float64],
+    per_px: int,
+) -> NDArray[np.float64]:  # pragma: no cover - compiled
+    lowest = np.full(count, np.inf)
+    for i in range(x.shape[0]):
+        first, stop = _knots_reached(x[i], radius[i], per_px, count)
+        if first >= stop:
+            continue
+        for knot in range(max(first - 1, 0), min(stop + 1, count)):
+            lowest[knot] = min(lowest[knot], value[i])
+    return lowest
+
+
+@numba.njit(cache=True)
+def _reaches_above(
+    x: NDArray[np.float64],
+    radius: NDArray[np.float64],
+    value: NDArray[np.float64],
+    per_knot: NDArray[np.float64],
+    per_px: int,
+) -> NDArray[np.bool_]:  # pragma: no cover - compiled
+    above = np.zeros(x.shape[0], np.bool_)
+    for i in range(x.shape[0]):
+        first, stop = _knots_reached(x[i], radius[i], per_px, per_knot.shape[0])
+        for knot in range(first, stop):
+            if value[i] > per_knot[knot]:
+                above[i] = True
+                break
+    return above

@@ -141,12 +141,5 @@ class Pile:
     ) -> NDArray[np.bool_]:
         """Grains whose disc reaches a knot next to a protected grain and rises above
         that grain's centre: the grains that would cover it."""
-        guard = np.full(self.settled.x.shape[0], np.inf)  # lowest protected centre per knot
-        for knot, reach in self.settled.knots_of(x[protected], radius[protected]):
-            for side in (-1, 0, 1):
-                near = np.clip(knot[reach] + side, 0, guard.shape[0] - 1)
-                np.minimum.at(guard, near, height[protected][reach])
-        over = np.zeros(x.shape[0], dtype=bool)
-        for knot, reach in self.settled.knots_of(x, radius):
-            over |= reach & (tops > guard[knot])
-        return over
+        guard = self.settled.lowest_near(x[protected], radius[protected], height[protected])
+        return self.settled.reaches_above(x, radius, tops, guard)

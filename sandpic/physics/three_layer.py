@@ -50,6 +50,8 @@ class ThreeLayer(bodies.Rules):
         self.thickness = p.static_thickness_mm / scene.window.mm_per_px
         self.h_static, self.h_fixed = np.zeros(width), np.zeros(width)
         self.squeezed_for = np.zeros(pile.layer.shape[0], np.int32)  # cycles in a row
+        # Fixed grains near the settled polyline's top (it only rises: once under, for good)
+        self.surface = np.zeros(0, np.int64)
 
     def cycle(
         self,
@@ -76,6 +78,7 @@ class ThreeLayer(bodies.Rules):
         if fix.any():
             left = pile.settle(g, x, height, speed, fix)
             raise_to(self.h_fixed, x[left], height[left])
+            self.surface = np.union1d(self.surface, g[left])
 
     def squeezed(
         self, g: NDArray[np.int64], x: NDArray[np.float64], height: NDArray[np.float64]
@@ -87,10 +90,11 @@ class ThreeLayer(bodies.Rules):
         pile = self.pile
         r = pile.radius[g]
         reach = 2.0 * float(pile.radius.max())
-        fixed = np.flatnonzero(pile.layer == Layer.FIXED)
+        fixed = self.surface
         fx, fh = pile.x[fixed], pile.height - pile.y[fixed]
         top = fh + pile.radius[fixed] > pile.settled.at(fx) - reach
         fixed, fx, fh = fixed[top], fx[top], fh[top]
+        self.surface = fixed
         surface = cKDTree(np.column_stack([fx, fh])) if fixed.size else None
         i, j = near_pairs(x, height, surface, reach)  # j >= len(g): a fixed grain
         ax, ah = np.concatenate([x, fx]), np.concatenate([height, fh])
