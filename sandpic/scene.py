@@ -185,7 +185,7 @@ class Physics:
     """
 
     model: str = "heightfield"
-    engine: str = "pymunk"
+    engine: str = "numba"
     friction: float = 0.4
     restitution: float = 0.1
     gravity: float = 9.81

@@ -16,7 +16,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 from sandpic.physics.engines import ENGINES
-from sandpic.physics.model import Model
+from sandpic.physics.model import ANY_ENGINE, Model
 
 if TYPE_CHECKING:
     import numpy as np
@@ -38,27 +38,27 @@ MODELS: dict[str, Model] = {
             "heightfield",
             "sandpic.physics.heightfield:simulate",
             "the fast model: cones at the angle of repose, batch by batch, no contacts",
-            cost=(0.3, 0.0),  # 350,000 grains in about 1 s
+            cost={ANY_ENGINE: (0.3, 0.0)},  # 350,000 grains in about 1 s
         ),
         Model(
             "full",
             "sandpic.physics.full:simulate",
             "the reference: every released grain a body until the end",
-            cost=(726.0, 0.70),
+            cost={"pymunk": (726.0, 0.70), "numba": (107.0, 0.02)},
             engine=True,
         ),
         Model(
             "bcre",
             "sandpic.physics.bcre:simulate",
             "the paper's two-layer baseline: grains at rest leave the solver",
-            cost=(302.0, 0.50),
+            cost={"pymunk": (302.0, 0.50), "numba": (79.0, -0.08)},
             engine=True,
         ),
         Model(
             "three_layer",
             "sandpic.physics.three_layer:simulate",
             "the paper's model (Algorithm 2): grains under a static skin leave the solver",
-            cost=(539.0, 0.69),
+            cost={"pymunk": (539.0, 0.69), "numba": (142.0, -0.08)},
             engine=True,
             # The static speed chosen from the speed-against-error study (1e-4 m/s: 1.33
             # times faster than the paper's 3e-5 at 20,000 grains and no further from

@@ -17,7 +17,10 @@ if TYPE_CHECKING:
     from sandpic.grains import Deposit
     from sandpic.scene import Physics
 
-__all__ = ["Model"]
+__all__ = ["ANY_ENGINE", "Model"]
+
+#: The key of :attr:`Model.cost` for a model that steps no engine.
+ANY_ENGINE = "any"
 
 
 @dataclass(frozen=True)
@@ -28,18 +31,24 @@ class Model:
     ``f(scene, grains, cells, schedule, *, rng, progress, record) -> Deposit``.
     ``defaults``: physics keys whose default this model sets (a scene that leaves them
     out gets these, however it was built). ``check(physics)`` returns ``(key, problem)``
-    for a physics the model cannot run, or None. ``cost = (a, b)``: a run's deposit
-    takes ``a * (grains / 1e5) * (width / 1000) ** b`` seconds on one core of the
-    benchmark machine (:func:`sandpic.sweep.plan.estimate_seconds`).
+    for a physics the model cannot run, or None. ``cost[engine] = (a, b)``: a run's
+    deposit on that engine takes ``a * (grains / 1e5) * (width / 1000) ** b`` seconds on
+    one core of the benchmark machine (:func:`sandpic.sweep.plan.estimate_seconds`); a
+    model without an engine has one entry, :data:`ANY_ENGINE`.
     """
 
     name: str
     target: str
     summary: str
-    cost: tuple[float, float]
+    cost: Mapping[str, tuple[float, float]]
     engine: bool = False
     defaults: Mapping[str, Any] = field(default_factory=dict)
     check: Callable[[Physics], tuple[str, str] | None] | None = None
+
+    def cost_on(self, engine: str) -> tuple[float, float]:
+        """``(a, b)`` of a run on ``engine`` (the same for every engine if the model has
+        none)."""
+        return self.cost[engine if self.engine else ANY_ENGINE]
 
     def load(self) -> Callable[..., Deposit]:
         """The function that runs the model."""

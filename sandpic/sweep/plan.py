@@ -80,9 +80,9 @@ class Plan:
 
 def estimate_seconds(scene: Scene) -> float:
     """Seconds one run of ``scene`` should take on one core: its model's deposit cost
-    (``Model.cost``, fitted to the benchmark) and the other stages' rates."""
+    (``Model.cost`` on its engine, fitted to the benchmark) and the other stages' rates."""
     grains = scene.window.width * scene.window.init_height
-    a, b = MODELS[scene.physics.model].cost
+    a, b = MODELS[scene.physics.model].cost_on(scene.physics.engine)
     deposit = a * (grains / 1e5) * (scene.window.width / 1000) ** b
     return SECONDS_PER_RUN + deposit + grains * SECONDS_PER_GRAIN_OTHER
 

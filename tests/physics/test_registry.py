@@ -9,6 +9,7 @@ from dataclasses import fields
 import pytest
 
 from sandpic.physics import ENGINES, MODELS
+from sandpic.physics.model import ANY_ENGINE
 from sandpic.scene import MODEL_DEFAULT, PAPER_DEFAULTS, Physics, parse_scene
 
 
@@ -23,6 +24,16 @@ def test_every_engine_names_a_class(name: str) -> None:
     spec = ENGINES[name]
     module, _, cls = spec.target.partition(":")
     assert spec.name == name and isinstance(getattr(__import__(module, fromlist=[cls]), cls), type)
+
+
+@pytest.mark.parametrize("name", sorted(MODELS))
+def test_every_model_has_a_cost_on_every_engine(name: str) -> None:
+    model = MODELS[name]
+    expected = set(ENGINES) if model.engine else {ANY_ENGINE}
+    assert set(model.cost) == expected
+    for engine in ENGINES:
+        a, _ = model.cost_on(engine)
+        assert a > 0
 
 
 def test_a_model_may_set_only_the_keys_left_to_models() -> None:
@@ -50,7 +61,7 @@ def test_a_key_given_wins_over_the_model_default() -> None:
 
 def test_engine_checks_apply_to_the_body_models_only() -> None:
     """pymunk needs 10 iterations at the largest step; the heightfield model has no solver."""
-    raw = {"physics": {"iterations": 3}}
+    raw = {"physics": {"iterations": 3, "engine": "pymunk"}}
     assert parse_scene({"physics": {**raw["physics"], "model": "heightfield"}}).physics
     with pytest.raises(ValueError, match=r"physics\.iterations: must be >= 10"):
         parse_scene({"physics": {**raw["physics"], "model": "full"}})

@@ -25,11 +25,13 @@ def ids(path: Path) -> list[str]:
 def test_golden_ids(sweep_file: Path) -> None:
     # Pinned: a change here means every stored run of every sweep would be redone.
     # Change them only with a change of the resolved parameters (a new default, say).
+    # The numba engine became the default: with physics.engine = "pymunk" set, the ids
+    # before it come back (4a7765fe980981fc, ...).
     assert ids(sweep_file) == [
-        "4a7765fe980981fc",
-        "001f08fae601479a",
-        "eff772f95b816926",
-        "0850e567ea3692fe",
+        "5d277db6900d5b7c",
+        "ea327180130438c6",
+        "ad391af8699c5bbd",
+        "7ee31563e2e8548e",
     ]
 
 
