@@ -85,12 +85,19 @@ def test_overrides_reach_any_key() -> None:
         ({"seed": -3}, r"seed: must be >= 0"),
         ({"physics": {"step_fraction": 0.6}}, r"physics.step_fraction: must be <= 0.45"),
         (
-            {"physics": {"model": "full", "iterations": 5}},
+            {"physics": {"model": "full", "iterations": 5, "engine": "pymunk"}},
             r"physics.iterations: must be >= 10 with physics.step_fraction = 0.45 on the pymunk "
             "engine, got 5",
         ),
         (
-            {"physics": {"model": "bcre", "iterations": 4, "step_fraction": 0.2}},
+            {
+                "physics": {
+                    "model": "bcre",
+                    "iterations": 4,
+                    "step_fraction": 0.2,
+                    "engine": "pymunk",
+                }
+            },
             r"must be >= 5 with .* = 0.2",
         ),
         ({"sead": 3}, r"sead: unknown key"),

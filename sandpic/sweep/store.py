@@ -200,15 +200,24 @@ class Store:
         out = {}
         for run in self.read_plan()["runs"]:
             run_id = run["id"]
-            if self.read_run(run_id) is not None:
-                out[run_id] = ("done", "")
-            elif self.run_path(run_id).exists():
-                out[run_id] = ("corrupt", f"unreadable run file {self.run_path(run_id)}")
-            elif run_id in failed:
-                out[run_id] = ("failed", failed[run_id])
+            status, _ = self._look_up(run_id, failed)
+            if status == "corrupt":
+                out[run_id] = (status, f"unreadable run file {self.run_path(run_id)}")
             else:
-                out[run_id] = ("missing", "")
+                out[run_id] = (status, failed[run_id] if status == "failed" else "")
         return out
+
+    def _look_up(self, run_id: str, failed: dict[str, str]) -> tuple[str, RunFile | None]:
+        """A run's status (done, corrupt, failed or missing) and its run file's summary.
+        Whether the file exists is asked before it is read: a run file renamed into place
+        in between is then missing (or done), never taken for an unreadable one."""
+        existed = self.run_path(run_id).exists()
+        found = self.read_run(run_id)
+        if found is not None:
+            return "done", found
+        if existed:
+            return "corrupt", None
+        return ("failed" if run_id in failed else "missing"), None
 
     def remove_leftovers(self, run_ids: Iterable[str]) -> int:
         """Delete the temporary files of these runs (their writer died before renaming:
@@ -228,7 +237,8 @@ class Store:
         shape = tuple(len(a["values"]) for a in axes)
         dims = tuple(a["name"] for a in axes)
         failed = self.failures()
-        found = {r["id"]: self.read_run(r["id"]) for r in doc["runs"]}
+        looked_up = {r["id"]: self._look_up(r["id"], failed) for r in doc["runs"]}
+        found = {run_id: f for run_id, (_, f) in looked_up.items()}
         done = [f for f in found.values() if f is not None]
         height = max((f.image_shape[0] for f in done), default=0)
         width = max((f.image_shape[1] for f in done), default=0)
@@ -243,9 +253,10 @@ class Store:
             at, run_id, f = tuple(run["index"]), run["id"], found[run["id"]]
             run_ids[at] = run_id
             if f is None:
-                if self.run_path(run_id).exists():
+                state = looked_up[run_id][0]
+                if state == "corrupt":
                     status[at], error[at] = "corrupt", "unreadable run file"
-                elif run_id in failed:
+                elif state == "failed":
                     status[at], error[at] = "failed", failed[run_id]
                 images.append(da.zeros((1,) * len(shape) + (height, width, 3), dtype=np.uint8))
                 continue

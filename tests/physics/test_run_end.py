@@ -86,13 +86,14 @@ def test_rest_fraction_ends_the_run_at_the_first_cycle_end_with_few_enough_movin
     move at the end: the run ends with some grains moving but no more than that; the same
     run cut one cycle earlier (by ``settle_steps``) had more moving, so the run did not end
     later than it had to. In ``full`` and ``bcre`` a grain left ``DYNAMIC`` at the end is one
-    still moving (the resting ones turn ``STATIC``)."""
-    scene, d = deposit(model, rest_fraction=fraction)
+    still moving (the resting ones turn ``STATIC``). The scenes are built for the pymunk
+    engine (on numba no ``bcre`` grain of this one still moves at the end)."""
+    scene, d = deposit(model, rest_fraction=fraction, engine="pymunk")
     allowed = int(fraction * 120)
     still = int((d.layer == Layer.DYNAMIC).sum())
     assert 0 < still <= allowed and moving(scene, d)
     # the first cycle end after the last landing, from a run ended by settle_steps 0
-    _, first = deposit(model, rest_fraction=fraction, settle_steps=0)
+    _, first = deposit(model, rest_fraction=fraction, settle_steps=0, engine="pymunk")
     assert d.steps > first.steps, "ended as soon as it could: the test needs a later end"
     cut = d.steps - CYCLE - first.steps
     _, before = deposit(model, rest_fraction=fraction, settle_steps=cut)
