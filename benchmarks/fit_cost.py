@@ -17,7 +17,6 @@ import json
 from pathlib import Path
 
 import numpy as np
-
 from bench_physics import REGION_HEIGHT
 
 
@@ -26,8 +25,9 @@ def fit(rows: list[dict]) -> dict[tuple[str, str], tuple[float, float]]:
     out = {}
     for key in sorted({(r["model"], r.get("engine", "pymunk")) for r in rows}):
         mine = [
-            r for r in rows if (r["model"], r.get("engine", "pymunk")) == key
-            and r.get("threads", 1) == 1
+            r
+            for r in rows
+            if (r["model"], r.get("engine", "pymunk")) == key and r.get("threads", 1) == 1
         ]
         g = np.array([r["grains"] for r in mine], float)
         t = np.array([r["wall_s"] for r in mine], float)
@@ -48,10 +48,14 @@ def main() -> None:
     for (model, engine), (a, b) in fit(rows).items():
         print(f"{model:<12} {engine:<7} cost=({a:.0f}, {b:.2f})")
         for r in rows:
-            if (r["model"], r.get("engine", "pymunk")) == (model, engine) and r.get("threads", 1) == 1:
+            if (r["model"], r.get("engine", "pymunk")) == (model, engine) and r.get(
+                "threads", 1
+            ) == 1:
                 w = r["grains"] / REGION_HEIGHT
                 est = a * (r["grains"] / 1e5) * (w / 1000) ** b
-                print(f"    {r['grains']:>8,} grains {r['wall_s']:8.1f} s measured, {est:8.1f} fitted")
+                print(
+                    f"    {r['grains']:>8,} grains {r['wall_s']:8.1f} s measured, {est:8.1f} fitted"
+                )
 
 
 if __name__ == "__main__":
