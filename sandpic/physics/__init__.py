@@ -30,9 +30,11 @@ __all__ = ["ENGINES", "MODELS", "Model", "simulate"]
 #: Fig. 12 benchmark (``benchmarks/fit_cost.py``): on pymunk to
 #: ``benchmarks/results/physics.json`` and ``physics-large.json`` (5,000 to 225,000 grains,
 #: ``full`` to 45,000), on numba to ``engines-physics.json`` and ``engines-physics-large.json``
-#: (one thread; ``full`` to 45,000): the steps grow with the grains (released at a fixed
-#: rate), the solver's bodies with the window's width (the flowing and static layers span
-#: it), and a body-step costs more in a larger solver.
+#: (one thread, beside other work as a two-worker sweep's runs are; a lone run on a quiet
+#: machine takes about half: ``engines-physics-quiet*.json``; ``full`` to 45,000): the
+#: steps grow with the grains (released at a fixed rate), the solver's bodies with the
+#: window's width (the flowing and static layers span it), and a body-step costs more in
+#: a larger solver.
 MODELS: dict[str, Model] = {
     m.name: m
     for m in (
