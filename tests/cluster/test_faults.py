@@ -293,6 +293,8 @@ def test_runs_that_raise_exceed_memory_or_hang_fail_alone(
         '"window.init_height" = [25, 25, 25, 180, 1500]\n'
         '"physics.model" = ["three_layer", "three_layer", "three_layer", "three_layer", '
         '"heightfield"]\n'
+        # the run that hangs on pymunk, minutes long (on numba it may end within the timeout)
+        '"physics.engine" = ["numba", "numba", "numba", "pymunk", "numba"]\n'
         '"rendering.background_image" = ["a.png", "a.png", "b.png", "a.png", "a.png"]\n'
     )
     plan = plan_sweep(load_sweep(tmp_path / "sweep.toml"))
@@ -314,9 +316,11 @@ def test_runs_that_raise_exceed_memory_or_hang_fail_alone(
 PRELOAD = Path(__file__).with_name("faults_preload.py")
 #: Runs of a fraction of a second (heightfield): the retry test waits for them.
 QUICK = SCENE.replace('model = "three_layer"', 'model = "heightfield"')
-#: One run of a minute or more (three_layer, 30,000 grains): killed twice, it never ends.
+#: One run of a minute or more (three_layer on pymunk, 30,000 grains): killed twice, it
+#: never ends.
 LONG = SCENE.replace("width = 80", "width = 300").replace("height = 60", "height = 200")
 LONG = LONG.replace("init_height = 25", "init_height = 100")
+LONG = LONG.replace('model = "three_layer"', 'model = "three_layer"\nengine = "pymunk"')
 
 
 @pytest.fixture
