@@ -2,9 +2,11 @@
 each iteration count, one run after the other in this process, recording the deposit's
 time, steps and body-steps and how many pairs of grains end overlapping by
 :data:`~sandpic.physics.stability.MAX_OVERLAP` of the smaller diameter or more (the
-hard cases' limit) and the worst overlap. Writes ``benchmarks/results/iterations.json``::
+hard cases' limit) and the worst overlap, on the engine ``--engine`` names. Writes
+``benchmarks/results/iterations.json`` (``--output``)::
 
-    PYTHONPATH=. python benchmarks/bench_iterations.py benchmarks/scenes/fig17-near-mountains.toml
+    PYTHONPATH=. python benchmarks/bench_iterations.py benchmarks/scenes/fig17-near-mountains.toml \
+        --engine pymunk
 """
 
 from __future__ import annotations
@@ -25,9 +27,13 @@ from sandpic.scene_file import resolve_scene
 RESULTS = Path(__file__).parent / "results"
 
 
-def run(scene_file: Path, iterations: int) -> dict[str, Any]:
+def run(scene_file: Path, iterations: int, engine: str) -> dict[str, Any]:
     """One ``three_layer`` deposit of the scene with ``iterations`` solver iterations."""
-    values = {"physics.model": "three_layer", "physics.iterations": iterations}
+    values = {
+        "physics.model": "three_layer",
+        "physics.iterations": iterations,
+        "physics.engine": engine,
+    }
     scene = resolve_scene(scene_file, values)
     p = prepare(scene)
     start = time.perf_counter()
@@ -36,6 +42,7 @@ def run(scene_file: Path, iterations: int) -> dict[str, Any]:
     overlap = overlaps(scene, p.grains, deposit)
     return {
         "iterations": iterations,
+        "engine": engine,
         "grains": len(p.grains),
         "deposit_s": round(wall, 1),
         "steps": deposit.steps,
@@ -49,14 +56,16 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("scene", type=Path)
     parser.add_argument("--iterations", type=int, nargs="+", default=[10, 20, 30, 40])
+    parser.add_argument("--engine", default="pymunk")
+    parser.add_argument("--output", type=Path, default=RESULTS / "iterations.json")
     args = parser.parse_args()
     rows = []
     for iterations in args.iterations:
-        rows.append(run(args.scene, iterations))
+        rows.append(run(args.scene, iterations, args.engine))
         print(json.dumps(rows[-1]), flush=True)
-    RESULTS.mkdir(exist_ok=True)
+    args.output.parent.mkdir(parents=True, exist_ok=True)
     doc = {"command": "PYTHONPATH=. python " + shlex.join(sys.argv), "runs": rows}
-    (RESULTS / "iterations.json").write_text(json.dumps(doc, indent=1) + "\n")
+    args.output.write_text(json.dumps(doc, indent=1) + "\n")
 
 
 if __name__ == "__main__":
