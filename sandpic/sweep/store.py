@@ -238,8 +238,7 @@ class Store:
         dims = tuple(a["name"] for a in axes)
         failed = self.failures()
         looked_up = {r["id"]: self._look_up(r["id"], failed) for r in doc["runs"]}
-        found = {run_id: f for run_id, (_, f) in looked_up.items()}
-        done = [f for f in found.values() if f is not None]
+        done = [f for _, f in looked_up.values() if f is not None]
         height = max((f.image_shape[0] for f in done), default=0)
         width = max((f.image_shape[1] for f in done), default=0)
         columns = max((f.surface.shape[0] for f in done), default=0)
@@ -250,10 +249,10 @@ class Store:
         surface = np.full((*shape, columns), np.nan)
         images = []
         for run in doc["runs"]:
-            at, run_id, f = tuple(run["index"]), run["id"], found[run["id"]]
+            at, run_id = tuple(run["index"]), run["id"]
+            state, f = looked_up[run_id]
             run_ids[at] = run_id
             if f is None:
-                state = looked_up[run_id][0]
                 if state == "corrupt":
                     status[at], error[at] = "corrupt", "unreadable run file"
                 elif state == "failed":
