@@ -175,13 +175,16 @@ class Physics:
     the grains that may still move when the run ends (a few always jitter).
 
     ``static_speed`` and ``iterations`` left out (in a scene file, or here) take the
-    model's own defaults (``Model.defaults``), else :data:`PAPER_DEFAULTS`: the paper's
-    3e-5 m/s and 10 iterations, but 1e-4 m/s and 30 iterations for ``three_layer``.
+    model's own defaults on its engine (``Model.defaults_on``), else
+    :data:`PAPER_DEFAULTS`: the paper's 3e-5 m/s and 10 iterations, but 1e-4 m/s for
+    ``three_layer``, with 30 iterations on pymunk.
 
     Examples
     --------
     >>> Physics(model="three_layer").iterations, Physics(model="full").iterations
-    (30, 10)
+    (10, 10)
+    >>> Physics(model="three_layer", engine="pymunk").iterations
+    30
     """
 
     model: str = "heightfield"
@@ -205,7 +208,7 @@ class Physics:
     rest_fraction: float = 1e-4
 
     def __post_init__(self) -> None:
-        own = MODELS[self.model].defaults if self.model in MODELS else {}
+        own = MODELS[self.model].defaults_on(self.engine) if self.model in MODELS else {}
         for name, paper in PAPER_DEFAULTS.items():
             if getattr(self, name) is MODEL_DEFAULT:
                 object.__setattr__(self, name, own.get(name, paper))

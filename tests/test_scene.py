@@ -144,7 +144,7 @@ def test_fewer_iterations_are_accepted_with_a_smaller_step() -> None:
 
 
 def test_three_layer_takes_its_own_defaults_unless_the_scene_sets_them() -> None:
-    own = parse_scene({"physics": {"model": "three_layer"}}).physics
+    own = parse_scene({"physics": {"model": "three_layer", "engine": "pymunk"}}).physics
     assert (own.static_speed, own.iterations) == (1e-4, 30)
     paper = parse_scene({"physics": {"model": "full"}}).physics
     assert (paper.static_speed, paper.iterations) == (3e-5, 10)

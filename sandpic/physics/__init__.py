@@ -66,10 +66,13 @@ MODELS: dict[str, Model] = {
             engine=True,
             # The static speed chosen from the speed-against-error study (1e-4 m/s: 1.33
             # times faster than the paper's 3e-5 at 20,000 grains and no further from
-            # ``full`` on any scene kind), and 30 solver iterations, so that deep heaps in
-            # the solver rest unsqueezed and their grains can be fixed
-            # (``benchmarks/results/iterations-*.json``).
-            defaults={"static_speed": 1e-4, "iterations": 30},
+            # ``full`` on any scene kind). Solver iterations: on pymunk 30, so that deep
+            # heaps in the solver rest unsqueezed and their grains can be fixed
+            # (``benchmarks/results/iterations.json``); numba's solver leaves no squeezed
+            # pair at 10 (``iterations-numba.json``), and the study on numba put 10
+            # nearer ``full`` than 30 (``benchmarks/results/engines/speed_error.md``).
+            defaults={"static_speed": 1e-4},
+            engine_defaults={"pymunk": {"iterations": 30}, "numba": {"iterations": 10}},
         ),
     )
 }

@@ -42,15 +42,26 @@ def test_a_model_may_set_only_the_keys_left_to_models() -> None:
     assert left == set(PAPER_DEFAULTS)
     for model in MODELS.values():
         assert set(model.defaults) <= left, model.name
+        for engine, own in model.engine_defaults.items():
+            assert engine in ENGINES and set(own) <= left, (model.name, engine)
 
 
+@pytest.mark.parametrize("engine", sorted(ENGINES))
 @pytest.mark.parametrize("name", sorted(MODELS))
-def test_a_scene_built_in_python_gets_the_defaults_of_one_read_from_a_file(name: str) -> None:
-    from_file = parse_scene({"physics": {"model": name}}).physics
-    built = Physics(model=name)
+def test_a_scene_built_in_python_gets_the_defaults_of_one_read_from_a_file(
+    name: str, engine: str
+) -> None:
+    from_file = parse_scene({"physics": {"model": name, "engine": engine}}).physics
+    built = Physics(model=name, engine=engine)
     for key, paper in PAPER_DEFAULTS.items():
-        expected = MODELS[name].defaults.get(key, paper)
+        expected = MODELS[name].defaults_on(engine).get(key, paper)
         assert getattr(from_file, key) == getattr(built, key) == expected, key
+
+
+def test_three_layer_takes_its_iterations_from_its_engine() -> None:
+    """30 on pymunk (deep heaps squeezed with fewer), 10 on numba (none squeezed at 10)."""
+    on = {e: parse_scene({"physics": {"model": "three_layer", "engine": e}}) for e in ENGINES}
+    assert {e: s.physics.iterations for e, s in on.items()} == {"pymunk": 30, "numba": 10}
 
 
 def test_a_key_given_wins_over_the_model_default() -> None:
