@@ -43,12 +43,12 @@ RESULTS = Path(__file__).parent / "results"
 
 
 def scene_for(
-    grains: int, model: str, friction: float = 0.4, engine: str = "pymunk"
+    grains: int, model: str, friction: float = 0.4, engine: str = "pymunk", seed: int = 1
 ) -> dict[str, Any]:
     """The benchmark scene with ``grains`` grains."""
     width = grains // REGION_HEIGHT
     return {
-        "seed": 1,
+        "seed": seed,
         "window": {"width": width, "height": 3 * REGION_HEIGHT, "init_height": REGION_HEIGHT},
         "physics": {"model": model, "friction": friction, "engine": engine},
     }
@@ -161,6 +161,7 @@ def main() -> None:
     parser.add_argument("--full-up-to", type=int, default=45000, help="largest size for full")
     parser.add_argument("--friction-grains", type=int, default=10000, help="0 skips Fig. 9")
     parser.add_argument("--friction-models", nargs="+", default=["three_layer"])
+    parser.add_argument("--friction-seeds", type=int, nargs="+", default=[1])
     parser.add_argument("--output", type=Path, default=RESULTS / "physics.json")
     args = parser.parse_args()
 
@@ -190,22 +191,27 @@ def main() -> None:
                     flush=True,
                 )
     if args.friction_grains:
-        for model, engine, mu in itertools.product(
-            args.friction_models, args.engines, (0.1, 0.4, 0.9)
+        for model, seed, engine, mu in itertools.product(
+            args.friction_models, args.friction_seeds, args.engines, (0.1, 0.4, 0.9)
         ):
-            result = in_child(scene_for(args.friction_grains, model, friction=mu, engine=engine))
+            raw = scene_for(args.friction_grains, model, friction=mu, engine=engine, seed=seed)
+            result = in_child(raw)
             angle = slope_angles(result["surface"])
             friction.append(
                 {
                     "model": model,
                     "engine": engine,
+                    "seed": seed,
                     "friction": mu,
                     "slope_deg": angle,
                     "wall_s": result["wall_s"],
                 }
             )
             write(args.output, rows, friction)
-            print(f"{model} {engine} friction {mu}: flank slope {angle:.1f} degrees", flush=True)
+            print(
+                f"{model} {engine} seed {seed} friction {mu}: flank slope {angle:.1f} degrees",
+                flush=True,
+            )
     report = write(args.output, rows, friction)
     plot(rows, args.output.with_suffix(".png"))
     for name, value in report["ratios"].items():
