@@ -154,7 +154,7 @@ def plot(rows: list[dict[str, Any]], path: Path) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--sizes", type=int, nargs="+", default=[5000, 10000, 25000, 45000])
+    parser.add_argument("--sizes", type=int, nargs="*", default=[5000, 10000, 25000, 45000])
     parser.add_argument("--models", nargs="+", default=["three_layer", "bcre", "full"])
     parser.add_argument("--engines", nargs="+", default=["pymunk"])
     parser.add_argument("--threads", type=int, nargs="+", default=[1], help="numba threads")
