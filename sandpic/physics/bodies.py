@@ -266,27 +266,46 @@ def _lift_clear(
     """:func:`clear_of`'s rounds. A pair overlaps when its centres are closer than
     ``clear`` of the touching distance; every overlapping pair of a round is found on a
     grid of cells ``reach`` wide (no pair is farther apart) and lifts its upper grain from
-    the heights of the round before: the outcome does not depend on the order of pairs."""
-    n, m = x.shape[0], sx.shape[0]
+    the heights of the round before: the outcome does not depend on the order of pairs.
+
+    Only the solver's grains in the columns of cells beside an entering grain are binned,
+    and after the first round only the pairs with a grain lifted in the round before are
+    tested: an overlap always lifts a grain, so a pair of grains that did not move has
+    none (the same heights as testing every pair, with less work)."""
+    n = x.shape[0]
     y = y.copy()
-    x0 = min(x.min(), sx.min()) if m else x.min()
-    width = math.floor(((max(x.max(), sx.max()) if m else x.max()) - x0) / reach) + 1
-    # the solver's grains, binned once (they do not move): cell = (column, row)
+    x0 = min(x.min(), sx.min()) if sx.shape[0] else x.min()
+    width = math.floor(((max(x.max(), sx.max()) if sx.shape[0] else x.max()) - x0) / reach) + 1
+    # the solver's grains in the columns beside an entering grain, binned once (they do
+    # not move): cell = (column, row)
+    near = np.zeros(width + 2, np.bool_)
+    for i in range(n):
+        c = math.floor((x[i] - x0) / reach)
+        near[c] = near[c + 1] = near[c + 2] = True  # columns c - 1 .. c + 1, shifted by 1
+    beside = np.empty(sx.shape[0], np.int64)
+    m = 0
+    for k in range(sx.shape[0]):
+        if near[math.floor((sx[k] - x0) / reach) + 1]:
+            beside[m] = k
+            m += 1
+    beside = beside[:m]
     key = np.empty(m, np.int64)
-    y0 = sy.min() if m else 0.0
-    for k in range(m):
+    y0 = sy.min() if sx.shape[0] else 0.0
+    for a in range(m):
+        k = beside[a]
         row, col = math.floor((sy[k] - y0) / reach), math.floor((sx[k] - x0) / reach)
-        key[k] = row * width + col
-    order = np.argsort(key, kind="mergesort")
-    sorted_key = key[order]
+        key[a] = row * width + col
+    by_cell = np.argsort(key, kind="mergesort")
+    order, sorted_key = beside[by_cell], key[by_cell]
     by_x = np.argsort(x, kind="mergesort")
+    moved = np.ones(n, np.bool_)  # lifted in the round before (every grain: the first)
     for _ in range(rounds):
         low = y.copy()
         overlaps = False
         for i in range(n):
             ci = math.floor((x[i] - x0) / reach)
             # against the solver's grains in the 3 x 3 cells around i
-            if m:
+            if m and moved[i]:
                 ri = math.floor((y[i] - y0) / reach)
                 for dr in range(-1, 2):
                     for dc in range(-1, 2):
@@ -310,6 +329,8 @@ def _lift_clear(
                 dx = abs(x[a] - x[b])
                 if x[b] - x[a] > reach:
                     break
+                if not (moved[a] or moved[b]):
+                    continue
                 if a > b:
                     a, b = b, a
                 touching = r[a] + r[b]
@@ -319,5 +340,6 @@ def _lift_clear(
                     low[upper] = min(low[upper], y[lower] - math.sqrt(touching**2 - dx**2))
         if not overlaps:
             break
+        moved = low != y
         y = low
     return y
