@@ -31,10 +31,11 @@ class Model:
     ``f(scene, grains, cells, schedule, *, rng, progress, record) -> Deposit``.
     ``defaults``: physics keys whose default this model sets (a scene that leaves them
     out gets these, however it was built); ``engine_defaults[engine]`` sets more of them,
-    or other values, on that engine (:meth:`defaults_on`). ``check(physics)`` returns ``(key, problem)``
-    for a physics the model cannot run, or None. ``cost[engine] = (a, b)``: a run's
-    deposit on that engine takes ``a * (grains / 1e5) * (width / 1000) ** b`` seconds on
-    one core of the benchmark machine (:func:`sandpic.sweep.plan.estimate_seconds`); a
+    or other values, on that engine (:meth:`defaults_on`). ``check(physics)`` returns
+    ``(key, problem)`` for a physics the model cannot run, or None.
+    ``cost[engine] = (a, b)``: a run's deposit on that engine takes
+    ``a * (grains / 1e5) * (width / 1000) ** b`` seconds on one core of the benchmark
+    machine (:func:`sandpic.sweep.plan.estimate_seconds`); a
     model without an engine has one entry, :data:`ANY_ENGINE`.
     """
 

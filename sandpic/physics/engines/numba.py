@@ -11,9 +11,10 @@ of the pymunk engine, so that every scene key keeps its meaning:
   every grain by its velocity and bias velocity, find the contacts, let gravity act, apply
   last step's impulses of the contacts that persist (warm starting), then
   ``physics.iterations`` rounds of sequential impulses over every contact.
-- Broadphase: a uniform grid of cells one large grain wide, rebuilt every step by a
-  counting sort; the grains are renumbered in the grid's order every ``REORDER_EVERY``
-  steps, so that neighbours in space are neighbours in memory.
+- Broadphase: a uniform grid of cells one large grain wide, rebuilt every step by a radix
+  sort of the grains by cell (its cost grows with the grains, not the cells); the grains
+  are renumbered in the grid's order every ``REORDER_EVERY`` steps, so that neighbours in
+  space are neighbours in memory.
 - Walls are the window's sides (planes); the settled pile is the polyline of
   :meth:`NumbaEngine.set_floor` with the pymunk engine's blocks under it (``PILE_SKIN``
   deep), tested under each grain that reaches them: no shapes.
@@ -55,6 +56,8 @@ REORDER_EVERY = 50
 PILE_SKIN = 2.0
 #: Contacts a grain owns at most, for the first allocation (grown when short).
 _CONTACTS_PER_GRAIN = 8
+#: Bits of a cell's index sorted per pass of the grid's radix sort.
+_RADIX_BITS = 11
 #: Floor segments a pixel of the window's width may hold at most.
 _SEGMENTS_PER_PX = 16
 #: Static partners: the four walls (left, right, ceiling, floor), then the floor's segments.
@@ -79,6 +82,12 @@ class NumbaEngine:
         self._grid_h = math.ceil(self._height / self._cell) + 1
         self._strip = max(2, math.ceil(self._grid_w / STRIPS))  # columns of a strip
         self._strip_start = np.zeros(math.ceil(self._grid_w / self._strip) + 1, np.int64)
+        cells = _cells_total(self._grid_w, self._grid_h, self._strip)
+        # the grid's runs: cell c's grains are sorted slots first_of[c] .. last_of[c]; the
+        # cells holding grains are _filled[1 : 1 + _filled[0]] (cleared at the next sort)
+        self._first_of = np.zeros(cells, np.int64)
+        self._last_of = np.zeros(cells, np.int64)
+        self._filled = np.zeros(1, np.int64)
         n = radius.shape[0]
         self._slot_of = np.full(n, -1, np.int64)
         self._grain = np.zeros(0, np.int64)
@@ -175,12 +184,13 @@ class NumbaEngine:
         _hold_and_move(self._x, self._y, self._vx, self._vy, self._bx, self._by, c, self._gravity)
         if not self._grain.size:
             return
-        start, sorted_slots = self._sorted()
+        sorted_slots = self._sorted()
         old, new = self._new, self._old  # last step's contacts, and this step's buffers
         new.reserve(_CONTACTS_PER_GRAIN * self._grain.shape[0])
         while True:
             count = _find_contacts(
-                self._x, self._y, self._radius, self._grain, start, sorted_slots,
+                self._x, self._y, self._radius, self._grain, self._first_of, self._last_of,
+                sorted_slots,
                 self._cell, self._grid_w, self._grid_h, self._strip, self._width,
                 self._height, self._floor_x0, self._floor_dx, self._floor_y, PILE_SKIN,
                 self._partners, new.owner, new.other, new.key, new.nx, new.ny, new.dist,
@@ -213,11 +223,20 @@ class NumbaEngine:
         )  # fmt: skip
         self._old, self._new = old, new
 
-    def _sorted(self) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-        return _grid(self._x, self._y, self._cell, self._grid_w, self._grid_h, self._strip)
+    def _sorted(self) -> NDArray[np.int64]:
+        """The slots in the grid's order, with the runs of each cell set (``_first_of``)."""
+        n = self._grain.shape[0]
+        if self._filled.shape[0] < n + 1:
+            grown = np.zeros(2 * (n + 1), np.int64)
+            grown[: self._filled.shape[0]] = self._filled
+            self._filled = grown
+        return _grid(
+            self._x, self._y, self._cell, self._grid_w, self._grid_h, self._strip,
+            self._first_of, self._last_of, self._filled,
+        )  # fmt: skip
 
     def _grid_order(self) -> NDArray[np.int64]:
-        return self._sorted()[1]
+        return self._sorted()
 
     def _renumber(self, slots: NDArray[np.int64]) -> None:
         """Keep the grains at ``slots``, in that order (contacts are keyed by grain, so
@@ -304,34 +323,71 @@ def _cell_of(x, y, cell, gw, gh, sw):
     return _index(cx, cy, sw, gh)
 
 
+def _cells_total(gw: int, gh: int, sw: int) -> int:
+    """Cells of the grid, whole strips of ``sw`` columns (:func:`_index`)."""
+    return ((gw + sw - 1) // sw) * sw * gh
+
+
 @_jit
-def _grid(x, y, cell, gw, gh, sw):
-    """Counting sort of the grains by grid cell: ``start[c]..start[c + 1]`` of
-    ``sorted_slots`` are the grains of cell ``c`` (in the grid's order, :func:`_index`),
-    in slot order."""
+def _radix_order(keys, bound):
+    """The stable order of ``keys`` (each in ``0 .. bound - 1``): a least-significant-digit
+    radix sort, ``_RADIX_BITS`` a pass."""
+    n = keys.shape[0]
+    order, spare = np.arange(n), np.empty(n, np.int64)
+    key, spare_key = keys.copy(), np.empty(n, np.int64)
+    digits = 1 << _RADIX_BITS
+    count = np.empty(digits, np.int64)
+    shift = 0
+    while shift == 0 or (bound - 1) >> shift:
+        count[:] = 0
+        for a in range(n):
+            count[(key[a] >> shift) & (digits - 1)] += 1
+        total = 0
+        for d in range(digits):
+            count[d], total = total, total + count[d]
+        for a in range(n):
+            k = key[a]
+            d = (k >> shift) & (digits - 1)
+            p = count[d]
+            spare[p], spare_key[p] = order[a], k
+            count[d] = p + 1
+        order, spare = spare, order
+        key, spare_key = spare_key, key
+        shift += _RADIX_BITS
+    return order
+
+
+@_jit
+def _grid(x, y, cell, gw, gh, sw, first_of, last_of, filled):
+    """The slots sorted by grid cell (in the grid's order, :func:`_index`; in a cell in slot
+    order). Sets ``first_of[c] .. last_of[c]``, the sorted slots of cell ``c``, for every
+    cell holding a grain, after clearing the cells of the last call
+    (``filled[1 : 1 + filled[0]]``, rewritten with this call's)."""
     n = x.shape[0]
-    cells_total = ((gw + sw - 1) // sw) * sw * gh
-    count = np.zeros(cells_total + 1, np.int64)
+    for k in range(filled[0]):
+        c = filled[1 + k]
+        first_of[c], last_of[c] = 0, 0
     cells = np.empty(n, np.int64)
     for i in range(n):
-        c = _cell_of(x[i], y[i], cell, gw, gh, sw)
-        cells[i] = c
-        count[c + 1] += 1
-    for c in range(cells_total):
-        count[c + 1] += count[c]
-    start = count.copy()
-    fill = count[:-1].copy()
-    sorted_slots = np.empty(n, np.int64)
-    for i in range(n):
-        c = cells[i]
-        sorted_slots[fill[c]] = i
-        fill[c] += 1
-    return start, sorted_slots
+        cells[i] = _cell_of(x[i], y[i], cell, gw, gh, sw)
+    sorted_slots = _radix_order(cells, first_of.shape[0])
+    filled_cells = 0
+    previous = -1
+    for a in range(n):
+        c = cells[sorted_slots[a]]
+        if c != previous:
+            first_of[c] = a
+            filled[1 + filled_cells] = c
+            filled_cells += 1
+            previous = c
+        last_of[c] = a + 1
+    filled[0] = filled_cells
+    return sorted_slots
 
 
 @_jit
 def _find_contacts(
-    x, y, radius, grain, start, sorted_slots, cell, gw, gh, sw, width, height,
+    x, y, radius, grain, first_of, last_of, sorted_slots, cell, gw, gh, sw, width, height,
     floor_x0, floor_dx, floor_y, skin, partners, owner, other, key, nx, ny, dist,
     first, count, stamp, step, strip_start,
 ):  # fmt: skip
@@ -368,7 +424,7 @@ def _find_contacts(
                 c = _index(col, row, sw, gh)
                 if c < own:  # each pair once: owned by the grain earlier in grid order
                     continue
-                for b in range(start[c], start[c + 1]):
+                for b in range(first_of[c], last_of[c]):
                     j = sorted_slots[b]
                     if c == own and b <= a:
                         continue
