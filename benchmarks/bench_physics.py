@@ -43,14 +43,24 @@ RESULTS = Path(__file__).parent / "results"
 
 
 def scene_for(
-    grains: int, model: str, friction: float = 0.4, engine: str = "pymunk", seed: int = 1
+    grains: int,
+    model: str,
+    friction: float = 0.4,
+    engine: str = "pymunk",
+    seed: int = 1,
+    release_per_px: float | None = None,
 ) -> dict[str, Any]:
-    """The benchmark scene with ``grains`` grains."""
+    """The benchmark scene with ``grains`` grains; ``release_per_px``, when given, sets the
+    release rate in proportion to the width (grains a step per px), as a wider frame's
+    outlets would pour, instead of the scene's fixed default."""
     width = grains // REGION_HEIGHT
+    physics: dict[str, Any] = {"model": model, "friction": friction, "engine": engine}
+    if release_per_px is not None:
+        physics["release_rate"] = max(1, round(release_per_px * width))
     return {
         "seed": seed,
         "window": {"width": width, "height": 3 * REGION_HEIGHT, "init_height": REGION_HEIGHT},
-        "physics": {"model": model, "friction": friction, "engine": engine},
+        "physics": physics,
     }
 
 
@@ -162,6 +172,12 @@ def main() -> None:
     parser.add_argument("--friction-grains", type=int, default=10000, help="0 skips Fig. 9")
     parser.add_argument("--friction-models", nargs="+", default=["three_layer"])
     parser.add_argument("--friction-seeds", type=int, nargs="+", default=[1])
+    parser.add_argument(
+        "--release-per-px",
+        type=float,
+        help="release rate in proportion to the width (grains a step per px; default: the "
+        "scene's fixed rate)",
+    )
     parser.add_argument("--output", type=Path, default=RESULTS / "physics.json")
     args = parser.parse_args()
 
@@ -177,8 +193,10 @@ def main() -> None:
             if model == "full" and grains > args.full_up_to:
                 continue
             for engine, threads in runs:
-                result = in_child(scene_for(grains, model, engine=engine), threads)
+                raw = scene_for(grains, model, engine=engine, release_per_px=args.release_per_px)
+                result = in_child(raw, threads)
                 result.pop("surface")
+                result["release_rate"] = parse_scene(raw).physics.release_rate
                 result["us_per_body_step"] = 1e6 * result["wall_s"] / result["body_steps"]
                 rows.append({"model": model, "engine": engine, "threads": threads, **result})
                 write(args.output, rows, friction)

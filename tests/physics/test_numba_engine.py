@@ -1,9 +1,15 @@
-"""The numba engine gives the same bytes whatever its number of threads."""
+"""The numba engine gives the same bytes whatever its number of threads, and its grid holds
+every grain in its cell."""
 
 from __future__ import annotations
 
 import subprocess
 import sys
+
+import numpy as np
+import pytest
+
+from sandpic.physics.engines import numba as engine
 
 RUN = """
 import hashlib, numba, numpy as np
@@ -39,3 +45,34 @@ def test_one_and_two_threads_give_the_same_state_bit_for_bit() -> None:
     one, two = run(1), run(2)
     assert one[0] == "1" and two[0] == "2"
     assert one[1] == two[1]
+
+
+@pytest.mark.parametrize("bound", [1, 5, 2048, 2049, 718_848, 1 << 40])
+def test_radix_order_is_the_stable_sort(bound: int) -> None:
+    """Keys below one digit, at a digit's edges, over two digits and over four: the order is
+    numpy's stable argsort (equal keys in index order)."""
+    rng = np.random.default_rng(bound)
+    keys = rng.integers(0, bound, 5_000)
+    keys[:50] = bound - 1
+    np.testing.assert_array_equal(engine._radix_order(keys, bound), np.argsort(keys, kind="stable"))
+
+
+def test_grid_runs_hold_each_cell_and_clear_the_last_call() -> None:
+    """Grains at random in and beyond a 300 x 200 window, sorted three times with the same
+    run arrays: the slots are in cell order, each filled cell's run is where its grains
+    are, and a cell filled by an earlier call but empty now has an empty run."""
+    rng = np.random.default_rng(3)
+    gw, gh, sw = 301, 201, 10
+    cells = engine._cells_total(gw, gh, sw)
+    first_of, last_of = np.zeros(cells, np.int64), np.zeros(cells, np.int64)
+    filled = np.zeros(1, np.int64)
+    for n in (4_000, 300, 2_500):
+        filled = np.concatenate([filled, np.zeros(n + 1, np.int64)])
+        x, y = rng.uniform(-3, 303, n), rng.uniform(-3, 203, n)
+        slots = engine._grid(x, y, 1.0, gw, gh, sw, first_of, last_of, filled)
+        cell = np.array([engine._cell_of(x[i], y[i], 1.0, gw, gh, sw) for i in range(n)])
+        np.testing.assert_array_equal(slots, np.argsort(cell, kind="stable"))
+        held = np.bincount(cell, minlength=cells)
+        np.testing.assert_array_equal(last_of - first_of, held)  # empty cells: empty runs
+        starts = np.cumsum(held) - held
+        np.testing.assert_array_equal(first_of[held > 0], starts[held > 0])
