@@ -7,7 +7,8 @@ a least-squares line through ``log(seconds / (grains / 1e5))`` against
 ``log(width / 1000)`` (the benchmark's width is ``grains / 50``). Runs on one thread only.
 Prints the constants and each run's measured time against the fitted one::
 
-    PYTHONPATH=. python benchmarks/fit_cost.py benchmarks/results/engines-physics.json
+    PYTHONPATH=. python benchmarks/fit_cost.py benchmarks/results/engines-physics-quiet.json \
+        benchmarks/results/engines-physics-quiet-large.json
 """
 
 from __future__ import annotations

@@ -29,12 +29,12 @@ __all__ = ["ENGINES", "MODELS", "Model", "simulate"]
 #: The deposit models by the name ``scene.physics.model`` uses. Costs are fitted to the
 #: Fig. 12 benchmark (``benchmarks/fit_cost.py``): on pymunk to
 #: ``benchmarks/results/physics.json`` and ``physics-large.json`` (5,000 to 225,000 grains,
-#: ``full`` to 45,000), on numba to ``engines-physics.json`` and ``engines-physics-large.json``
-#: (one thread, beside other work as a two-worker sweep's runs are; a lone run on a quiet
-#: machine takes about half: ``engines-physics-quiet*.json``; ``full`` to 45,000): the
-#: steps grow with the grains (released at a fixed rate), the solver's bodies with the
-#: window's width (the flowing and static layers span it), and a body-step costs more in
-#: a larger solver.
+#: ``full`` to 45,000), on numba to ``engines-physics-quiet.json`` and
+#: ``engines-physics-quiet-large.json`` (one thread, nothing else running; two runs at once,
+#: as a two-worker sweep's, take 1.0-1.15 times as long: ``engines-pair.log``): the steps
+#: grow with the grains (released at a fixed rate), the solver's bodies with the window's
+#: width (the flowing and static layers span it), and a body-step costs more in a larger
+#: solver.
 MODELS: dict[str, Model] = {
     m.name: m
     for m in (
@@ -48,21 +48,21 @@ MODELS: dict[str, Model] = {
             "full",
             "sandpic.physics.full:simulate",
             "the reference: every released grain a body until the end",
-            cost={"pymunk": (726.0, 0.70), "numba": (126.0, 0.0)},
+            cost={"pymunk": (726.0, 0.70), "numba": (84.0, 0.36)},
             engine=True,
         ),
         Model(
             "bcre",
             "sandpic.physics.bcre:simulate",
             "the paper's two-layer baseline: grains at rest leave the solver",
-            cost={"pymunk": (302.0, 0.50), "numba": (68.0, 0.20)},
+            cost={"pymunk": (302.0, 0.50), "numba": (26.0, 0.13)},
             engine=True,
         ),
         Model(
             "three_layer",
             "sandpic.physics.three_layer:simulate",
             "the paper's model (Algorithm 2): grains under a static skin leave the solver",
-            cost={"pymunk": (539.0, 0.69), "numba": (138.0, 0.34)},
+            cost={"pymunk": (539.0, 0.69), "numba": (36.0, 0.26)},
             engine=True,
             # The static speed chosen from the speed-against-error study (1e-4 m/s: 1.33
             # times faster than the paper's 3e-5 at 20,000 grains and no further from

@@ -109,18 +109,16 @@ def test_estimates_follow_the_benchmark() -> None:
     # The plan's estimate of a pymunk run is within 1.5 times what the committed Fig. 12
     # benchmark measured at each of its sizes: re-measured results that move away from
     # the constants fail here.
-    # The numba engine's rows (one thread) of the benchmark of both engines count too,
-    # within 1.75 times: they were measured with one to four other processes on the machine.
+    # The numba engine's rows (one thread) of the quiet benchmark of both engines count too.
     for name, engine in (
         ("physics.json", "pymunk"),
         ("physics-large.json", "pymunk"),
-        ("engines-physics.json", "numba"),
-        ("engines-physics-large.json", "numba"),
+        ("engines-physics-quiet.json", "numba"),
+        ("engines-physics-quiet-large.json", "numba"),
     ):
         for row in json.loads((RESULTS / name).read_text())["results"]:
             if row.get("engine", "pymunk") != engine or row.get("threads", 1) != 1:
                 continue
             scene = parse_scene(scene_for(row["grains"], row["model"], engine=engine))
             ratio = estimate_seconds(scene) / row["wall_s"]
-            within = 1.5 if engine == "pymunk" else 1.75
-            assert 1 / within < ratio < within, (name, row["model"], engine, row["grains"], ratio)
+            assert 1 / 1.5 < ratio < 1.5, (name, row["model"], engine, row["grains"], ratio)
