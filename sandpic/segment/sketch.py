@@ -250,7 +250,8 @@ def find_intersections(sketch: Sketch) -> Intersections:
     if not xs:
         empty = np.zeros(0)
         return Intersections(empty, empty, np.zeros(0, np.int64), np.zeros(0, np.int64))
-    x, y, a, g, w = (np.concatenate(v) for v in (xs, ys, arcs, ridges, along))
+    x, y, w = np.concatenate(xs), np.concatenate(ys), np.concatenate(along)
+    a, g = np.concatenate(arcs), np.concatenate(ridges)
     order = np.lexsort((w, g, a))
     x, y, a, g = x[order], y[order], a[order], g[order]
     dup = np.zeros(x.shape[0], bool)
