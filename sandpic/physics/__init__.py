@@ -45,6 +45,12 @@ MODELS: dict[str, Model] = {
             cost={ANY_ENGINE: (0.3, 0.0)},  # 350,000 grains in about 1 s
         ),
         Model(
+            "surface_flow",
+            "sandpic.physics.surface_flow:simulate",
+            "the fast model of two grain sizes: a rolling layer over the pile, stopped by angle",
+            cost={ANY_ENGINE: (0.3, 0.0)},
+        ),
+        Model(
             "full",
             "sandpic.physics.full:simulate",
             "the reference: every released grain a body until the end",
