@@ -10,6 +10,9 @@ itself. Writes ``speed_error.json``, ``speed_error.md`` and ``speed_error.png`` 
 time against the mean error ratio, Pareto front marked, the spread at 1 and twice it at 2)::
 
     PYTHONPATH=. python benchmarks/bench_speed_error.py results/speed-vs-error
+
+``--seeds 3`` compares each variant's runs at seed 3 alone (a model fitted on the other
+seeds: ``sweeps/speed-vs-error-surface-flow.toml``); ``--name`` names the files written.
 """
 
 from __future__ import annotations
@@ -30,12 +33,16 @@ from sandpic.sweep.store import Store
 RESULTS = Path(__file__).parent / "results"
 
 
-def analyse(store: Store) -> dict[str, Any]:
-    """The table of the module docstring, as data."""
+def analyse(store: Store, seeds: list[int] | None = None) -> dict[str, Any]:
+    """The table of the module docstring, as data. With ``seeds``, each variant's runs at
+    those seeds alone are compared (still against the reference's runs at the other
+    seeds, and read against the spread of all the reference's runs)."""
     doc = store.read_plan()
     names = [a["name"] for a in doc["axes"]]
     variant_axis = next(a for a in doc["axes"] if a["name"] == "variant")
     at = {name: names.index(name) for name in ("variant", "kind", "seed") if name in names}
+    seed_axis = next(a for a in doc["axes"] if a["name"] == "seed")
+    seed_values = [int(v[0]) if isinstance(v, list) else int(v) for v in seed_axis["values"]]
     runs: dict[tuple[int, int], dict[int, xr.Dataset]] = defaultdict(dict)
     for run in doc["runs"]:
         if store.read_run(run["id"]) is None:
@@ -53,7 +60,14 @@ def analyse(store: Store) -> dict[str, Any]:
         for kind in kinds:
             if not runs.get((v, kind)):
                 continue
-            err = _mean_errors(runs[(v, kind)], runs[(0, kind)])
+            mine = {
+                s: ds
+                for s, ds in runs[(v, kind)].items()
+                if seeds is None or seed_values[s] in seeds
+            }
+            if not mine:
+                continue
+            err = _mean_errors(mine, runs[(0, kind)])
             per_kind[kind] = {
                 m: {
                     "error": err[m],
@@ -62,7 +76,7 @@ def analyse(store: Store) -> dict[str, Any]:
                 }
                 for m in MEASURES
             }
-            times += [float(ds.deposit_time) for ds in runs[(v, kind)].values()]
+            times += [float(ds.deposit_time) for ds in mine.values()]
         if not per_kind:
             continue
         ratios = [
@@ -129,15 +143,15 @@ def label(variant: dict[str, Any], reference: dict[str, Any]) -> str:
     return " ".join([model, *other]).strip() or "reference"
 
 
-def write(report: dict[str, Any], out: Path) -> None:
-    """``speed_error.json``, ``.md`` and ``.png`` into ``out``."""
+def write(report: dict[str, Any], out: Path, name: str = "speed_error") -> None:
+    """``<name>.json``, ``.md`` and ``.png`` into ``out``."""
     import matplotlib
 
     matplotlib.use("Agg")
     from matplotlib import pyplot as plt
 
     out.mkdir(parents=True, exist_ok=True)
-    (out / "speed_error.json").write_text(json.dumps(report, indent=1) + "\n")
+    (out / f"{name}.json").write_text(json.dumps(report, indent=1) + "\n")
     reference = report["rows"][0]["variant"]
     kinds = report["kind_names"]
     lines = [
@@ -156,7 +170,7 @@ def write(report: dict[str, Any], out: Path) -> None:
             + " | ".join(per_kind)
             + f" | {'yes' if r['pareto'] else ''} |"
         )
-    (out / "speed_error.md").write_text("\n".join(lines) + "\n")
+    (out / f"{name}.md").write_text("\n".join(lines) + "\n")
     fig, ax = plt.subplots(figsize=(8, 5), dpi=100)
     rows = [r for r in report["rows"] if r["mean_ratio"] is not None]
     ax.scatter([r["deposit_s"] for r in rows], [r["mean_ratio"] for r in rows])
@@ -171,7 +185,7 @@ def write(report: dict[str, Any], out: Path) -> None:
     ax.set_ylabel("error / reference spread (mean of measures and scene kinds)")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(out / "speed_error.png")
+    fig.savefig(out / f"{name}.png")
     plt.close(fig)
 
 
@@ -188,11 +202,16 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("results", type=Path, help="results folder of the speed-vs-error sweep")
     parser.add_argument("--out", type=Path, default=RESULTS)
+    parser.add_argument(
+        "--seeds", type=int, nargs="+", help="compare each variant's runs at these seeds only"
+    )
+    parser.add_argument("--name", default="speed_error", help="stem of the files written")
     args = parser.parse_args()
-    report = analyse(Store(args.results))
+    report = analyse(Store(args.results), args.seeds)
+    report["seeds"] = args.seeds
     report["command"] = "PYTHONPATH=. python " + " ".join(sys.argv)
-    write(report, args.out)
-    print((args.out / "speed_error.md").read_text())
+    write(report, args.out, args.name)
+    print((args.out / f"{args.name}.md").read_text())
 
 
 if __name__ == "__main__":

@@ -16,10 +16,12 @@ The loss of a set of constants is ``max(worst ratio, 2 * worst angle miss / 3 de
 plus a tenth of the mean ratio: the goal is every ratio at most 2 and every angle within
 3 degrees. A seeded random search over :data:`BOUNDS`, then a coordinate search around the
 best, chooses the constants. Nothing of the held-out seed (3) or kind (the halftone) is
-read here; ``--validate`` scores the chosen constants on every kind and seed afterwards.
-Writes ``benchmarks/results/surface_flow_fit.json``::
+used here. Writes ``benchmarks/results/surface_flow_fit.json``; ``--validate`` then scores
+its constants on every kind and seed (the held-out seed 3 against the reference's other
+seeds) and adds that to the file::
 
     PYTHONPATH=. python benchmarks/calibrate_surface_flow.py <reference results folder>
+    PYTHONPATH=. python benchmarks/calibrate_surface_flow.py <same folder> --validate
 """
 
 from __future__ import annotations
@@ -47,7 +49,7 @@ from sandpic.sweep.spec import load_sweep
 from sandpic.sweep.store import Store
 
 sys.path.insert(0, str(Path(__file__).parent))
-from bench_physics import scene_for, slope_angles  # noqa: E402
+from bench_physics import scene_for, slope_angles
 
 ROOT = Path(__file__).parent.parent
 RESULTS = Path(__file__).parent / "results"
@@ -61,12 +63,14 @@ FIT_SEEDS = (1, 2)
 FIG9_SEEDS = (1, 2, 3)
 #: Search range of each constant (``capture`` is searched per species).
 BOUNDS = {
-    "saturation": (0.2, 1.2),
-    "friction_scale": (0.0, 0.3),
+    "saturation": (0.05, 1.5),
+    "friction_scale": (0.0, 1.0),
     "size_deg": (-6.0, 10.0),
     "rough_deg": (-6.0, 6.0),
-    "capture_large": (0.05, 3.0),
-    "capture_small": (0.05, 3.0),
+    "capture_large": (0.05, 5.0),
+    "capture_small": (0.05, 5.0),
+    "settle_large": (0.0, 1.0),
+    "settle_small": (0.0, 1.0),
 }
 
 
@@ -78,6 +82,7 @@ def constants_of(point: dict[str, float]) -> surface_flow.Constants:
         size_deg=point["size_deg"],
         rough_deg=point["rough_deg"],
         capture=(point["capture_large"], point["capture_small"]),
+        settle=(point["settle_large"], point["settle_small"]),
     )
 
 
@@ -90,6 +95,8 @@ def point_of(c: surface_flow.Constants) -> dict[str, float]:
         "rough_deg": c.rough_deg,
         "capture_large": c.capture[0],
         "capture_small": c.capture[1],
+        "settle_large": c.settle[0],
+        "settle_small": c.settle[1],
     }
 
 
@@ -125,9 +132,7 @@ class Study:
             self._prepared[at] = prepare(scene)
         p = self._prepared[at]
         rng = copy.deepcopy(p.rng)
-        deposit = surface_flow.simulate(
-            scene, p.grains, p.cells, p.schedule, rng=rng, constants=c
-        )
+        deposit = surface_flow.simulate(scene, p.grains, p.cells, p.schedule, rng=rng, constants=c)
         picture = render(scene, p.grains, deposit, rng=rng)
         return xr.Dataset(
             {
@@ -141,7 +146,10 @@ class Study:
         )
 
     def ratios(
-        self, c: surface_flow.Constants, kinds: tuple[int, ...], seeds: tuple[int, ...],
+        self,
+        c: surface_flow.Constants,
+        kinds: tuple[int, ...],
+        seeds: tuple[int, ...],
         against: tuple[int, ...],
     ) -> dict[int, dict[str, float]]:
         """Per kind and measure: the mean error of the model's runs at ``seeds`` against
@@ -150,16 +158,9 @@ class Study:
         out = {}
         for kind in kinds:
             refs = {s: self.reference[(kind, s)] for s in against}
-            spread = _mean(
-                [errors(refs[a], refs[b]) for a in against for b in against if a != b]
-            )
+            spread = _mean([errors(refs[a], refs[b]) for a in against for b in against if a != b])
             error = _mean(
-                [
-                    errors(self.run((kind, s), c), refs[r])
-                    for s in seeds
-                    for r in against
-                    if r != s
-                ]
+                [errors(self.run((kind, s), c), refs[r]) for s in seeds for r in against if r != s]
             )
             out[kind] = {m: error[m] / spread[m] for m in MEASURES}
         return out
@@ -169,14 +170,18 @@ def _mean(pairs: list[dict[str, float]]) -> dict[str, float]:
     return {m: float(np.mean([p[m] for p in pairs])) for m in MEASURES}
 
 
-def fig9_targets() -> dict[float, float]:
-    """pymunk ``full``'s flank angle (degrees) by friction."""
-    rows = json.loads(FIG9.read_text())["friction_fig9"]
-    return {
-        r["friction"]: r["slope_deg"]
-        for r in rows
-        if r["model"] == "full" and r.get("engine", "pymunk") == "pymunk"
-    }
+def fig9_targets(path: Path = FIG9) -> dict[float, float]:
+    """pymunk ``full``'s flank angle (degrees) by friction: the mean over the seeds of
+    ``path`` (a ``bench_physics.py`` result)."""
+    rows = json.loads(path.read_text())["friction_fig9"]
+    found: dict[float, list[float]] = {}
+    for r in rows:
+        if r["model"] == "full" and r.get("engine", "pymunk") == "pymunk":
+            found.setdefault(r["friction"], []).append(r["slope_deg"])
+    return {mu: float(np.mean(v)) for mu, v in sorted(found.items())}
+
+
+_FIG9_PREPARED: dict[tuple[float, int], tuple[Scene, Prepared]] = {}
 
 
 def fig9_angles(c: surface_flow.Constants, frictions: list[float]) -> dict[float, float]:
@@ -185,11 +190,13 @@ def fig9_angles(c: surface_flow.Constants, frictions: list[float]) -> dict[float
     for mu in frictions:
         angles = []
         for seed in FIG9_SEEDS:
-            raw = scene_for(10_000, "surface_flow", friction=mu)
-            raw["seed"] = seed
-            scene = parse_scene(raw)
-            p = prepare(scene)
-            d = surface_flow.simulate(scene, p.grains, p.cells, p.schedule, rng=p.rng, constants=c)
+            if (mu, seed) not in _FIG9_PREPARED:
+                scene = parse_scene(scene_for(10_000, "surface_flow", friction=mu, seed=seed))
+                _FIG9_PREPARED[(mu, seed)] = (scene, prepare(scene))
+            scene, p = _FIG9_PREPARED[(mu, seed)]
+            d = surface_flow.simulate(
+                scene, p.grains, p.cells, p.schedule, rng=copy.deepcopy(p.rng), constants=c
+            )
             angles.append(slope_angles(d.surface.tolist()))
         out[mu] = float(np.mean(angles))
     return out
@@ -254,38 +261,44 @@ def validate(study: Study, c: surface_flow.Constants) -> dict[str, Any]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("results", type=Path, help="results folder of the reference sweep")
-    parser.add_argument("--samples", type=int, default=300)
+    parser.add_argument("--samples", type=int, default=800)
     parser.add_argument("--rounds", type=int, default=4)
     parser.add_argument("--out", type=Path, default=RESULTS / "surface_flow_fit.json")
     parser.add_argument(
-        "--validate", action="store_true", help="score the model's current CONSTANTS only"
+        "--fig9", type=Path, default=FIG9, help="bench_physics.py result with pymunk full's Fig. 9"
+    )
+    parser.add_argument(
+        "--validate",
+        action="store_true",
+        help="no search: score the constants of --out on every kind and seed, into --out",
     )
     args = parser.parse_args()
     study = Study(args.results)
-    targets = fig9_targets()
-    command = shlex.join(["python", *sys.orig_argv[1:]])
+    command = "PYTHONPATH=. " + shlex.join(["python", *sys.orig_argv[1:]])
     if args.validate:
-        c = surface_flow.CONSTANTS
-        fit = loss(study, targets, c)
-        report = {"constants": point_of(c), "fit": fit, "validation": validate(study, c)}
-        print(json.dumps(report, indent=1))
+        report = json.loads(args.out.read_text())
+        c = constants_of(report["constants"])
+        report["validation"] = {"command": command, **validate(study, c)}
+        args.out.write_text(json.dumps(report, indent=1) + "\n")
+        print(json.dumps(report["validation"], indent=1))
         return
+    targets = fig9_targets(args.fig9)
     start = time.perf_counter()
     best_point, _, history = search(study, targets, args.samples, args.rounds)
     best_point = {k: round(v, 4) for k, v in best_point.items()}
     c = constants_of(best_point)
     best = loss(study, targets, c)
     report = {
-        "command": "PYTHONPATH=. " + command,
+        "command": command,
         "fit_kinds": FIT_KINDS,
         "fit_seeds": FIT_SEEDS,
-        "fig9_targets_pymunk_full_seed_1": targets,
+        "fig9_source": str(args.fig9),
+        "fig9_targets_pymunk_full": targets,
         "bounds": BOUNDS,
         "evaluations": len(history),
         "search_s": time.perf_counter() - start,
         "constants": best_point,
         "fit": best,
-        "validation": validate(study, c),
     }
     args.out.write_text(json.dumps(report, indent=1) + "\n")
     print(json.dumps({k: report[k] for k in ("constants", "fit")}, indent=1))

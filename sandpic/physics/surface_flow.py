@@ -1,52 +1,59 @@
 """Surface-flow deposit model: grains of two sizes roll over the pile and stop by angle.
 
-A height-field model like :mod:`sandpic.physics.heightfield`, with no contact physics:
-the static pile is a height per pixel column, ``h[j]`` px above the floor. Over it rolls
-a layer of moving grains, one species at a time for each grain: the large (classes S1,
-S2) and the small (S3, S4). It is the discrete form of the surface-flow models of
-granular piles: BCRE (Bouchaud, Cates, Ravi Prakash and Edwards, J. Phys. I France 4,
-1383, 1994; a rolling layer over a static bed, exchanging grains by the local angle
-against the angle of repose), extended to two species by Boutreux and de Gennes (J.
-Phys. I France 6, 1295, 1996), in the form of Makse, Cizeau and Stanley's model of
-stratification (Phys. Rev. Lett. 78, 3298, 1997): a rolling grain of species ``a``
-stops on a surface of species ``b`` only where the local angle is below its angle of
-repose there, ``theta[a, b]``.
+A height-field model like :mod:`sandpic.physics.heightfield`, with no contact physics.
+The static pile is a height per pixel column, ``f[j]`` px above the floor; the flow over
+it sees the pile on a coarser lattice, cells of ``cell_px`` columns (3: three large
+grain diameters), each at the mean height ``h[k]`` of its columns. Over it rolls a layer
+of moving grains of two species: the large (classes S1, S2) and the small (S3, S4). It
+is the discrete form of the surface-flow models of granular piles: BCRE (Bouchaud,
+Cates, Ravi Prakash and Edwards, J. Phys. I France 4, 1383, 1994: a rolling layer over a
+static bed, exchanging grains by the local angle against the angle of repose), extended
+to two species by Boutreux and de Gennes (J. Phys. I France 6, 1295, 1996), in the form
+of Makse, Cizeau and Stanley's model of stratification (Phys. Rev. Lett. 78, 3298,
+1997): a rolling grain of species ``a`` stops on a surface of species ``b`` only where
+the local angle is below its angle of repose there, ``theta[a, b]``.
 
 The rules, grain by grain in the release order (the rolling layer is dilute: one grain
-rolls at a time, and it settles before the next lands):
+rolls at a time, and it comes to rest before the next lands):
 
 - Source: the outlet's stream. A grain leaves its cell with Eq. 2's horizontal speed
   towards the outlet, as in the body models (:func:`~sandpic.physics.release.
   launch_velocity`: grains above the 15 mm outlet fall straight, the others are thrown
   into it, no faster than the terminal speed), and flies on below the outlet under the
-  same stepping until it meets the pile (or a side wall): the landing column. It starts
+  same stepping until it meets the pile (or a side wall): the landing cell. It starts
   to roll in the direction it flew.
-- Rolling: at column ``j`` the grain looks at its lower neighbour (the steeper drop
-  ``h[j] - h[j +- 1]``; on a tie it keeps its direction). Where that drop is above
-  ``tan(theta[a, b])`` (``b``: the species on top of column ``j``) it rolls on.
+- Rolling: at cell ``k`` the grain looks at its lower neighbour (the steeper drop per px
+  of run, ``(h[k] - h[k +- 1]) / cell_px``; on a tie it keeps its direction). Where that
+  drop is above ``tan(theta[a, b])`` (``b``: the species last settled in cell ``k``) it
+  rolls on.
 - Capture (the rolling-to-static exchange): below its angle it is captured with
-  probability ``min(1, capture[a] * deficit)`` per column, ``deficit = 1 - drop /
-  tan(theta[a, b])``: so a grain on a slope just under its angle runs on, and the large
-  grains, with a lower capture rate and a lower angle on small grains, run further down
-  the slope than the small ones (size segregation). A grain with no lower neighbour (a
-  pit, or a wall ahead on the flat) stops.
-- Static: the captured grain adds its area ``pi * d**2 / 4 / packing`` to ``h[j]``; its
-  centre goes to the middle of its share, at a random ``x`` in the column. Every grain
-  ends in :attr:`Layer.FIXED`.
+  probability ``min(1, capture[a] * deficit)`` per cell, ``deficit = 1 - drop /
+  tan(theta[a, b])``: a grain on a slope just under its angle runs on, and the species
+  with the lower capture rate and angle runs further down the slope (size segregation).
+  A grain with no lower neighbour (a pit, or a wall ahead on the level) stops.
+- Settling: the captured grain takes a random column of its cell and, with probability
+  ``settle[a]``, moves to the lowest of that column and its two neighbours (random
+  deposition with surface relaxation, Family, J. Phys. A 19, L441, 1986): the grains
+  that do not settle leave the surface as rough as a loose layer's. It adds its area
+  ``pi * d**2 / 4 / packing`` to ``f[j]`` (and that over the cell's width to its
+  ``h``); its centre goes to the middle of its share, at a random ``x`` in the column.
+  Every grain ends in :attr:`Layer.FIXED`.
+- Surface: the top of the highest grain of each column, as the body models measure it.
 
 The angles come from friction: ``tan(theta0) = A * mu / (mu + mu0)`` saturates at high
-friction (round grains roll; they do not pile steeper than about ``atan(A)`` however
+friction (round grains roll: they do not pile steeper than about ``atan(A)`` however
 rough), unless ``physics.repose_deg`` sets ``theta0``. The species' angles are ``theta0``
 shifted by :class:`Constants`: small on small ``theta0 + size/2``, large on large
 ``theta0 - size/2 + rough``, small on large ``theta0 + size/2 + rough``, large on small
-``theta0 - size/2`` (a large grain rolls easily over small ones; a small one is trapped
-by large ones: Makse et al.'s condition for stratification is ``rough > 0``).
+``theta0 - size/2`` (``rough > 0``: every grain is held more by large grains than by
+small ones, Makse et al.'s condition for stratification).
 
 Limits: no erosion of the static bed by the flow (the pile never exceeds its angles, so
 BCRE's erosion term has nothing to act on), no inertia beyond the capture rate, no
 bouncing, no time (the frames replay the release order, as ``heightfield``'s do), one
 grain rolling at a time (no collisions inside the flowing layer, so no kinetic sieving
 of small grains through it: segregation comes from the angles and capture rates alone).
+``docs/models.md`` has what it gets right and wrong against ``full``.
 
 The constants were fitted to pymunk ``full`` by ``benchmarks/calibrate_surface_flow.py``
 (``benchmarks/results/surface_flow_fit.json``).
@@ -73,6 +80,7 @@ from sandpic.grains import (
     Schedule,
 )
 from sandpic.physics.heightfield import MAX_REPOSE_DEG, grain_area, replay
+from sandpic.physics.layers import raise_to
 from sandpic.physics.release import fall_time, launch_velocity
 from sandpic.physics.units import stepping
 
@@ -92,7 +100,9 @@ class Constants:
     ``saturation`` (A) and ``friction_scale`` (mu0): ``tan(theta0) = A * mu / (mu +
     mu0)``. ``size_deg``: how much steeper the small grains stop than the large.
     ``rough_deg``: how much steeper any grain stops on large grains than on small.
-    ``capture``: capture rate per column of the large and the small grains.
+    ``capture``: capture rate per cell of the large and the small grains. ``settle``: the
+    chance that a captured grain of each species moves to the lowest neighbouring column.
+    ``cell_px``: the width of the flow's cells.
     """
 
     saturation: float = 0.5
@@ -100,6 +110,8 @@ class Constants:
     size_deg: float = 2.0
     rough_deg: float = 1.0
     capture: tuple[float, float] = (0.3, 1.0)
+    settle: tuple[float, float] = (1.0, 1.0)
+    cell_px: int = 3
 
 
 #: The fitted constants (``benchmarks/results/surface_flow_fit.json``).
@@ -198,25 +210,27 @@ def simulate(
     x_out = np.clip(grains.x[order] + vx * t_out, 0.0, np.nextafter(width, 0.0))
     z_out = height - cells.outlet_y[cells.grain_cell[order]]
 
-    h = np.zeros(width, dtype=np.float64)
+    fine = np.zeros(width, dtype=np.float64)
     column = np.empty(n, dtype=np.int64)
     level = np.empty(n, dtype=np.float64)
     rolled = _roll(
-        h,
+        fine,
+        constants.cell_px,
         np.stack([x_out, z_out, vx, t_out]),
         np.array([steps.gravity, steps.terminal]),
         SPECIES[grains.cls[order]],
         area[order],
         tangent,
         capture,
+        np.asarray(constants.settle, dtype=np.float64),
         key,
         column,
         level,
     )
-    top = float(h.max()) if width else 0.0
-    if top > height:
+    peak = float(fine.max()) if width else 0.0
+    if peak > height:
         raise ValueError(
-            f"pile overflows the window: the pile would reach {top:.1f} px above the "
+            f"pile overflows the window: the pile would reach {peak:.1f} px above the "
             f"floor, but the window is {height} px high; use a taller window, fewer "
             "grains or a lower friction (repose angle)"
         )
@@ -224,6 +238,10 @@ def simulate(
     y = np.empty(n, dtype=np.float64)
     x[order] = column + jitter[order]
     y[order] = np.clip(height - level, 0.0, np.nextafter(height, 0.0))
+    # The surface as the body models measure it: the top of the highest grain per column.
+    radius = 0.5 * np.asarray(scene.diameter_px())[grains.cls]
+    surface = np.zeros(width, dtype=np.float64)
+    raise_to(surface, x, height - y + radius)
     if progress is not None:
         progress("simulate", n, n)
     if record is not None:
@@ -233,7 +251,7 @@ def simulate(
         y=y,
         layer=np.full(n, Layer.FIXED, dtype=np.uint8),
         release_index=schedule.release_index(),
-        surface=h,
+        surface=surface,
         steps=int(rolled),
         body_steps=n,
         wall_time=time.perf_counter() - start,
@@ -264,53 +282,69 @@ def _fallen(time: float, gravity: float, terminal: float) -> float:  # pragma: n
 
 @numba.njit(cache=True, nogil=True)
 def _land(
-    h: NDArray[np.float64], flight: NDArray[np.float64], i: int, fall: NDArray[np.float64]
+    h: NDArray[np.float64],
+    cell: float,
+    flight: NDArray[np.float64],
+    i: int,
+    fall: NDArray[np.float64],
 ) -> tuple[int, int]:  # pragma: no cover - compiled
-    """Column where grain ``i``'s flight below the outlet meets the pile, and its
-    direction (the sign of its horizontal speed)."""
-    width = h.shape[0]
+    """Cell where grain ``i``'s flight below the outlet meets the pile (``h`` per cell of
+    ``cell`` px), and its direction (the sign of its horizontal speed)."""
+    cells = h.shape[0]
     x, z, vx, t_out = flight[0, i], flight[1, i], flight[2, i], flight[3, i]
-    j = int(x)
+    k = min(int(x / cell), cells - 1)
     if vx == 0.0:
-        return j, 0
+        return k, 0
     ahead = 1 if vx > 0 else -1
     start = _fallen(t_out, fall[0], fall[1])
     while True:
-        centre = j + 0.5
+        centre = (k + 0.5) * cell
         time = t_out + max(0.0, (centre - x) / vx)
-        if z - (_fallen(time, fall[0], fall[1]) - start) <= h[j]:
-            return j, ahead
-        if not 0 <= j + ahead < width:
-            return j, 0
-        j += ahead
+        if z - (_fallen(time, fall[0], fall[1]) - start) <= h[k]:
+            return k, ahead
+        if not 0 <= k + ahead < cells:
+            return k, 0
+        k += ahead
 
 
 @numba.njit(cache=True, nogil=True)
 def _roll(
-    h: NDArray[np.float64],
+    fine: NDArray[np.float64],
+    cell: int,
     flight: NDArray[np.float64],
     fall: NDArray[np.float64],
     species: NDArray[np.int64],
     area: NDArray[np.float64],
     tangent: NDArray[np.float64],
     capture: NDArray[np.float64],
+    settle: NDArray[np.float64],
     key: int,
     column: NDArray[np.int64],
     level: NDArray[np.float64],
 ) -> int:  # pragma: no cover - compiled
-    """Fly every grain (in release order) from the outlet to the pile, roll it until it is
-    captured; write its column and the height of its centre; update ``h``. Returns the
-    columns rolled."""
-    width = h.shape[0]
-    top = np.full(width, -1, dtype=np.int64)  # species on top of each column (-1: floor)
+    """Fly every grain (in release order) from the outlet to the pile, roll it from cell
+    to cell until it is captured, settle it into the lowest pixel column around a random
+    one of its cell; write its column and the height of its centre; raise ``fine`` (the
+    height of each pixel column) by its area. Returns the cells rolled."""
+    width = fine.shape[0]
+    cells = (width + cell - 1) // cell
+    size = np.empty(cells)
+    h = np.zeros(cells)  # mean height of each cell's columns
+    for k in range(cells):
+        size[k] = min(cell, width - k * cell)
+        h[k] = fine[k * cell : k * cell + int(size[k])].mean()
+    top = np.full(cells, -1, dtype=np.int64)  # species last settled in each cell (-1: none)
     rolled = 0
     for i in range(species.shape[0]):
         a = species[i]
-        j, direction = _land(h, flight, i, fall)
+        k, direction = _land(h, float(cell), flight, i, fall)
         step = 0
         while True:
-            left = h[j] - h[j - 1] if j > 0 else -np.inf
-            right = h[j] - h[j + 1] if j < width - 1 else -np.inf
+            # Drops per px of run to each neighbour (the last cell may be narrower).
+            left = (h[k] - h[k - 1]) / (0.5 * (size[k] + size[k - 1])) if k > 0 else -np.inf
+            right = (
+                (h[k] - h[k + 1]) / (0.5 * (size[k] + size[k + 1])) if k < cells - 1 else -np.inf
+            )
             if left > right or (left == right and direction < 0):
                 drop, ahead = left, -1
             elif right > left or direction > 0:
@@ -320,18 +354,29 @@ def _roll(
                 drop = left
             if drop < 0.0 or drop == -np.inf:
                 break  # a pit: no lower neighbour
-            b = top[j] if top[j] >= 0 else a
+            b = top[k] if top[k] >= 0 else a
             limit = tangent[a, b]
             if drop <= limit:
                 deficit = 1.0 - drop / limit if limit > 0 else 1.0
                 if _uniform(key, i, step + 1_000_003) < capture[a] * deficit:
                     break
-            j += ahead
+            k += ahead
             direction = ahead
             step += 1
         rolled += step
+        # Settle: a random column of the cell, then the lowest of it and its neighbours.
+        j = k * cell + min(int(_uniform(key, i, 2_000_003) * size[k]), int(size[k]) - 1)
+        if _uniform(key, i, 3_000_017) < settle[a]:
+            lowest = j
+            if j > 0 and fine[j - 1] < fine[lowest]:
+                lowest = j - 1
+            if j < width - 1 and fine[j + 1] < fine[lowest]:
+                lowest = j + 1
+            j = lowest
         column[i] = j
-        level[i] = h[j] + 0.5 * area[i]
-        h[j] += area[i]
-        top[j] = a
+        level[i] = fine[j] + 0.5 * area[i]
+        fine[j] += area[i]
+        c = j // cell
+        h[c] += area[i] / size[c]
+        top[c] = a
     return rolled

@@ -1,3 +1,4 @@
+import dataclasses
 import math
 
 import numpy as np
@@ -66,11 +67,12 @@ def flank_deg(surface):
 
 
 #: Constants with sharp capture (a grain stops where it first finds its angle).
-SHARP = Constants(saturation=0.6, friction_scale=0.0, size_deg=8.0, rough_deg=0.0,
-                  capture=(50.0, 50.0))
+SHARP = Constants(
+    saturation=0.6, friction_scale=0.0, size_deg=8.0, rough_deg=0.0, capture=(50.0, 50.0)
+)
 
 
-def test_every_grain_is_kept_inside_the_window_and_the_surface_holds_their_area():
+def test_every_grain_is_kept_inside_the_window_and_stacked_in_its_column():
     scene, grains, cells, schedule = make_inputs(outlets=(50.5, 150.5))
     deposit = run(scene, grains, cells, schedule)
     n = len(grains)
@@ -81,10 +83,22 @@ def test_every_grain_is_kept_inside_the_window_and_the_surface_holds_their_area(
     assert (deposit.layer == Layer.FIXED).all()
     np.testing.assert_array_equal(deposit.release_index, schedule.release_index())
     assert deposit.model == "surface_flow" and deposit.body_steps == n
-    assert deposit.surface.sum() == pytest.approx(grain_area(scene, grains.cls).sum(), rel=1e-9)
-    # Each grain lies in its column, under the surface.
+    # The surface is the top of the highest grain of each column, as the body models'.
     column = np.floor(deposit.x).astype(int)
-    assert (scene.window.height - deposit.y <= deposit.surface[column] + 1e-9).all()
+    above = scene.window.height - deposit.y
+    radius = 0.5 * np.asarray(scene.diameter_px())[grains.cls]
+    top = np.zeros(scene.window.width)
+    np.maximum.at(top, column, above + radius)
+    np.testing.assert_array_equal(deposit.surface, top)
+    # Each column's grains stack: its highest centre sits half a share under their area.
+    area = grain_area(scene, grains.cls)
+    held = np.bincount(column, weights=area, minlength=scene.window.width)
+    highest = np.zeros(scene.window.width)
+    share = np.zeros(scene.window.width)
+    for i in np.argsort(above):
+        highest[column[i]], share[column[i]] = above[i], area[i]
+    filled = held > 0
+    np.testing.assert_allclose((highest + share / 2)[filled], held[filled], rtol=1e-9)
 
 
 @pytest.mark.parametrize(("classes", "species"), [((0, 1), 0), ((2, 3), 1)])
@@ -116,8 +130,9 @@ def test_large_grains_run_further_down_the_slope_than_small_ones(constants):
 def test_equal_species_do_not_segregate():
     # The test above can fail: with the same angles and capture for both species, the
     # large and small grains end as far from the outlet on average.
-    same = Constants(saturation=0.6, friction_scale=0.0, size_deg=0.0, rough_deg=0.0,
-                     capture=(1.0, 1.0))
+    same = Constants(
+        saturation=0.6, friction_scale=0.0, size_deg=0.0, rough_deg=0.0, capture=(1.0, 1.0)
+    )
     scene, grains, cells, schedule = make_inputs(init=40)
     deposit = run(scene, grains, cells, schedule, constants=same)
     distance = np.abs(deposit.x - cells.outlet_x[0])
@@ -141,7 +156,12 @@ def test_friction_acts_flatter_to_steeper():
         found.append(flank_deg(run(scene, grains, cells, schedule).surface))
     assert found[0] < found[1] - 3.0
     assert found[1] < found[2] + 1.0  # the angle saturates at high friction
-    assert run(*make_inputs(friction=0.0)).surface.max() < 3.0  # no friction: a flat layer
+    # No friction: nearly flat (grains stop only in pits and on level cells).
+    hump = []
+    for friction in (0.0, 0.4):
+        h = run(*make_inputs(friction=friction, init=40)).surface
+        hump.append(h[90:110].mean() - np.r_[h[:20], h[-20:]].mean())
+    assert hump[0] < 0.35 * hump[1]
 
 
 def test_angles_from_friction_and_repose():
@@ -158,7 +178,11 @@ def test_angles_from_friction_and_repose():
 
 
 def test_overflow_and_inconsistent_inputs_raise():
-    scene, grains, cells, schedule = make_inputs(height=31, init=30)
+    # Loose large grains between the walls: their pile is thicker than the region they left.
+    scene, grains, cells, schedule = make_inputs(
+        width=40, height=31, init=30, outlets=(20.5,), classes=(0, 1)
+    )
+    scene = dataclasses.replace(scene, physics=Physics(model="surface_flow", packing=0.5))
     with pytest.raises(ValueError, match="pile overflows the window"):
         run(scene, grains, cells, schedule)
     with pytest.raises(ValueError, match="same length"):
