@@ -114,8 +114,18 @@ class Constants:
     cell_px: int = 3
 
 
-#: The fitted constants (``benchmarks/results/surface_flow_fit.json``).
-CONSTANTS = Constants()
+#: The fitted constants: ``benchmarks/results/surface_flow_fit.json``, from
+#: ``benchmarks/calibrate_surface_flow.py`` (pymunk ``full``'s study runs at seeds 1 and 2 of
+#: the mountains and pattern kinds, and its Fig. 9 flank angles at seed 1).
+CONSTANTS = Constants(
+    saturation=0.6272,
+    friction_scale=0.1995,
+    size_deg=7.862,
+    rough_deg=0.2436,
+    capture=(1.9217, 4.1675),
+    settle=(0.8914, 0.3658),
+    cell_px=3,
+)
 
 
 def angles(physics: Physics, constants: Constants = CONSTANTS) -> NDArray[np.float64]:
