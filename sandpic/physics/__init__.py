@@ -48,6 +48,9 @@ MODELS: dict[str, Model] = {
             "surface_flow",
             "sandpic.physics.surface_flow:simulate",
             "the fast model of two grain sizes: a rolling layer over the pile, stopped by angle",
+            # Its constants: surface_flow.CONSTANTS, fitted to pymunk full by
+            # benchmarks/calibrate_surface_flow.py (benchmarks/results/surface_flow_fit.json);
+            # docs/models.md. Cost like heightfield's: fig14's 350,000 grains in 0.8 s.
             cost={ANY_ENGINE: (0.3, 0.0)},
         ),
         Model(

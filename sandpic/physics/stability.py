@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from sandpic.grains import Deposit, GrainField, Layer
+from sandpic.physics import MODELS
 from sandpic.physics.units import stepping
 from sandpic.scene import Scene
 
@@ -76,8 +77,8 @@ def failures(scene: Scene, grains: GrainField, deposit: Deposit) -> list[str]:
         found.append(f"{int(outside.sum())} grains outside the window")
     if not set(np.unique(deposit.layer).tolist()) <= {int(layer) for layer in Layer}:
         found.append("unknown layers")
-    if deposit.model == "heightfield":
-        return found
+    if deposit.model in MODELS and not MODELS[deposit.model].engine:
+        return found  # a height-field model places grains by area, not as discs at rest
     overlap = overlaps(scene, grains, deposit)
     if overlap.size and overlap.max() >= MAX_OVERLAP:
         found.append(f"overlap {overlap.max():.2f} diameter")
