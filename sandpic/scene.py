@@ -24,6 +24,7 @@ __all__ = [
     "MODEL_DEFAULT",
     "PALETTES",
     "PAPER_DEFAULTS",
+    "PARTS",
     "SECTIONS",
     "GrainClasses",
     "Initialization",
@@ -35,7 +36,10 @@ __all__ = [
     "SceneError",
     "Segmentation",
     "Window",
+    "check_top_level",
+    "parse_part",
     "parse_scene",
+    "part_tree",
     "scene_tree",
 ]
 
@@ -513,7 +517,8 @@ def parse_scene(
     """Validate a raw scene tree (as read from TOML) into a :class:`Scene`.
 
     ``label`` names the source in error messages; relative file paths are resolved
-    against ``base``.
+    against ``base``. The parts are read in the order of :data:`PARTS`, so the first
+    problem reported is that of the first part that has one.
 
     Examples
     --------
@@ -524,42 +529,86 @@ def parse_scene(
     ...
     sandpic.scene.SceneError: <scene>: physics.friction: must be >= 0.0, got -1
     """
-    r = _Reader(label, base)
+    check_top_level(raw, label=label)
+    parts: dict[str, Any] = {}
+    for name in PARTS:
+        parts[name] = parse_part(name, raw, label=label, base=base, window=parts.get("window"))
+    scene = Scene(**parts, source=None)
+    return replace(scene, params=scene_tree(scene))
+
+
+def check_top_level(raw: Mapping[str, Any], *, label: str) -> None:
+    """:class:`SceneError` if ``raw`` has a top-level key that is no part of a scene."""
     unknown = sorted(set(raw) - _TOP_LEVEL)
     if unknown:
-        raise r.fail(unknown[0], f"unknown key (known: {', '.join(sorted(_TOP_LEVEL))})")
-    seed = r.value(raw.get("seed", 0), _Key("int", (_at_least(0),)), "seed")
-    window: Window = r.section(Window, _WINDOW, raw.get("window"), "window")
-    if window.init_height >= window.height:
-        raise r.fail("window.init_height", f"must be < window.height ({window.height})")
-    grains: GrainClasses = r.section(GrainClasses, _GRAINS, raw.get("grains"), "grains")
-    if abs(sum(grains.fraction) - 1.0) > 1e-6:
-        raise r.fail("grains.fraction", f"must sum to 1, got {sum(grains.fraction):g}")
-    regions = _read_regions(r, raw, window)
-    physics: Physics = r.section(Physics, _PHYSICS, raw.get("physics"), "physics")
-    model = MODELS[physics.model]
-    checks = [model.check, ENGINES[physics.engine].check if model.engine else None]
-    for check in checks:
-        problem = check(physics) if check is not None else None
-        if problem is not None:
-            raise r.fail(*problem)
-    rendering: Rendering = r.section(Rendering, _RENDERING, raw.get("rendering"), "rendering")
-    for key, path in (
-        ("rendering.background_image", rendering.background_image),
-        ("rendering.figure_mask", rendering.figure_mask),
-    ):
-        _check_image(r, key, path)
-    scene = Scene(
-        seed=seed,
-        window=window,
-        grains=grains,
-        colours=r.colours(raw.get("colours")),
-        regions=regions,
-        physics=physics,
-        rendering=rendering,
-        source=None,
-    )
-    return replace(scene, params=scene_tree(scene))
+        raise _Reader(label, None).fail(
+            unknown[0], f"unknown key (known: {', '.join(sorted(_TOP_LEVEL))})"
+        )
+
+
+def parse_part(
+    name: str,
+    raw: Mapping[str, Any],
+    *,
+    label: str = "<scene>",
+    base: Path | None = None,
+    window: Window | None = None,
+) -> Any:
+    """Part ``name`` of :data:`PARTS` of the raw scene tree ``raw``, validated as
+    :func:`parse_scene` does it (``regions`` needs the scene's ``window``). It reads
+    only the top-level keys of ``raw`` that :data:`PARTS` lists for it, so a sweep can
+    read each part once for all the runs that agree on those keys."""
+    r = _Reader(label, base)
+    if name == "seed":
+        return r.value(raw.get("seed", 0), _Key("int", (_at_least(0),)), "seed")
+    if name == "window":
+        w: Window = r.section(Window, _WINDOW, raw.get("window"), "window")
+        if w.init_height >= w.height:
+            raise r.fail("window.init_height", f"must be < window.height ({w.height})")
+        return w
+    if name == "grains":
+        grains: GrainClasses = r.section(GrainClasses, _GRAINS, raw.get("grains"), "grains")
+        if abs(sum(grains.fraction) - 1.0) > 1e-6:
+            raise r.fail("grains.fraction", f"must sum to 1, got {sum(grains.fraction):g}")
+        return grains
+    if name == "regions":
+        if window is None:
+            raise ValueError("the regions of a scene need its window")
+        return _read_regions(r, raw, window)
+    if name == "physics":
+        physics: Physics = r.section(Physics, _PHYSICS, raw.get("physics"), "physics")
+        model = MODELS[physics.model]
+        checks = [model.check, ENGINES[physics.engine].check if model.engine else None]
+        for check in checks:
+            problem = check(physics) if check is not None else None
+            if problem is not None:
+                raise r.fail(*problem)
+        return physics
+    if name == "rendering":
+        rendering: Rendering = r.section(Rendering, _RENDERING, raw.get("rendering"), "rendering")
+        for key, path in (
+            ("rendering.background_image", rendering.background_image),
+            ("rendering.figure_mask", rendering.figure_mask),
+        ):
+            _check_image(r, key, path)
+        return rendering
+    if name == "colours":
+        return r.colours(raw.get("colours"))
+    raise ValueError(f"not a part of a scene: {name!r} (parts: {', '.join(PARTS)})")
+
+
+#: The parts of a resolved scene (the fields of :class:`Scene` that :func:`scene_tree`
+#: holds), in the order :func:`parse_scene` reads them, each with the top-level keys of
+#: the raw tree it reads.
+PARTS: dict[str, tuple[str, ...]] = {
+    "seed": ("seed",),
+    "window": ("window",),
+    "grains": ("grains",),
+    "regions": ("window", "initialization", "segmentation", "regions"),
+    "physics": ("physics",),
+    "rendering": ("rendering",),
+    "colours": ("colours",),
+}
 
 
 def _read_regions(r: _Reader, raw: Mapping[str, Any], window: Window) -> tuple[Region, ...]:
@@ -645,22 +694,24 @@ def _check_sketch(r: _Reader, key: str, path: Path) -> None:
 def scene_tree(scene: Scene, *, path: Callable[[Path], Any] = str) -> dict[str, Any]:
     """The resolved scene as plain TOML-able values (the canonical form); each file
     path becomes ``path(p)`` (run ids hash file contents there, not names)."""
+    return {name: part_tree(getattr(scene, name), path=path) for name in _TREE_ORDER}
 
-    def plain(v: Any) -> Any:
-        if isinstance(v, Path):
-            return path(v)
-        if isinstance(v, tuple):
-            return [plain(x) for x in v]
-        if hasattr(v, "__dataclass_fields__"):
-            return {
-                f.name: plain(getattr(v, f.name))
-                for f in fields(v)
-                if getattr(v, f.name) is not None
-            }
-        return v
 
-    return {
-        f.name: plain(getattr(scene, f.name))
-        for f in fields(scene)
-        if f.name not in ("source", "params")
-    }
+#: The parts in the order of :class:`Scene`'s fields.
+_TREE_ORDER = tuple(f.name for f in fields(Scene) if f.name in PARTS)
+
+
+def part_tree(value: Any, *, path: Callable[[Path], Any] = str) -> Any:
+    """One part of a resolved scene (:data:`PARTS`) as plain TOML-able values, as
+    :func:`scene_tree` has it."""
+    if isinstance(value, Path):
+        return path(value)
+    if isinstance(value, tuple):
+        return [part_tree(x, path=path) for x in value]
+    if hasattr(value, "__dataclass_fields__"):
+        return {
+            f.name: part_tree(getattr(value, f.name), path=path)
+            for f in fields(value)
+            if getattr(value, f.name) is not None
+        }
+    return value

@@ -16,6 +16,9 @@ from sandpic.sweep.plan import Plan, plan_sweep
 from sandpic.sweep.spec import load_sweep
 from sandpic.sweep.store import Store
 
+#: Runs ``sweep plan`` lists without ``--all``.
+SHOWN = 40
+
 
 def add_parser(subparsers: Any) -> None:
     """Register the ``sweep`` subcommand and its own subcommands."""
@@ -23,6 +26,9 @@ def add_parser(subparsers: Any) -> None:
     sub = p.add_subparsers(dest="sweep_command", required=True)
     plan = sub.add_parser("plan", help="list a sweep's runs and their estimated cost; run nothing")
     plan.add_argument("sweep", type=Path, help="sweep file (TOML)")
+    plan.add_argument(
+        "--all", action="store_true", help=f"list every run (default: {SHOWN} at most)"
+    )
     plan.set_defaults(run=run_plan)
     run = sub.add_parser("run", help="run what is missing of a sweep on Dask")
     run.add_argument("sweep", type=Path, help="sweep file (TOML)")
@@ -44,13 +50,22 @@ def add_parser(subparsers: Any) -> None:
 
 
 def run_plan(args: argparse.Namespace) -> int:
-    """Print the runs of a sweep with their ids and estimated cost."""
+    """Print the runs of a sweep with their ids and estimated cost (the first and last
+    :data:`SHOWN` halves of a larger sweep, unless ``--all``)."""
     plan = plan_sweep(load_sweep(args.sweep))
     keys = [k for axis in plan.sweep.axes for k in axis.keys]
+    runs = list(plan.runs)
+    hidden = 0 if args.all or len(runs) <= SHOWN else len(runs) - SHOWN
+    if hidden:
+        runs = runs[: SHOWN // 2] + runs[-SHOWN // 2 :]
     rows = [
         [r.id, *(json.dumps(r.values[k]) for k in keys), f"{r.grains:,}", f"{r.estimate:.1f}"]
-        for r in plan.runs
+        for r in runs
     ]
+    if hidden:
+        rows.insert(
+            SHOWN // 2, [f"... {hidden:,} more runs (--all lists them)"] + [""] * (len(keys) + 2)
+        )
     print_table(["id", *keys, "grains", "est. s"], rows)
     cores = os.cpu_count() or 1
     print(

@@ -12,6 +12,7 @@ from sandpic.sweep.plan import plan_sweep
 from sandpic.sweep.spec import load_sweep
 from sandpic.sweep.store import Store
 from tests.helpers import assert_bad_input, sandpic
+from tests.sweep.conftest import TINY
 
 
 def test_plan_run_status(sweep_file: Path, tmp_path: Path) -> None:
@@ -151,3 +152,17 @@ def test_an_unreadable_plan_exits_2_and_is_left_alone(sweep_file: Path, tmp_path
     done = sandpic("sweep", "run", sweep_file, "--out", store.root, cwd=tmp_path)
     assert_bad_input(done, problem)
     assert store.plan_file.read_text() == "[1, 2]" and not list(store.runs.iterdir())
+
+
+def test_plan_lists_the_ends_of_a_large_sweep(tmp_path: Path) -> None:
+    (tmp_path / "tiny.toml").write_text(TINY)
+    sweep = tmp_path / "big.toml"
+    sweep.write_text(f'scene = "tiny.toml"\n[grid]\nseed = {list(range(100))}\n')
+    ids = [r.id for r in plan_sweep(load_sweep(sweep)).runs]
+    short = sandpic("sweep", "plan", sweep, cwd=tmp_path)
+    assert short.returncode == 0, short.stderr
+    assert "... 60 more runs (--all lists them)" in short.stdout
+    assert ids[19] in short.stdout and ids[80] in short.stdout and ids[50] not in short.stdout
+    assert "100 runs; estimated" in short.stdout
+    every = sandpic("sweep", "plan", sweep, "--all", cwd=tmp_path)
+    assert all(i in every.stdout for i in ids) and "more runs" not in every.stdout

@@ -9,10 +9,15 @@ import re
 import shutil
 from pathlib import Path
 
+import pytest
+
+from benchmarks import bench_plan
 from benchmarks.bench_physics import RESULTS, scene_for
-from sandpic.scene import parse_scene, scene_tree
-from sandpic.sweep.plan import estimate_seconds, plan_sweep
+from sandpic.scene import SceneError, parse_scene, scene_tree
+from sandpic.scene_file import resolve_scene
+from sandpic.sweep.plan import estimate_seconds, plan_sweep, run_id
 from sandpic.sweep.spec import load_sweep
+from sandpic.sweep.store import Store
 from tests.sweep.conftest import TINY
 
 ASSETS = Path(__file__).parents[2] / "sweeps" / "scenes" / "assets"
@@ -124,3 +129,60 @@ def test_estimates_follow_the_benchmark() -> None:
             ratio = estimate_seconds(scene) / row["wall_s"]
             within = 1.5 if engine == "pymunk" else 1.75
             assert 1 / within < ratio < within, (name, row["model"], engine, row["grains"], ratio)
+
+
+def test_each_run_is_the_scene_resolved_alone(tmp_path: Path) -> None:
+    # The plan reads each part of the scene once for the runs that share it; each run must
+    # still be exactly its scene resolved on its own: axes on the window (which the regions
+    # read too), the model (which sets physics defaults), an input file, a zip axis, seeds.
+    shutil.copy(ASSETS / "fig16-desert.png", tmp_path / "sky.png")
+    (tmp_path / "tiny.toml").write_text(TINY + '[rendering]\nbackground_image = "sky.png"\n')
+    s = tmp_path / "s.toml"
+    s.write_text(
+        'scene = "tiny.toml"\n[set]\n"physics.restitution" = 0.3\n[grid]\n'
+        '"window.width" = [60, 80]\n"physics.model" = ["heightfield", "three_layer"]\n'
+        "seed = [1, 2]\n"
+        '[zip.cells]\n"initialization.cell_width" = [[8, 20], [10, 30]]\n'
+        '"initialization.cell_height" = [[3, 8], [4, 9]]\n'
+    )
+    sweep = load_sweep(s)
+    plan = plan_sweep(sweep)
+    assert len(plan.runs) == 16 and len({r.id for r in plan.runs}) == 16
+    for run in plan.runs:
+        alone = resolve_scene(sweep.scene, run.values)
+        assert run.scene == alone
+        assert run.scene.params == alone.params
+        assert run.id == run_id(alone)
+    widths = {r.values["window.width"]: r.scene.regions[0].x1 for r in plan.runs}
+    assert widths == {60: 60, 80: 80}  # the default region spans each run's window
+
+
+def test_a_bad_combination_names_its_run(tmp_path: Path) -> None:
+    # each value is valid alone (against the base scene); together they are not
+    (tmp_path / "tiny.toml").write_text(TINY)
+    s = tmp_path / "s.toml"
+    s.write_text(
+        'scene = "tiny.toml"\n[grid]\n"window.height" = [40, 30]\n"window.init_height" = [20, 35]\n'
+    )
+    with pytest.raises(SceneError) as error:
+        plan_sweep(load_sweep(s))
+    assert str(error.value) == (
+        f"{s}: run window.height=30, window.init_height=35: window.init_height: "
+        "must be < window.height (30)"
+    )
+
+
+def test_a_100000_point_plan_is_whole_and_round_trips(tmp_path: Path) -> None:
+    # the benchmark's sweep (benchmarks/bench_plan.py): five axes of ten values
+    (tmp_path / "tiny.toml").write_text(bench_plan.TINY)
+    (tmp_path / "sweep.toml").write_text(bench_plan.sweep_text())
+    plan = plan_sweep(load_sweep(tmp_path / "sweep.toml"))
+    assert len(plan.runs) == 100_000 and len({r.id for r in plan.runs}) == 100_000
+    assert plan.runs[-1].index == (9, 9, 9, 9, 9)
+    for run in (plan.runs[0], plan.runs[12_345], plan.runs[-1]):  # spot checks
+        assert run.id == run_id(resolve_scene(plan.sweep.scene, run.values))
+    store = Store(tmp_path / "out")
+    store.write_plan(plan)
+    doc = store.read_plan()
+    assert [r["id"] for r in doc["runs"]] == [r.id for r in plan.runs]
+    assert doc["runs"][777]["values"] == plan.runs[777].values
