@@ -8,8 +8,6 @@ from pathlib import Path
 from typing import Any
 
 from sandpic.scene import SceneError
-from sandpic.sweep.browse import open_results, parse_filter, records, select
-from sandpic.sweep.catalog import layout, write_catalog
 
 
 def add_parser(subparsers: Any) -> None:
@@ -30,6 +28,9 @@ def add_parser(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from sandpic.sweep.browse import open_results, parse_filter, records, select
+    from sandpic.sweep.catalog import layout, write_catalog
+
     store = open_results(args.results)
     if args.output.exists() and not args.output.is_dir():
         raise SceneError(f"{args.output}: -o: is not a folder")

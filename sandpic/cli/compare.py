@@ -9,8 +9,6 @@ from typing import Any
 
 from sandpic.cli.show import add_results_option, open_run
 from sandpic.scene import SceneError
-from sandpic.sweep.browse import results_folders
-from sandpic.sweep.compare import compare
 
 
 def add_parser(subparsers: Any) -> None:
@@ -24,6 +22,9 @@ def add_parser(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from sandpic.sweep.browse import results_folders
+    from sandpic.sweep.compare import compare
+
     if args.output.exists() and not args.output.is_dir():
         raise SceneError(f"{args.output}: -o: is not a folder")
     for root in results_folders(args.results):  # reading never writes into a results folder

@@ -7,8 +7,6 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from sandpic.cli.progress import ProgressPrinter
-from sandpic.pipeline import run_scene
 from sandpic.scene import SceneError
 from sandpic.scene_file import load_scene
 
@@ -35,7 +33,9 @@ def add_parser(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Validate everything first, then compute, then write: bad input writes nothing."""
+    from sandpic.cli.progress import ProgressPrinter
     from sandpic.debug import write_debug_pictures
+    from sandpic.pipeline import run_scene
     from sandpic.render import save_png
 
     overrides = list(args.overrides)

@@ -6,18 +6,14 @@ import argparse
 import json
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-import xarray as xr
-from numpy.typing import NDArray
-from PIL import Image
-
-from sandpic.files import write_atomic
-from sandpic.render import save_png
 from sandpic.scene import SceneError
-from sandpic.sweep.browse import find_run, results_folders
-from sandpic.sweep.compare import summary
+
+if TYPE_CHECKING:
+    import numpy as np
+    import xarray as xr
+    from numpy.typing import NDArray
 
 
 def add_parser(subparsers: Any) -> None:
@@ -51,6 +47,10 @@ def add_results_option(p: argparse.ArgumentParser) -> None:
 def open_run(prefix: str, given: list[Path]) -> xr.Dataset:
     """The stored run an id prefix names, loaded (the file is closed again); a file that is
     not a whole run file of that id (truncated, or another run's) is refused."""
+    import xarray as xr
+
+    from sandpic.sweep.browse import find_run, results_folders
+
     store, run_id = find_run(prefix, results_folders(given))
     path = store.run_path(run_id)
     if store.read_run(run_id) is None:
@@ -64,6 +64,10 @@ def open_run(prefix: str, given: list[Path]) -> xr.Dataset:
 
 def write_animation(frames: NDArray[np.uint8], path: Path, frame_ms: int) -> None:
     """Frames as an animated GIF or WebP that loops, written atomically."""
+    from PIL import Image
+
+    from sandpic.files import write_atomic
+
     images = [Image.fromarray(f) for f in frames]
     kind = "GIF" if path.suffix.lower() == ".gif" else "WEBP"
     write_atomic(
@@ -75,6 +79,9 @@ def write_animation(frames: NDArray[np.uint8], path: Path, frame_ms: int) -> Non
 
 
 def run(args: argparse.Namespace) -> int:
+    from sandpic.render import save_png
+    from sandpic.sweep.compare import summary
+
     if args.output.suffix.lower() != ".png":
         raise SceneError(f"{args.output}: output must be a .png file")
     if args.animation is not None and args.animation.suffix.lower() not in (".gif", ".webp"):

@@ -8,13 +8,16 @@ import os
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from sandpic.cli.table import print_table
 from sandpic.scene import SceneError
-from sandpic.sweep.plan import Plan, plan_sweep
+from sandpic.sweep.plan import plan_sweep
 from sandpic.sweep.spec import load_sweep
 from sandpic.sweep.store import Store
+
+if TYPE_CHECKING:
+    from sandpic.sweep.plan import Plan
 
 #: Runs ``sweep plan`` lists without ``--all``.
 SHOWN = 40

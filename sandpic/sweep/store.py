@@ -39,18 +39,19 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import dask
-import dask.array as da
 import h5py
 import numpy as np
-import xarray as xr
 
 from sandpic.files import write_atomic
 from sandpic.scene import SceneError
 from sandpic.sweep.plan import Plan
 from sandpic.sweep.spec import label_of
+
+if TYPE_CHECKING:  # imported where used: browsing reads no dataset
+    import dask.array as da
+    import xarray as xr
 
 __all__ = ["METRICS", "RunFile", "Store"]
 
@@ -130,6 +131,8 @@ class Store:
 
     def write_dataset(self) -> Path:
         """Rebuild the consolidated dataset from the plan and the run files."""
+        import dask
+
         ds = self.build_dataset()
         encoding = (
             {
@@ -242,6 +245,10 @@ class Store:
 
     def build_dataset(self) -> xr.Dataset:
         """The consolidated dataset (module docstring); pictures are read lazily."""
+        import dask
+        import dask.array as da
+        import xarray as xr
+
         doc = self.read_plan()
         axes = doc["axes"]
         shape = tuple(len(a["values"]) for a in axes)
@@ -359,6 +366,8 @@ def _coordinate(values: list[Any]) -> np.ndarray:
 
 def _grid(blocks: list[da.Array], shape: tuple[int, ...], axis: int = 0) -> da.Array:
     """Concatenate row-major ``blocks`` (each 1 long on the axes) into ``shape``."""
+    import dask.array as da
+
     if axis == len(shape):
         return blocks[0]
     step = math.prod(shape[axis + 1 :])

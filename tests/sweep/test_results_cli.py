@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -238,3 +240,46 @@ def test_show_refuses_another_runs_file_under_this_id(results: Store, tmp_path: 
     done = sandpic("show", done_ids[3], "-o", "p.png", "--results", results.root, cwd=tmp_path)
     assert_bad_input(done, f"not a whole run file of run {done_ids[3]}")
     assert not list(tmp_path.glob("p.*"))
+
+
+#: What only a simulation needs: commands that read results must not import it.
+SIMULATION = ("pymunk", "numba", "sandpic.pipeline", "sandpic.initialize", "sandpic.segment")
+#: The physics registry (model and engine descriptors) is all that reading a scene loads.
+REGISTRY = {"sandpic.physics", "sandpic.physics.engines", "sandpic.physics.model"}
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        ("browse", "{results}", "--sort", "wall_time"),
+        ("sweep", "status", "{results}"),
+        ("sweep", "plan", "{sweep}"),
+        ("show", "{run}", "-o", "{tmp}/run.png", "--results", "{results}"),
+        ("catalog", "{results}", "-o", "{tmp}/catalog"),
+    ],
+)
+def test_commands_that_do_not_simulate_import_no_physics(
+    command: tuple[str, ...], results: Store, sweep_file: Path, tmp_path: Path
+) -> None:
+    names = {
+        "results": results.root,
+        "sweep": sweep_file,
+        "run": ids(results)[0],
+        "tmp": tmp_path,
+    }
+    argv = [part.format(**names) for part in command]
+    script = (
+        "import json, sys\n"
+        "from sandpic.cli.main import main\n"
+        f"status = main({argv!r})\n"
+        "print(json.dumps(sorted(sys.modules)), file=sys.stderr)\n"
+        "sys.exit(status)\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 0, done.stderr
+    loaded = set(json.loads(done.stderr.splitlines()[-1]))
+    assert not {m for m in loaded if m.split(".")[0] in ("pymunk", "numba")}
+    assert not {m for m in loaded for s in SIMULATION if m == s or m.startswith(s + ".")}
+    assert {m for m in loaded if m.startswith("sandpic.physics")} <= REGISTRY
