@@ -5,7 +5,8 @@ processes with one thread each, as many as cores, listening on 127.0.0.1; each r
 engine may use the cores the workers leave, ``NUMBA_NUM_THREADS`` = cores // workers, so
 that workers times engine threads never exceed the cores: a run's result does not depend
 on it); with one, a running Dask scheduler (whose workers set their own). Each run is a
-task keyed by its id (a run is computed once however many sweeps ask for it at a time);
+task keyed by its id (a run is computed once however many sweeps ask for it at a time),
+handed to the scheduler in batches so that at most ``window`` are in flight;
 a run that raised is tried ``retries`` times more, and one whose worker died goes to
 another worker (up to Dask's ``distributed.scheduler.allowed-failures``; past it, the run
 fails with "worker died"). ``timeout`` and ``memory_mib`` limit each run
@@ -37,6 +38,8 @@ __all__ = ["Outcome", "run_plan"]
 
 #: Seconds to reach a scheduler given by address before giving up.
 CONNECT_TIMEOUT = 10
+#: Runs in flight at most (handed to the scheduler and not yet ended).
+WINDOW = 1000
 #: ``report(line, final)``: progress and messages for the user.
 Report = Callable[[str, bool], None]
 
@@ -61,9 +64,11 @@ def run_plan(
     timeout: float | None = None,
     memory_mib: float | None = None,
     refresh: float = 30.0,
+    window: int = WINDOW,
     report: Report | None = None,
 ) -> Outcome:
-    """Run every planned run that the store does not hold yet."""
+    """Run every planned run that the store does not hold yet, at most ``window`` of
+    them handed to the scheduler at a time."""
     say = report or (lambda line, final: None)
     todo = [r for r in plan.runs if store.read_run(r.id) is None]
     skipped = len(plan.runs) - len(todo)
@@ -79,27 +84,18 @@ def run_plan(
     with _client(workers, scheduler) as client:  # connected: now the folder is written
         store.write_plan(plan)
         say(f"Dask dashboard: {client.dashboard_link}", True)
-        futures = dict(
-            zip(
-                client.map(
-                    execute,
-                    [str(store.root.resolve())] * len(todo),
-                    [str(run.scene.source) for run in todo],
-                    [run.values for run in todo],
-                    [run.id for run in todo],
-                    key=[f"sandpic-run-{run.id}" for run in todo],
-                    retries=retries,
-                    pure=False,
-                    timeout=timeout,
-                    memory_mib=memory_mib,
-                ),
-                todo,
-                strict=True,
-            )
+        submit = _Submitter(
+            client,
+            store,
+            todo,
+            window=window,
+            retries=retries,
+            timeout=timeout,
+            memory_mib=memory_mib,
         )
         progress = _Progress(len(todo), say, _Running(client))
         try:
-            _collect(futures, store, progress, refresh)
+            _collect(submit, store, progress, refresh)
         except KeyboardInterrupt:  # keep what is stored, laid out, for the next run
             store.write_dataset()
             raise
@@ -109,11 +105,64 @@ def run_plan(
     return Outcome(len(plan.runs), skipped, progress.done, progress.failed)
 
 
-def _collect(futures: dict[Future, Run], store: Store, progress: _Progress, refresh: float) -> None:
+class _Submitter:
+    """Hands the runs to the scheduler in batches, at most ``window`` in flight: a batch
+    of ``window // 2`` more whenever half of them have ended, so that the workers never
+    run dry and neither the scheduler nor this process holds a task per run of a large
+    sweep at once."""
+
+    def __init__(
+        self,
+        client: Client,
+        store: Store,
+        todo: list[Run],
+        *,
+        window: int,
+        retries: int,
+        timeout: float | None,
+        memory_mib: float | None,
+    ) -> None:
+        self.client, self.todo = client, todo
+        self.root = str(store.root.resolve())
+        self.batch = max(1, window // 2)
+        self.retries, self.timeout, self.memory_mib = retries, timeout, memory_mib
+        self.next = 0
+        self.in_flight: dict[Future, Run] = {}
+        self.ended = as_completed()
+
+    def top_up(self) -> None:
+        """Submit the next batches while no more than a batch is in flight."""
+        while len(self.in_flight) <= self.batch and self.next < len(self.todo):
+            runs = self.todo[self.next : self.next + self.batch]
+            self.next += len(runs)
+            futures = self.client.map(
+                execute,
+                [self.root] * len(runs),
+                [str(run.scene.source) for run in runs],
+                [run.values for run in runs],
+                [run.id for run in runs],
+                key=[f"sandpic-run-{run.id}" for run in runs],
+                retries=self.retries,
+                pure=False,
+                timeout=self.timeout,
+                memory_mib=self.memory_mib,
+            )
+            for future, run in zip(futures, runs, strict=True):
+                self.in_flight[future] = run
+                self.ended.add(future)
+
+    def __iter__(self) -> Iterator[tuple[Future, Run]]:
+        """Each run as it ends (topping up as they do), until every run has ended."""
+        self.top_up()
+        for future in self.ended:
+            yield future, self.in_flight.pop(future)
+            self.top_up()
+
+
+def _collect(submit: _Submitter, store: Store, progress: _Progress, refresh: float) -> None:
     """Record each run as it ends; rebuild the dataset now and then."""
     next_refresh = time.monotonic() + refresh
-    for future in as_completed(futures):
-        run = futures[future]
+    for future, run in submit:
         if future.status == "finished":  # the worker stored it
             progress.done += 1
         else:

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import re
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -236,11 +237,14 @@ class Store:
         """Delete the temporary files of these runs (their writer died before renaming:
         a worker killed mid-write); returns how many there were. Call only for runs that
         no process is writing any more."""
+        ids = set(run_ids)
         removed = 0
-        for run_id in run_ids:
-            for tmp in self.runs.glob(f".{run_id}.h5.*.tmp"):
-                tmp.unlink(missing_ok=True)
-                removed += 1
+        for entry in os.scandir(self.runs):  # one listing, however many runs
+            name = entry.name
+            if name.startswith(".") and name.endswith(".tmp") and name[1:17] in ids:
+                if name[17:21] == ".h5.":
+                    Path(entry.path).unlink(missing_ok=True)
+                    removed += 1
         return removed
 
     def build_dataset(self) -> xr.Dataset:

@@ -6,9 +6,10 @@ from pathlib import Path
 
 import numpy as np
 import xarray as xr
+from distributed import Client
 
 from sandpic.sweep.plan import plan_sweep
-from sandpic.sweep.runner import run_plan
+from sandpic.sweep.runner import _Submitter, run_plan
 from sandpic.sweep.spec import load_sweep
 from sandpic.sweep.store import Store
 
@@ -128,3 +129,26 @@ def test_a_killed_writers_temporary_file_is_removed_by_the_next_attempt(
     outcome = run_plan(plan, store, scheduler=scheduler)
     assert outcome.done == 4 and not leftover.exists()
     assert sorted(p.name for p in store.runs.iterdir()) == sorted(f"{r.id}.h5" for r in plan.runs)
+
+
+def test_runs_are_handed_over_in_bounded_batches(
+    sweep_file: Path, scheduler: str, tmp_path: Path
+) -> None:
+    # window 2: a batch of one whenever at most one is in flight, never more than two
+    plan = plan_sweep(load_sweep(sweep_file))
+    store = Store(tmp_path / "out")
+    store.write_plan(plan)
+    with Client(scheduler) as client:
+        submit = _Submitter(
+            client, store, list(plan.runs), window=2, retries=0, timeout=None, memory_mib=None
+        )
+        ended, most = [], 0
+        for future, run in submit:
+            most = max(most, len(submit.in_flight) + 1)  # + the one that just ended
+            assert future.status == "finished"
+            ended.append(run.id)
+            future.release()
+    assert sorted(ended) == sorted(r.id for r in plan.runs) and most == 2
+    assert all(store.read_run(r.id) is not None for r in plan.runs)
+    outcome = run_plan(plan, Store(tmp_path / "again"), scheduler=scheduler, window=3)
+    assert (outcome.done, outcome.failed) == (4, 0)

@@ -236,3 +236,13 @@ def test_pictures_of_different_sizes_are_padded_to_the_largest(tmp_path: Path) -
     assert np.array_equal(ds.surface.values[0, :60], small.surface.values)
     assert np.isnan(ds.surface.values[0, 60:]).all()
     assert np.array_equal(ds.surface.values[1], large.surface.values)
+
+
+def test_leftovers_of_the_given_runs_only_are_removed(stored: tuple) -> None:
+    store, runs = stored
+    mine, other = runs[1].id, runs[2].id
+    names = [f".{mine}.h5.1.2.tmp", f".{mine}.h5.3.4.tmp", f".{other}.h5.1.2.tmp"]
+    for name in names:
+        (store.runs / name).write_bytes(b"half")
+    assert store.remove_leftovers([mine]) == 2
+    assert sorted(p.name for p in store.runs.glob(".*.tmp")) == [names[2]]
