@@ -104,7 +104,10 @@ def run(args: argparse.Namespace) -> int:
         raise SceneError(f"cannot write output: {exc}") from None
     g = info["grains"]
     print(f"run {info['id']}: {json.dumps(info['values'])}")
-    print(f"  grains {g['count']:,}: {g['by_layer']}, by class {g['by_class']}")
+    if "by_layer" in g:
+        print(f"  grains {g['count']:,}: {g['by_layer']}, by class {g['by_class']}")
+    else:
+        print(f"  grains {g['count']:,} (states not kept: keep = {json.dumps(g['kept'])})")
     m = info["metrics"]
     wall, peak = m["wall_time"], m["peak_memory_mib"]
     print(f"  wall time {wall:.2f} s, steps {m['steps']:,}, peak memory {peak:.0f} MiB")

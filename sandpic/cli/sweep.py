@@ -1,4 +1,5 @@
-"""``sandpic sweep plan|run|status``: plan a sweep file, run it on Dask, see what is stored."""
+"""``sandpic sweep plan|run|status|consolidate``: plan a sweep file, run it on Dask, see what
+is stored, rebuild its dataset."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ from sandpic.cli.table import print_table
 from sandpic.scene import SceneError
 from sandpic.sweep.plan import plan_sweep
 from sandpic.sweep.spec import load_sweep
-from sandpic.sweep.store import Store
+from sandpic.sweep.store import Store, disk_bytes, size_text
 
 if TYPE_CHECKING:
     from sandpic.sweep.plan import Plan
@@ -50,6 +51,11 @@ def add_parser(subparsers: Any) -> None:
     )
     status.add_argument("results", type=Path, help="results folder of a sweep")
     status.set_defaults(run=run_status)
+    consolidate = sub.add_parser(
+        "consolidate", help="rebuild a results folder's sweep.h5 from every run file"
+    )
+    consolidate.add_argument("results", type=Path, help="results folder of a sweep")
+    consolidate.set_defaults(run=run_consolidate)
 
 
 def run_plan(args: argparse.Namespace) -> int:
@@ -71,9 +77,12 @@ def run_plan(args: argparse.Namespace) -> int:
         )
     print_table(["id", *keys, "grains", "est. s"], rows)
     cores = os.cpu_count() or 1
+    files, dataset = disk_bytes(plan.runs, plan.sweep.keep)
     print(
         f"{len(plan.runs)} runs; estimated {plan.estimate:,.0f} CPU-seconds "
-        f"(~{plan.estimate / cores / 60:.1f} min on {cores} workers)"
+        f"(~{plan.estimate / cores / 60:.1f} min on {cores} workers); disk up to "
+        f"{size_text(files + dataset)} (keep = {json.dumps(plan.sweep.keep)}: run files "
+        f"{size_text(files)}, sweep.h5 {size_text(dataset)})"
     )
     return 0
 
@@ -137,6 +146,15 @@ def run_status(args: argparse.Namespace) -> int:
         f"{doc['sweep']}: {len(status)} runs: {counts['done']} done, {counts['failed']} failed, "
         f"{counts['corrupt']} corrupt, {counts['missing']} missing"
     )
+    return 0
+
+
+def run_consolidate(args: argparse.Namespace) -> int:
+    """Rebuild the dataset from every run file and failure record."""
+    store = Store(args.results)
+    start = time.perf_counter()
+    path = store.write_dataset(rebuild=True)
+    print(f"{path}: rebuilt in {time.perf_counter() - start:.1f} s", file=sys.stderr)
     return 0
 
 

@@ -47,24 +47,25 @@ def open_results(path: str | Path) -> Store:
 
 
 def records(store: Store) -> list[dict[str, Any]]:
-    """Every planned run of ``store`` as a record (module docstring), in plan order."""
-    doc = store.read_plan()
-    failed = store.failures()
+    """Every planned run of ``store`` as a record (module docstring), in plan order.
+
+    Read from the dataset's index and one listing of the runs folder: only the run
+    files and failure records that are not the ones the dataset was made from are read
+    (:meth:`~sandpic.sweep.store.Store.table`), so a dataset kept up to date makes this
+    one file read however many runs there are.
+    """
+    runs = store.read_plan()["runs"]
+    table = store.table([run["id"] for run in runs])
+    counts = {name for name in COUNTS}
+    metrics = table.metrics.tolist()
     out = []
-    for run in doc["runs"]:
-        run_id = run["id"]
-        stored = store.read_run(run_id)
-        status, error = ("done", "") if stored else ("missing", "")
-        if stored is None and store.run_path(run_id).exists():
-            status, error = "corrupt", f"unreadable run file {store.run_path(run_id)}"
-        elif stored is None and run_id in failed:
-            status, error = "failed", failed[run_id]
-        record: dict[str, Any] = {"id": run_id, **run["values"], "status": status}
-        record["error"] = error
-        record["model"] = stored.model if stored else run["values"].get("physics.model", "")
-        for name in METRICS:
-            value = stored.metrics[name] if stored else math.nan
-            record[name] = None if math.isnan(value) else int(value) if name in COUNTS else value
+    for i, run in enumerate(runs):
+        values = run["values"]
+        record: dict[str, Any] = {"id": run["id"], **values, "status": table.status(i)}
+        record["error"] = table.message(i)
+        record["model"] = table.model[i] or values.get("physics.model", "")
+        for name, value in zip(METRICS, metrics[i], strict=True):
+            record[name] = None if math.isnan(value) else int(value) if name in counts else value
         out.append(record)
     return out
 

@@ -27,26 +27,38 @@ GAP = 8
 
 
 def summary(ds: xr.Dataset) -> dict[str, Any]:
-    """A run's grains (counts by class, colour and layer; extent), metrics, provenance."""
+    """A run's grains (counts by class, colour and layer; extent), metrics, provenance.
+    A run of a sweep that kept no grain states (``keep``) has only its grain count, and
+    its pile height when it kept the surface."""
+    attrs = dict(ds.attrs)
+    if "grain_x" not in ds:
+        grains: dict[str, Any] = {"count": int(ds["grains"].item()), "kept": attrs.get("keep")}
+        if "surface" in ds:
+            grains["pile_height_max"] = float(ds.surface.max()) if ds.surface.size else 0.0
+        return _summary(ds, attrs, grains)
     x, y = ds.grain_x.values, ds.grain_y.values
 
     def counts(name: str, labels: list[str]) -> dict[str, int]:
         found = np.bincount(ds[name].values, minlength=len(labels))
         return {label: int(n) for label, n in zip(labels, found, strict=False)}
 
-    attrs = dict(ds.attrs)
+    grains = {
+        "count": int(x.shape[0]),
+        "by_class": counts("grain_class", ["S1", "S2", "S3", "S4"]),
+        "by_colour": counts("grain_colour", ["C1", "C2", "C3", "C4"]),
+        "by_layer": counts("grain_layer", [layer.name.lower() for layer in Layer]),
+        "x_range": [float(x.min()), float(x.max())] if x.size else [],
+        "y_range": [float(y.min()), float(y.max())] if y.size else [],
+        "pile_height_max": float(ds.surface.max()) if ds.surface.size else 0.0,
+    }
+    return _summary(ds, attrs, grains)
+
+
+def _summary(ds: xr.Dataset, attrs: dict[str, Any], grains: dict[str, Any]) -> dict[str, Any]:
     return {
         "id": attrs.get("run_id"),
         "values": json.loads(attrs.get("values", "{}")),
-        "grains": {
-            "count": int(x.shape[0]),
-            "by_class": counts("grain_class", ["S1", "S2", "S3", "S4"]),
-            "by_colour": counts("grain_colour", ["C1", "C2", "C3", "C4"]),
-            "by_layer": counts("grain_layer", [layer.name.lower() for layer in Layer]),
-            "x_range": [float(x.min()), float(x.max())] if x.size else [],
-            "y_range": [float(y.min()), float(y.max())] if y.size else [],
-            "pile_height_max": float(ds.surface.max()) if ds.surface.size else 0.0,
-        },
+        "grains": grains,
         "metrics": {name: ds[name].item() for name in METRICS},
         "provenance": {
             key: json.loads(v) if key in ("params", "libraries") else _plain(v)
@@ -65,7 +77,9 @@ def compare(a: xr.Dataset, b: xr.Dataset, out: Path) -> dict[str, Any]:
     save_png(np.concatenate([pa, gap, pb], axis=1), out / "side-by-side.png")
     magnitude = np.abs(pa.astype(np.int16) - pb.astype(np.int16)).max(axis=2).astype(np.uint8)
     save_png(_difference_picture(magnitude), out / "difference.png")
-    sa, sb = a.surface.values, b.surface.values
+    none = np.zeros(0)  # a run of a sweep that kept no surface
+    sa = a.surface.values if "surface" in a else none
+    sb = b.surface.values if "surface" in b else none
     _plot_profiles(sa, sb, str(a.attrs["run_id"]), str(b.attrs["run_id"]), out / "profiles.png")
     pa_params = flatten(json.loads(a.attrs["params"]))
     pb_params = flatten(json.loads(b.attrs["params"]))
@@ -87,7 +101,10 @@ def compare(a: xr.Dataset, b: xr.Dataset, out: Path) -> dict[str, Any]:
                 np.abs(sa[:width] - sb[:width]).sum() / max(np.abs(sa[:width]).sum(), 1e-12)
             ),
             "max_abs_px": float(np.abs(sa[:width] - sb[:width]).max()) if width else 0.0,
-            "mean_height_px": {"a": float(sa.mean()), "b": float(sb.mean())},
+            "mean_height_px": {
+                "a": float(sa.mean()) if sa.size else None,
+                "b": float(sb.mean()) if sb.size else None,
+            },
         },
         "pixels": {"differing_fraction": float((magnitude > 0).mean())},
     }

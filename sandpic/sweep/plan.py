@@ -100,6 +100,12 @@ def plan_sweep(sweep: Sweep) -> Plan:
     raw = read_scene_file(sweep.scene)
     resolve_scene(sweep.scene, sweep.fixed, label=f"{sweep.path}: set", raw=raw)
     for axis in sweep.axes:  # each value alone, so that an error names its place
+        if axis.sampled and sweep.ranges is not None:  # drawn points: the ends of the ranges
+            for key, ends in sweep.ranges.items():
+                for end, value in enumerate(ends):
+                    label = f"{sweep.path}: {axis.key_place(key)}[{end}]"
+                    resolve_scene(sweep.scene, {**sweep.fixed, key: value}, label=label, raw=raw)
+            continue
         for i, point in enumerate(axis.values):
             values = {**sweep.fixed, **dict(zip(axis.keys, point, strict=True))}
             resolve_scene(sweep.scene, values, label=f"{sweep.path}: {axis.where(i)}", raw=raw)

@@ -11,9 +11,11 @@ a run that raised is tried ``retries`` times more, and one whose worker died goe
 another worker (up to Dask's ``distributed.scheduler.allowed-failures``; past it, the run
 fails with "worker died"). ``timeout`` and ``memory_mib`` limit each run
 (:mod:`sandpic.sweep.limits`). Each worker writes the run files of its runs
-(:mod:`sandpic.sweep.task`); the process running the sweep writes the plan, the failure
-records and the consolidated dataset, rebuilt every ``refresh`` seconds (less often when
-rebuilding takes over a tenth of that: 8 s for 1,000 run files) and at the end.
+(:mod:`sandpic.sweep.task`), keeping what the sweep's ``keep`` asks; the process running
+the sweep writes the plan, the failure records and the consolidated dataset, brought up
+to date with the runs that ended every ``refresh`` seconds (less often when that takes
+over a tenth of the time) and at the end. A sweep that would not fit on the results
+folder's disk is refused before anything runs (:meth:`Store.check_room`).
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from distributed.scheduler import KilledWorker
 
 from sandpic.scene import SceneError
 from sandpic.sweep.plan import Plan, Run
-from sandpic.sweep.store import Store
+from sandpic.sweep.store import CORRUPT, DONE, Store
 from sandpic.sweep.task import execute
 
 __all__ = ["Outcome", "run_plan"]
@@ -70,9 +72,10 @@ def run_plan(
     """Run every planned run that the store does not hold yet, at most ``window`` of
     them handed to the scheduler at a time."""
     say = report or (lambda line, final: None)
-    todo = [r for r in plan.runs if store.read_run(r.id) is None]
+    table = store.table([r.id for r in plan.runs])
+    todo = [r for r, state in zip(plan.runs, table.state, strict=True) if state != DONE]
     skipped = len(plan.runs) - len(todo)
-    corrupt = [r.id for r in todo if store.run_path(r.id).exists()]
+    corrupt = [r.id for r, state in zip(plan.runs, table.state, strict=True) if state == CORRUPT]
     if corrupt:
         say(f"{len(corrupt)} unreadable run files, run again: {', '.join(corrupt)}", True)
     if skipped:
@@ -81,6 +84,7 @@ def run_plan(
         store.write_plan(plan)
         store.write_dataset()
         return Outcome(len(plan.runs), skipped, 0, 0)
+    store.check_room(plan, todo)
     with _client(workers, scheduler) as client:  # connected: now the folder is written
         store.write_plan(plan)
         say(f"Dask dashboard: {client.dashboard_link}", True)
@@ -92,6 +96,7 @@ def run_plan(
             retries=retries,
             timeout=timeout,
             memory_mib=memory_mib,
+            keep=plan.sweep.keep,
         )
         progress = _Progress(len(todo), say, _Running(client))
         try:
@@ -121,8 +126,10 @@ class _Submitter:
         retries: int,
         timeout: float | None,
         memory_mib: float | None,
+        keep: str = "grains",
     ) -> None:
         self.client, self.todo = client, todo
+        self.keep = keep
         self.root = str(store.root.resolve())
         self.batch = max(1, window // 2)
         self.retries, self.timeout, self.memory_mib = retries, timeout, memory_mib
@@ -146,6 +153,7 @@ class _Submitter:
                 pure=False,
                 timeout=self.timeout,
                 memory_mib=self.memory_mib,
+                keep=self.keep,
             )
             for future, run in zip(futures, runs, strict=True):
                 self.in_flight[future] = run

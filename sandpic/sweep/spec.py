@@ -4,6 +4,7 @@ A sweep is TOML::
 
     scene = "scenes/fig14-mountains.toml"   # the base scene, relative to this file
     description = "The paper's Fig. 9 friction study"
+    keep = "grains"                          # what each run file keeps (:data:`KEEP`)
 
     [set]                                    # values every run shares
     "window.width" = 300
@@ -16,10 +17,26 @@ A sweep is TOML::
     "window.width" = [200, 400]
     "window.height" = [140, 280]
 
+    [sample]                                 # drawn points: one dimension "sample"
+    method = "latin"                         # Latin hypercube, or "random" (uniform)
+    count = 100
+    seed = 0
+    [sample.ranges]                          # low and high of each key
+    "physics.restitution" = [0.0, 0.5]
+
 Keys are the dotted scene keys of ``sandpic render --set`` (quoted, or as TOML's own
 dotted keys). Every problem raises :class:`~sandpic.scene.SceneError` with one line naming
 the sweep file, the place in it and what is wrong; the values themselves are checked when
 the plan resolves every run's scene (:mod:`sandpic.sweep.plan`).
+
+A ``[sample]`` axis is a zip axis whose points are drawn, not listed: ``count`` points
+from one ``numpy.random.Generator`` seeded by ``seed``, each key's value in
+``[low, high)`` (a whole number in ``low..high`` when both ends are whole numbers).
+``random`` draws every value uniformly, point by point, so a larger ``count`` keeps the
+first points (and their runs); ``latin`` is a Latin hypercube: each key's range is cut
+into ``count`` equal strata and every stratum holds one point, so the points depend on
+``count``. The same seed and count give the same points, hence the same run ids: a
+sampled sweep resumes like a grid.
 """
 
 from __future__ import annotations
@@ -33,9 +50,15 @@ from typing import Any
 from sandpic.scene import SceneError
 from sandpic.scene_file import read_scene_file
 
-__all__ = ["Axis", "Sweep", "label_of", "load_sweep"]
+__all__ = ["KEEP", "SAMPLING", "Axis", "Sweep", "label_of", "load_sweep", "sample_points"]
 
-_TOP_LEVEL = {"scene", "description", "set", "grid", "zip"}
+_TOP_LEVEL = {"scene", "description", "set", "grid", "zip", "sample", "keep"}
+#: What a run file may keep (``keep``), each holding more than the one before: the picture
+#: and metrics; also the pile surface; also every grain's state (the default).
+KEEP = ("image", "surface", "grains")
+#: Sampling methods of ``[sample]``.
+SAMPLING = ("random", "latin")
+_SAMPLE = {"method", "count", "seed", "ranges"}
 
 
 @dataclass(frozen=True)
@@ -48,13 +71,22 @@ class Axis:
     keys: tuple[str, ...]
     values: tuple[tuple[Any, ...], ...]
     zipped: bool
+    sampled: bool = False  # a [sample] axis (zipped too)
 
     def __len__(self) -> int:
         return len(self.values)
 
     def where(self, i: int) -> str:
         """Place of point ``i`` in the sweep file, for messages."""
+        if self.sampled:
+            return f"sample[{i}]"
         return f"{'zip' if self.zipped else 'grid'}.{self.name}[{i}]"
+
+    def key_place(self, key: str) -> str:
+        """Place of one of the axis's keys in the sweep file, for messages."""
+        if self.sampled:
+            return f"sample.ranges.{key}"
+        return f"zip.{self.name}.{key}" if self.zipped else f"grid.{key}"
 
 
 @dataclass(frozen=True)
@@ -66,6 +98,8 @@ class Sweep:
     description: str
     fixed: dict[str, Any]
     axes: tuple[Axis, ...]
+    keep: str = "grains"
+    ranges: dict[str, tuple[Any, Any]] | None = None  # of the [sample] axis, by key
 
     @property
     def name(self) -> str:
@@ -121,8 +155,88 @@ def load_sweep(path: str | Path) -> Sweep:
             if label_of(point) in {label_of(p) for p in points[:i]}:
                 raise fail(f"{where}[{i}]", f"duplicate point {label_of(list(point))}")
         axes.append(Axis(name, tuple(columns), points, zipped=True))
+    ranges = None
+    if "sample" in raw:
+        axis, ranges = _sample(_table(raw["sample"], "sample", fail), fail)
+        axes.append(axis)
+    keep = raw.get("keep", "grains")
+    if keep not in KEEP:
+        raise fail("keep", f"must be one of {', '.join(map(repr, KEEP))}, got {keep!r}")
     _check_disjoint(fixed, axes, fail)
-    return Sweep(path, scene, description, fixed, tuple(axes))
+    return Sweep(path, scene, description, fixed, tuple(axes), keep, ranges)
+
+
+def _sample(table: dict[str, Any], fail: Any) -> tuple[Axis, dict[str, tuple[Any, Any]]]:
+    """The ``[sample]`` axis: its points drawn (module docstring), and its ranges."""
+    unknown = sorted(set(table) - _SAMPLE)
+    if unknown:
+        raise fail(f"sample.{unknown[0]}", f"unknown key (known: {', '.join(sorted(_SAMPLE))})")
+    method = table.get("method", "random")
+    if method not in SAMPLING:
+        raise fail(
+            "sample.method", f"must be one of {', '.join(map(repr, SAMPLING))}, got {method!r}"
+        )
+    for name in ("count", "seed"):
+        if name not in table:
+            raise fail(f"sample.{name}", "missing")
+        v = table[name]
+        if type(v) is not int or v < (1 if name == "count" else 0):
+            low = 1 if name == "count" else 0
+            raise fail(f"sample.{name}", f"must be a whole number >= {low}, got {v!r}")
+    ranges = _flatten(
+        _table(table.get("ranges", {}), "sample.ranges", fail), "sample.ranges", fail, leaf=_range
+    )
+    if not ranges:
+        raise fail("sample.ranges", "empty: give at least one key and its [low, high]")
+    points = sample_points(method, table["count"], table["seed"], list(ranges.values()))
+    seen: set[str] = set()
+    for i, point in enumerate(points):
+        text = label_of(list(point))
+        if text in seen:
+            raise fail(
+                f"sample[{i}]", f"duplicate point {text}: widen a whole-number range or draw fewer"
+            )
+        seen.add(text)
+    return Axis("sample", tuple(ranges), points, zipped=True, sampled=True), ranges
+
+
+def _range(v: Any, where: str, fail: Any) -> tuple[Any, Any]:
+    """A sampled key's ``[low, high]``: two finite numbers, low < high."""
+    if (
+        not isinstance(v, list)
+        or len(v) != 2
+        or not all(isinstance(x, int | float) and not isinstance(x, bool) for x in v)
+    ):
+        raise fail(where, f"must be [low, high], two numbers, got {v!r}")
+    _finite(v, where, fail)
+    if not v[0] < v[1]:
+        raise fail(where, f"low must be < high, got {v!r}")
+    return v[0], v[1]
+
+
+def sample_points(
+    method: str, count: int, seed: int, ranges: list[tuple[Any, Any]]
+) -> tuple[tuple[Any, ...], ...]:
+    """``count`` points in ``ranges`` (one ``(low, high)`` per key), drawn by ``method``
+    (module docstring) from one generator seeded by ``seed``."""
+    import numpy as np
+
+    rng = np.random.default_rng(seed)
+    if method == "random":
+        unit = rng.random((count, len(ranges)))  # row by row: a larger count extends it
+    else:
+        unit = np.empty((count, len(ranges)))
+        for k in range(len(ranges)):
+            unit[:, k] = (rng.permutation(count) + rng.random(count)) / count
+    columns: list[list[Any]] = []
+    for k, (low, high) in enumerate(ranges):
+        column: list[Any]
+        if type(low) is int and type(high) is int:
+            column = [min(high, low + int(u * (high - low + 1))) for u in unit[:, k]]
+        else:
+            column = [float(low + u * (high - low)) for u in unit[:, k]]
+        columns.append(column)
+    return tuple(zip(*columns, strict=True)) if columns else ()
 
 
 def _table(v: Any, where: str, fail: Any) -> dict[str, Any]:
@@ -201,5 +315,5 @@ def _check_disjoint(fixed: dict[str, Any], axes: list[Axis], fail: Any) -> None:
         names.add(axis.name)
         for key in axis.keys:
             if key in owner:
-                raise fail(f"{where}.{key}" if axis.zipped else where, f"also in {owner[key]}")
+                raise fail(axis.key_place(key), f"also in {owner[key]}")
             owner[key] = where

@@ -5,7 +5,7 @@
     DIR/plan.json             the sweep's axes and runs (ids, indices, values), JSON
     DIR/runs/<id>.h5          one finished run (netCDF-4/HDF5, written through xarray)
     DIR/runs/<id>.error.json  why the last attempt at a run failed
-    DIR/sweep.h5              every run on the sweep's axes, rebuilt from the run files
+    DIR/sweep.h5              every run on the sweep's axes, and the index of the runs
 
 Every file has one writer: a run file the worker process that ran it
 (:mod:`sandpic.sweep.task`), the others the process running the sweep. Every file is
@@ -15,19 +15,29 @@ writing in two processes. Files here
 are data: JSON and HDF5, never unpickled or evaluated; a run id is 16 hex digits, so it
 cannot name a path outside the folder.
 
-A run file holds the picture ``image (y, x, rgb)``; the grain states ``grain_x``,
-``grain_y``, ``grain_class``, ``grain_colour``, ``grain_layer``, ``release_index`` along
-``grain``; the pile height profile ``surface (column)``; ``frames (frame, y, x, rgb)`` of
-its formation when the scene records them (``rendering.frame_cycles``); the metrics ``wall_time``,
-``deposit_time``, ``steps``, ``body_steps``, ``grains``, ``peak_memory_mib``; and its
-provenance as attributes (``run_id``, ``values``, ``params``, ``seed``, ``model``,
-versions, commit, host, start and end times).
+A run file holds the picture ``image (y, x, rgb)``; the pile height profile
+``surface (column)``; the grain states ``grain_x``, ``grain_y``, ``grain_class``,
+``grain_colour``, ``grain_layer``, ``release_index`` along ``grain``; ``frames (frame, y,
+x, rgb)`` of its formation when the scene records them (``rendering.frame_cycles``); the
+metrics ``wall_time``, ``deposit_time``, ``steps``, ``body_steps``, ``grains``,
+``peak_memory_mib``; and its provenance as attributes (``run_id``, ``values``,
+``params``, ``seed``, ``model``, ``keep``, versions, commit, host, start and end times).
+A sweep's ``keep`` leaves out the grain states (``surface``) or the surface too
+(``image``).
 
 The consolidated dataset has one dimension per sweep axis (a grid key, or a zip group
 with one coordinate per key), with ``image``, ``surface``, the metrics, ``status``
-(``done``, ``failed``, ``corrupt`` or ``missing``), ``error`` and ``run_id`` on them. Missing points
-are filled (black picture, NaN metrics), not dropped; pictures of different sizes are
-padded to the largest.
+(``done``, ``failed``, ``corrupt`` or ``missing``), ``error``, ``model`` and ``run_id`` on
+them. Missing points are filled (black picture, NaN metrics), not dropped; pictures of
+different sizes are padded to the largest. Each run's picture is one compressed chunk
+(:meth:`Store.open_dataset` opens it lazily). Beside the netCDF variables, the HDF5 group
+:data:`INDEX` (which xarray does not read) holds one row per run in plan order: id,
+place, status, error, model, metrics, sizes, and what its status was read from (the run
+file or failure record, by inode, size and modification time). Bringing the dataset up
+to date (:meth:`Store.write_dataset`) and reading the runs' states (:meth:`Store.table`:
+``browse``, ``status``, resuming) list the runs folder once and read only the files that
+are not the ones the index records; the rest comes from the index, and the pictures are
+copied as their compressed chunks.
 """
 
 from __future__ import annotations
@@ -36,7 +46,8 @@ import json
 import math
 import os
 import re
-from collections.abc import Iterable
+import shutil
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
@@ -47,14 +58,13 @@ import numpy as np
 
 from sandpic.files import write_atomic
 from sandpic.scene import SceneError
-from sandpic.sweep.plan import Plan
+from sandpic.sweep.plan import Plan, Run
 from sandpic.sweep.spec import label_of
 
 if TYPE_CHECKING:  # imported where used: browsing reads no dataset
-    import dask.array as da
     import xarray as xr
 
-__all__ = ["METRICS", "RunFile", "Store"]
+__all__ = ["METRICS", "STATES", "RunFile", "Store", "Table", "disk_bytes", "size_text"]
 
 #: Scalar metrics of a run, as stored.
 METRICS = ("wall_time", "deposit_time", "steps", "body_steps", "grains", "peak_memory_mib")
@@ -125,31 +135,67 @@ class Store:
         self.error_path(run_id).unlink(missing_ok=True)
         return path
 
+    def check_room(self, plan: Plan, todo: Sequence[Run]) -> None:
+        """Refuse (:class:`SceneError`, one line) a sweep whose ``todo`` runs and dataset
+        would not fit in the free space of the results folder's disk (:func:`disk_bytes`;
+        the dataset counts twice: a new one is written beside the old, then renamed)."""
+        files, _ = disk_bytes(todo, plan.sweep.keep)
+        _, whole = disk_bytes(plan.runs, plan.sweep.keep)
+        need = files + 2 * whole
+        here = next(p for p in (self.root, *self.root.absolute().parents) if p.exists())
+        free = shutil.disk_usage(here).free
+        if need > free:
+            smaller = ""
+            if plan.sweep.keep != "image":
+                least, _ = disk_bytes(todo, "image")
+                smaller = f'; keep = "image" would need {size_text(least + 2 * whole)}'
+            raise SceneError(
+                f"{self.root}: not enough disk: {len(todo):,} runs (keep = "
+                f'"{plan.sweep.keep}") need up to {size_text(need)}, {size_text(free)} free on '
+                f"{here}{smaller}"
+            )
+
     def write_failure(self, run_id: str, error: str) -> None:
         """Record why a run failed (it is tried again on the next ``sweep run``)."""
         doc = {"id": run_id, "error": error, "time": datetime.now(UTC).isoformat()}
         write_atomic(self.error_path(run_id), lambda tmp: tmp.write_text(json.dumps(doc)))
 
-    def write_dataset(self) -> Path:
-        """Rebuild the consolidated dataset from the plan and the run files."""
-        import dask
+    def write_dataset(self, *, rebuild: bool = False) -> Path:
+        """Bring the consolidated dataset up to date with the run files and failure
+        records; returns its path.
 
-        ds = self.build_dataset()
-        encoding = (
-            {
-                "image": {
-                    **_COMPRESSED,
-                    "chunksizes": (1,) * (ds.image.ndim - 3) + ds.image.shape[-3:],
-                }
-            }
-            if ds.image.size
-            else {}
-        )
-        with dask.config.set(scheduler="synchronous"):  # not onto the sweep's cluster
-            write_atomic(
-                self.dataset, lambda tmp: ds.to_netcdf(tmp, engine="h5netcdf", encoding=encoding)
-            )
+        Incremental: a run whose file (or failure record) is the one the dataset was
+        made from (the same inode, size and modification time, from one listing of the
+        runs folder) is copied from the old dataset, its picture as its compressed chunk;
+        only the others are read. ``rebuild`` reads every run file instead (``sweep
+        consolidate``); both give the same dataset.
+        """
+        doc = self.read_plan()
+        write_atomic(self.dataset, lambda tmp: self._write(doc, tmp, reuse=not rebuild))
         return self.dataset
+
+    def build_dataset(self) -> xr.Dataset:
+        """The dataset as :meth:`write_dataset` would write it, rebuilt, in memory (the
+        results folder is not written)."""
+        import tempfile
+
+        import xarray as xr
+
+        doc = self.read_plan()
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / "sweep.h5"
+            self._write(doc, path, reuse=False)
+            with xr.open_dataset(path, engine="h5netcdf") as ds:
+                return ds.load()
+
+    def open_dataset(self) -> xr.Dataset:
+        """The consolidated dataset, lazily: dask arrays chunked as stored, one chunk per
+        run's picture, so that ``ds.image.sel(...)`` of one run reads one chunk."""
+        import xarray as xr
+
+        if not self.dataset.exists():
+            raise SceneError(f"{self.dataset}: no dataset yet (sandpic sweep consolidate makes it)")
+        return xr.open_dataset(self.dataset, engine="h5netcdf", chunks={})
 
     # ------------------------------------------------------------------ reading
 
@@ -179,18 +225,7 @@ class Store:
     def read_run(self, run_id: str) -> RunFile | None:
         """The summary of a run file, or None if it is missing or not a whole, valid run
         file of that id (a truncated or foreign file counts as missing)."""
-        path = self.run_path(run_id)
-        try:
-            with h5py.File(path, "r") as f:
-                if _text(f.attrs.get("run_id")) != run_id:
-                    return None
-                shape = f["image"].shape
-                surface = f["surface"][()]
-                metrics = {name: float(f[name][()]) for name in METRICS}
-                model = _text(f.attrs.get("model")) or ""
-        except (OSError, KeyError, ValueError):
-            return None
-        return RunFile(path, (shape[0], shape[1], shape[2]), surface, metrics, model)
+        return _read_run(self.run_path(run_id), run_id)
 
     def failures(self) -> dict[str, str]:
         """The recorded error of every failed run, by id. A record that is not one (not
@@ -199,39 +234,69 @@ class Store:
         out = {}
         for path in sorted(self.runs.glob("*.error.json")):
             run_id = path.name.removesuffix(".error.json")
-            try:
-                doc = json.loads(path.read_text(encoding="utf-8"))
-                if doc["id"] == run_id:
-                    out[run_id] = str(doc["error"])
-            except (OSError, ValueError, KeyError, TypeError):
-                continue
+            error = _read_failure(path, run_id)
+            if error is not None:
+                out[run_id] = error
         return out
 
     def status(self) -> dict[str, tuple[str, str]]:
         """``(status, error)`` of every planned run, by id: done, failed, corrupt (a run
         file that is not a whole, valid one: it is run again) or missing."""
-        failed = self.failures()
-        out = {}
-        for run in self.read_plan()["runs"]:
-            run_id = run["id"]
-            status, _ = self._look_up(run_id, failed)
-            if status == "corrupt":
-                out[run_id] = (status, f"unreadable run file {self.run_path(run_id)}")
-            else:
-                out[run_id] = (status, failed[run_id] if status == "failed" else "")
-        return out
+        ids = [run["id"] for run in self.read_plan()["runs"]]
+        table = self.table(ids)
+        return {run_id: (table.status(i), table.message(i)) for i, run_id in enumerate(ids)}
 
-    def _look_up(self, run_id: str, failed: dict[str, str]) -> tuple[str, RunFile | None]:
-        """A run's status (done, corrupt, failed or missing) and its run file's summary.
-        Whether the file exists is asked before it is read: a run file renamed into place
-        in between is then missing (or done), never taken for an unreadable one."""
-        existed = self.run_path(run_id).exists()
-        found = self.read_run(run_id)
-        if found is not None:
-            return "done", found
-        if existed:
-            return "corrupt", None
-        return ("failed" if run_id in failed else "missing"), None
+    def table(self, ids: list[str], *, reuse: bool = True) -> Table:
+        """The state of the runs ``ids`` (:class:`Table`), from one listing of the runs
+        folder: a run whose file or failure record is the one the dataset was made from
+        is taken from the dataset's index, the others are read (``reuse=False``: all)."""
+        return self._table(ids, _Index.read(self.dataset) if reuse else None)
+
+    def _table(self, ids: list[str], old: _Index | None) -> Table:
+        listing = _Listing.of(self.runs)
+        n = len(ids)
+        table = Table(
+            ids=ids,
+            state=np.zeros(n, np.int8),
+            error=[""] * n,
+            model=[""] * n,
+            metrics=np.full((n, len(METRICS)), np.nan),
+            key=np.zeros((n, 4), np.int64),
+            shape=np.zeros((n, 3), np.int64),
+            reused=np.full(n, -1, np.int64),
+            fresh={},
+            root=self.runs,
+        )
+        where = old.position if old is not None else {}
+        for i, run_id in enumerate(ids):
+            key = listing.key(run_id)
+            table.key[i] = key
+            q = where.get(run_id)
+            if q is not None and old is not None and old.key[q].tolist() == list(key):
+                table.reused[i] = q
+                continue
+            if key[0] == _RUN_FILE:
+                found = _read_run(self.runs / f"{run_id}.h5", run_id)
+                if found is None:
+                    table.state[i], table.error[i] = CORRUPT, "unreadable run file"
+                else:
+                    table.state[i], table.model[i] = DONE, found.model
+                    table.metrics[i] = [found.metrics[name] for name in METRICS]
+                    table.shape[i] = (*found.image_shape[:2], found.surface.shape[0])
+                    table.fresh[i] = found
+            elif key[0] == _ERROR_FILE:
+                error = _read_failure(self.error_path(run_id), run_id)
+                if error is not None:
+                    table.state[i], table.error[i] = FAILED, error
+        if old is not None:
+            took = np.flatnonzero(table.reused >= 0)
+            rows = table.reused[took]
+            table.state[took] = old.state[rows]
+            table.metrics[took] = old.metrics[rows]
+            table.shape[took] = old.shape[rows]
+            for i, j in zip(took.tolist(), rows.tolist(), strict=True):
+                table.error[i], table.model[i] = old.error[j], old.model[j]
+        return table
 
     def remove_leftovers(self, run_ids: Iterable[str]) -> int:
         """Delete the temporary files of these runs (their writer died before renaming:
@@ -247,70 +312,298 @@ class Store:
                     removed += 1
         return removed
 
-    def build_dataset(self) -> xr.Dataset:
-        """The consolidated dataset (module docstring); pictures are read lazily."""
-        import dask
-        import dask.array as da
-        import xarray as xr
+    def _write(self, doc: dict[str, Any], path: Path, *, reuse: bool) -> None:
+        """Write the dataset of plan ``doc`` to ``path`` (module docstring): the small
+        variables through xarray, then each done run's picture as one chunk, copied
+        compressed from the old dataset when it is the same run in the same layout."""
+        import h5netcdf
 
-        doc = self.read_plan()
+        runs = doc["runs"]
+        ids = [run["id"] for run in runs]
+        old = _Index.read(self.dataset) if reuse else None
+        table = self._table(ids, old)
         axes = doc["axes"]
         shape = tuple(len(a["values"]) for a in axes)
         dims = tuple(a["name"] for a in axes)
-        failed = self.failures()
-        looked_up = {r["id"]: self._look_up(r["id"], failed) for r in doc["runs"]}
-        done = [f for _, f in looked_up.values() if f is not None]
-        height = max((f.image_shape[0] for f in done), default=0)
-        width = max((f.image_shape[1] for f in done), default=0)
-        columns = max((f.surface.shape[0] for f in done), default=0)
-        status = np.full(shape, "missing", dtype=object)
-        error = np.full(shape, "", dtype=object)
-        run_ids = np.full(shape, "", dtype=object)
-        metrics = {name: np.full(shape, np.nan) for name in METRICS}
-        surface = np.full((*shape, columns), np.nan)
-        images = []
-        for run in doc["runs"]:
-            at, run_id = tuple(run["index"]), run["id"]
-            state, f = looked_up[run_id]
-            run_ids[at] = run_id
-            if f is None:
-                if state == "corrupt":
-                    status[at], error[at] = "corrupt", "unreadable run file"
-                elif state == "failed":
-                    status[at], error[at] = "failed", failed[run_id]
-                images.append(da.zeros((1,) * len(shape) + (height, width, 3), dtype=np.uint8))
-                continue
-            status[at] = "done"
-            for name in METRICS:
-                metrics[name][at] = f.metrics[name]
-            surface[at][: f.surface.shape[0]] = f.surface
-            block = dask.delayed(_read_image)(f.path, height, width, len(shape))
-            images.append(
-                da.from_delayed(block, (1,) * len(shape) + (height, width, 3), dtype=np.uint8)
-            )
-        order = (
-            np.ravel_multi_index(np.array([r["index"] for r in doc["runs"]]).T, shape)
+        places = [tuple(run["index"]) for run in runs]
+        flat: np.ndarray = (
+            np.asarray(np.ravel_multi_index(np.array(places, dtype=np.int64).T, shape))
             if shape
-            else np.zeros(1, np.int64)
+            else np.zeros(len(runs), np.int64)
         )
-        ordered = [images[i] for i in np.argsort(order)]
-        image = _grid(ordered, shape) if ordered else da.zeros((*shape, height, width, 3), np.uint8)
+        done = table.state == DONE
+        largest = table.shape[done].max(axis=0) if done.any() else (0, 0, 0)
+        height, width, columns = (int(v) for v in largest)
+        size = math.prod(shape)
+
+        def on_grid(values: Any, fill: Any, dtype: Any) -> np.ndarray:
+            out = np.full(size, fill, dtype=dtype)
+            out[flat] = values
+            return out.reshape(shape)
+
+        surface = np.full((size, columns), np.nan)
+        reused = np.flatnonzero(done & (table.reused >= 0))
+        if old is not None and reused.size:
+            with h5py.File(self.dataset, "r") as f:
+                before = f["surface"]
+                stored = before[()].reshape(math.prod(before.shape[:-1]), before.shape[-1])
+            rows = stored[old.grid[table.reused[reused]]]
+            keep = min(columns, rows.shape[1])
+            surface[flat[reused], :keep] = rows[:, :keep]
+        for i, found in table.fresh.items():
+            surface[flat[i], : found.surface.shape[0]] = found.surface
+        names = np.array(STATES, dtype=object)
         data: dict[str, Any] = {
-            "image": ((*dims, "y", "x", "rgb"), image),
-            "surface": ((*dims, "column"), surface),
-            "status": (dims, status),
-            "error": (dims, error),
-            "run_id": (dims, run_ids),
-            **{name: (dims, values) for name, values in metrics.items()},
+            "surface": ((*dims, "column"), surface.reshape((*shape, columns))),
+            "status": (dims, on_grid(names[table.state], "missing", object)),
+            "error": (dims, on_grid(np.array(table.error, dtype=object), "", object)),
+            "run_id": (dims, on_grid(np.array(ids, dtype=object), "", object)),
+            "model": (dims, on_grid(np.array(table.model, dtype=object), "", object)),
+            **{
+                name: (dims, on_grid(table.metrics[:, k], np.nan, float))
+                for k, name in enumerate(METRICS)
+            },
         }
+        import xarray as xr
+
         coords: dict[str, Any] = {"rgb": ["r", "g", "b"]}
         for axis in axes:
             coords.update(_axis_coords(axis))
-        return xr.Dataset(
-            data,
-            coords=coords,
-            attrs={"sweep": doc["sweep"], "scene": doc["scene"], "description": doc["description"]},
-        )
+        attrs = {"sweep": doc["sweep"], "scene": doc["scene"], "description": doc["description"]}
+        xr.Dataset(data, coords=coords, attrs=attrs).to_netcdf(path, engine="h5netcdf")
+        chunk = (1,) * len(shape) + (height, width, 3)
+        with h5netcdf.File(path, "a") as f:
+            f.dimensions["y"], f.dimensions["x"] = height, width
+            layout: dict[str, Any] = (
+                {"chunks": chunk, "compression": "gzip", "compression_opts": 1}
+                if height and width
+                else {}
+            )
+            f.create_variable("image", (*dims, "y", "x", "rgb"), dtype=np.uint8, **layout)
+        with h5py.File(path, "a") as f:
+            image = f["image"]
+            if old is not None and reused.size:
+                with h5py.File(self.dataset, "r") as g:
+                    before = g["image"]
+                    same = before.chunks == chunk
+                    old_shape = g["status"].shape
+                    for i in reused.tolist():
+                        at = np.unravel_index(old.grid[table.reused[i]], old_shape)
+                        place = places[i]
+                        if same:
+                            mask, raw = before.id.read_direct_chunk((*at, 0, 0, 0))
+                            image.id.write_direct_chunk((*place, 0, 0, 0), raw, mask)
+                        else:
+                            picture = before[tuple(at)]
+                            h, w = (int(v) for v in table.shape[i, :2])
+                            image[place] = _padded(picture[:h, :w], height, width)
+            for i, found in table.fresh.items():
+                with h5py.File(found.path, "r") as run:
+                    picture = run["image"][()]
+                image[places[i]] = _padded(picture, height, width)
+            _Index.write(f, table, flat)
+
+
+#: Bytes a grain's state takes in a run file: x, y (float64); class, colour, layer (uint8);
+#: release index (int32).
+GRAIN_BYTES = 8 + 8 + 1 + 1 + 1 + 4
+#: Bytes of a run file besides its arrays: HDF5 and netCDF structure, provenance.
+RUN_FILE_BYTES = 48 * 1024
+#: Bytes of a run in the dataset besides its picture and surface: status, error, id,
+#: model, metrics and the index.
+DATASET_RUN_BYTES = 8 * len(METRICS) + 200
+
+
+def disk_bytes(runs: Sequence[Run], keep: str) -> tuple[int, int]:
+    """Upper bounds of the disk that ``runs`` take, kept as ``keep`` says: their run
+    files, and the dataset (pictures padded to the largest). Arrays count uncompressed
+    (zlib usually stores pictures and grain classes in less); frames are not counted."""
+    files = dataset_pixels = 0
+    height = width = 0
+    for run in runs:
+        w, h = run.scene.window.width, run.scene.window.height
+        size = RUN_FILE_BYTES + 3 * h * w
+        if keep != "image":
+            size += 8 * w
+        if keep == "grains":
+            size += GRAIN_BYTES * run.grains
+        files += size
+        height, width = max(height, h), max(width, w)
+    dataset_pixels = len(runs) * (3 * height * width + (8 * width if keep != "image" else 0))
+    return files, dataset_pixels + len(runs) * DATASET_RUN_BYTES
+
+
+def size_text(n: float) -> str:
+    """Bytes for people: ``1.4 GB``."""
+    for unit in ("B", "kB", "MB", "GB", "TB"):
+        if n < 1000 or unit == "TB":
+            return f"{n:,.0f} {unit}" if unit == "B" else f"{n:,.1f} {unit}"
+        n /= 1000
+    raise AssertionError  # unreachable
+
+
+#: A run's status in the dataset and its index, by code.
+STATES = ("missing", "done", "failed", "corrupt")
+MISSING, DONE, FAILED, CORRUPT = range(4)
+#: What decided a run's status: nothing, its run file, its failure record.
+_NONE, _RUN_FILE, _ERROR_FILE = range(3)
+
+
+@dataclass
+class Table:
+    """The state of some runs, in the order asked: status code (:data:`STATES`), error,
+    model, metrics (:data:`METRICS` columns), image height and width and surface columns
+    of a done run; ``key``, what decided it (nothing, the run file or the failure
+    record, with that file's inode, size and modification time); ``reused``, its
+    position in the old dataset's index when taken from there (-1 when read now);
+    ``fresh``, the run files read now, by position."""
+
+    ids: list[str]
+    state: np.ndarray
+    error: list[str]
+    model: list[str]
+    metrics: np.ndarray
+    key: np.ndarray
+    shape: np.ndarray
+    reused: np.ndarray
+    fresh: dict[int, RunFile]
+    root: Path
+
+    def status(self, i: int) -> str:
+        return STATES[int(self.state[i])]
+
+    def message(self, i: int) -> str:
+        """The error of run ``i`` as ``status`` shows it (a corrupt run names its file)."""
+        if self.state[i] == CORRUPT:
+            return f"unreadable run file {self.root / (self.ids[i] + '.h5')}"
+        return self.error[i]
+
+
+@dataclass(frozen=True)
+class _Listing:
+    """One listing of a runs folder: ``(inode, size, mtime_ns)`` of each run file and
+    failure record, by run id."""
+
+    runs: dict[str, tuple[int, int, int]]
+    errors: dict[str, tuple[int, int, int]]
+
+    @classmethod
+    def of(cls, folder: Path) -> _Listing:
+        runs: dict[str, tuple[int, int, int]] = {}
+        errors: dict[str, tuple[int, int, int]] = {}
+        try:
+            entries = os.scandir(folder)
+        except (FileNotFoundError, NotADirectoryError):
+            return cls(runs, errors)
+        with entries:
+            for entry in entries:
+                name = entry.name
+                if len(name) == 19 and name.endswith(".h5"):
+                    into = runs
+                elif len(name) == 27 and name.endswith(".error.json"):
+                    into = errors
+                else:
+                    continue
+                if not _ID.fullmatch(name[:16]):
+                    continue
+                try:
+                    st = entry.stat()
+                except FileNotFoundError:
+                    continue
+                into[name[:16]] = (st.st_ino, st.st_size, st.st_mtime_ns)
+        return cls(runs, errors)
+
+    def key(self, run_id: str) -> tuple[int, int, int, int]:
+        """What decides the run's status: its run file if there is one, else its
+        failure record, else nothing; with the file's inode, size and mtime."""
+        if run_id in self.runs:
+            return (_RUN_FILE, *self.runs[run_id])
+        if run_id in self.errors:
+            return (_ERROR_FILE, *self.errors[run_id])
+        return (_NONE, 0, 0, 0)
+
+
+#: The group of ``sweep.h5`` holding its index (not a netCDF group: xarray ignores it).
+INDEX = "sandpic_index"
+
+
+@dataclass(frozen=True)
+class _Index:
+    """The index of a dataset: every run's id, place on the grid (flat) and the columns
+    of its :class:`Table` row, in the plan's order."""
+
+    position: dict[str, int]
+    grid: np.ndarray
+    state: np.ndarray
+    error: list[str]
+    model: list[str]
+    metrics: np.ndarray
+    key: np.ndarray
+    shape: np.ndarray
+
+    @classmethod
+    def read(cls, path: Path) -> _Index | None:
+        """The index of the dataset at ``path``; None if there is none or it is not one
+        (the dataset is then rebuilt from the run files)."""
+        try:
+            with h5py.File(path, "r") as f:
+                g = f[INDEX]
+                ids = g["id"][()]
+                index = cls(
+                    position={run_id.decode(): i for i, run_id in enumerate(ids.tolist())},
+                    grid=g["grid"][()],
+                    state=g["state"][()],
+                    error=list(g["error"].asstr()[()]),
+                    model=list(g["model"].asstr()[()]),
+                    metrics=g["metrics"][()],
+                    key=g["key"][()],
+                    shape=g["shape"][()],
+                )
+        except (OSError, KeyError, ValueError, TypeError):
+            return None
+        n = len(index.position)
+        sizes = {len(index.grid), len(index.state), len(index.error), len(index.key)}
+        return index if sizes == {n} else None
+
+    @staticmethod
+    def write(f: h5py.File, table: Table, flat: np.ndarray) -> None:
+        g = f.create_group(INDEX)
+        g["id"] = np.array(table.ids, dtype="S16")
+        g["grid"] = flat
+        g["state"] = table.state
+        g.create_dataset("error", data=table.error, dtype=h5py.string_dtype())
+        g.create_dataset("model", data=table.model, dtype=h5py.string_dtype())
+        g["metrics"] = table.metrics
+        g["key"] = table.key
+        g["shape"] = table.shape
+        g.attrs["metrics"] = list(METRICS)
+
+
+def _read_run(path: Path, run_id: str) -> RunFile | None:
+    """The summary of the run file at ``path`` (:meth:`Store.read_run`)."""
+    try:
+        with h5py.File(path, "r") as f:
+            if _text(f.attrs.get("run_id")) != run_id:
+                return None
+            shape = f["image"].shape
+            surface = f["surface"][()] if "surface" in f else np.zeros(0)
+            metrics = {name: float(f[name][()]) for name in METRICS}
+            model = _text(f.attrs.get("model")) or ""
+    except (OSError, KeyError, ValueError):
+        return None
+    return RunFile(path, (shape[0], shape[1], shape[2]), surface, metrics, model)
+
+
+def _read_failure(path: Path, run_id: str) -> str | None:
+    """The error recorded at ``path`` for ``run_id``, or None if it is not a record of
+    that run (:meth:`Store.failures`)."""
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+        if doc["id"] == run_id:
+            return str(doc["error"])
+    except (OSError, ValueError, KeyError, TypeError):
+        pass
+    return None
 
 
 #: What :meth:`Store.write_plan` writes: the plan's fields, an axis's, a run's, and their types.
@@ -368,24 +661,11 @@ def _coordinate(values: list[Any]) -> np.ndarray:
     return np.array([v if isinstance(v, str) else label_of(v) for v in values], dtype=object)
 
 
-def _grid(blocks: list[da.Array], shape: tuple[int, ...], axis: int = 0) -> da.Array:
-    """Concatenate row-major ``blocks`` (each 1 long on the axes) into ``shape``."""
-    import dask.array as da
-
-    if axis == len(shape):
-        return blocks[0]
-    step = math.prod(shape[axis + 1 :])
-    parts = [_grid(blocks[i * step : (i + 1) * step], shape, axis + 1) for i in range(shape[axis])]
-    return da.concatenate(parts, axis=axis)
-
-
-def _read_image(path: Path, height: int, width: int, leading: int) -> np.ndarray:
-    """A run's picture, padded with black to ``height x width``."""
+def _padded(picture: np.ndarray, height: int, width: int) -> np.ndarray:
+    """A picture at the top left of a black ``height x width`` one."""
     out = np.zeros((height, width, 3), dtype=np.uint8)
-    with h5py.File(path, "r") as f:
-        image = f["image"][()]
-    out[: image.shape[0], : image.shape[1]] = image
-    return out.reshape((1,) * leading + out.shape)
+    out[: picture.shape[0], : picture.shape[1]] = picture
+    return out
 
 
 def _text(v: Any) -> str | None:

@@ -58,25 +58,44 @@ def execute(
     *,
     timeout: float | None = None,
     memory_mib: float | None = None,
+    keep: str = "grains",
 ) -> str:
-    """The task of one run: compute it and store it in the results folder ``results``;
-    returns the run id. With a ``timeout`` or ``memory_mib``, the run has a process of
-    its own that enforces them (:mod:`sandpic.sweep.limits`)."""
+    """The task of one run: compute it and store it in the results folder ``results``,
+    keeping what ``keep`` says (:data:`~sandpic.sweep.spec.KEEP`); returns the run id.
+    With a ``timeout`` or ``memory_mib``, the run has a process of its own that enforces
+    them (:mod:`sandpic.sweep.limits`)."""
     if timeout is None and memory_mib is None:
-        return _store(results, scene_path, values, expected_id)
+        return _store(results, scene_path, values, expected_id, keep)
     from sandpic.sweep.limits import run_limited
 
-    args = (results, scene_path, values, expected_id)
+    args = (results, scene_path, values, expected_id, keep)
     return str(run_limited(_store, args, timeout=timeout, memory_mib=memory_mib))
 
 
-def _store(results: str, scene_path: str, values: dict[str, Any], expected_id: str) -> str:
-    Store(results).write_run(compute(scene_path, values, expected_id))
+def _store(
+    results: str, scene_path: str, values: dict[str, Any], expected_id: str, keep: str
+) -> str:
+    Store(results).write_run(compute(scene_path, values, expected_id, keep=keep))
     return expected_id
 
 
-def compute(scene_path: str, values: dict[str, Any], expected_id: str) -> xr.Dataset:
-    """Run one point of a sweep and return its dataset.
+#: The variables of a run's grain states, kept with ``keep = "grains"``.
+GRAIN_VARIABLES = (
+    "grain_x",
+    "grain_y",
+    "grain_class",
+    "grain_colour",
+    "grain_layer",
+    "release_index",
+)
+
+
+def compute(
+    scene_path: str, values: dict[str, Any], expected_id: str, *, keep: str = "grains"
+) -> xr.Dataset:
+    """Run one point of a sweep and return its dataset, less what ``keep`` leaves out:
+    ``image`` keeps the picture, the metrics and the provenance (and any frames);
+    ``surface`` also the pile surface; ``grains`` also every grain's state.
 
     The scene is resolved again here from the base scene file and the run's values, and
     its id checked against the plan's: a run whose inputs changed since planning fails
@@ -130,6 +149,11 @@ def compute(scene_path: str, values: dict[str, Any], expected_id: str) -> xr.Dat
         ds["frames"] = (("frame", "y", "x", "rgb"), d.frames)
     ds["surface"].attrs["description"] = "pile surface height per pixel column, px above floor"
     ds["peak_memory_mib"].attrs["description"] = "peak resident memory of the worker process"
+    ds.attrs["keep"] = keep
+    if keep != "grains":
+        ds = ds.drop_vars(GRAIN_VARIABLES)
+    if keep == "image":
+        ds = ds.drop_vars("surface")
     return ds
 
 

@@ -22,12 +22,12 @@ def dask_setup(worker: Any) -> None:
 
     compute, folder = task.compute, Path(os.environ["SANDPIC_FAULTS"])
 
-    def faulty(scene_path: str, values: dict[str, Any], expected_id: str) -> Any:
+    def faulty(scene_path: str, values: dict[str, Any], expected_id: str, **options: Any) -> Any:
         try:
             (folder / expected_id).unlink()
         except FileNotFoundError:
             _log(folder, f"{expected_id} {worker.name} computed")
-            return compute(scene_path, values, expected_id)
+            return compute(scene_path, values, expected_id, **options)
         _log(folder, f"{expected_id} {worker.name} raised")
         raise RuntimeError(f"injected fault: run {expected_id} raised once")
 

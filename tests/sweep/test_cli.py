@@ -166,3 +166,45 @@ def test_plan_lists_the_ends_of_a_large_sweep(tmp_path: Path) -> None:
     assert "100 runs; estimated" in short.stdout
     every = sandpic("sweep", "plan", sweep, "--all", cwd=tmp_path)
     assert all(i in every.stdout for i in ids) and "more runs" not in every.stdout
+
+
+def test_a_sweep_that_would_fill_the_disk_is_refused_before_it_starts(tmp_path: Path) -> None:
+    (tmp_path / "tiny.toml").write_text(TINY)
+    sweep = tmp_path / "huge.toml"
+    sweep.write_text(
+        'scene = "tiny.toml"\n[set]\n"window.width" = 20000\n"window.height" = 20000\n'
+        f'"window.init_height" = 10000\n[grid]\nseed = {list(range(2000))}\n'
+    )
+    plan = sandpic("sweep", "plan", sweep, cwd=tmp_path)
+    assert plan.returncode == 0, plan.stderr
+    assert "2000 runs; estimated" in plan.stdout
+    assert 'disk up to 14.0 TB (keep = "grains": run files 11.6 TB, sweep.h5 2.4 TB)' in plan.stdout
+    done = sandpic("sweep", "run", sweep, "--out", tmp_path / "out", cwd=tmp_path)
+    assert_bad_input(done, f'{tmp_path / "out"}: not enough disk: 2,000 runs (keep = "grains")')
+    assert "free on" in done.stderr and 'keep = "image" would need' in done.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_sampled_sweep_runs_resumes_and_consolidates(tmp_path: Path) -> None:
+    """Five Latin-hypercube points of friction and restitution, kept as pictures only:
+    run, run again (nothing to do), and the rebuilt dataset is the one the run left."""
+    (tmp_path / "tiny.toml").write_text(TINY)
+    sweep = tmp_path / "sampled.toml"
+    sweep.write_text(
+        'scene = "tiny.toml"\nkeep = "image"\n[sample]\nmethod = "latin"\ncount = 5\nseed = 7\n'
+        '[sample.ranges]\n"physics.friction" = [0.1, 0.9]\n"physics.restitution" = [0.0, 0.5]\n'
+    )
+    out = tmp_path / "out"
+    done = sandpic("sweep", "run", sweep, "--out", out, "--workers", "2", "-q", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    again = sandpic("sweep", "run", sweep, "--out", out, cwd=tmp_path)
+    assert again.returncode == 0 and "5 of 5 runs already stored; 0 to run" in again.stderr
+    made = xr.open_dataset(out / "sweep.h5", engine="h5netcdf").load()
+    assert made.status.dims == ("sample",) and set(made.status.values) == {"done"}
+    friction = made["physics.friction"].values
+    assert sorted((friction - 0.1) // 0.16) == [0, 1, 2, 3, 4]  # one point per stratum
+    rebuilt = sandpic("sweep", "consolidate", out, cwd=tmp_path)
+    assert rebuilt.returncode == 0 and "rebuilt in" in rebuilt.stderr
+    assert xr.open_dataset(out / "sweep.h5", engine="h5netcdf").load().identical(made)
+    browse = sandpic("browse", out, "--sort", "physics.friction", cwd=tmp_path)
+    assert browse.returncode == 0 and "5 runs" in browse.stdout

@@ -102,3 +102,98 @@ def test_zip_keys_may_repeat_values_but_points_may_not(tmp_path: Path) -> None:
     )
     with pytest.raises(SceneError, match=r"zip.size\[1\]: duplicate point \[50,40\]"):
         load_sweep(path)
+
+
+def sampled(tmp_path: Path, method: str, count: int, seed: int = 0, extra: str = "") -> Path:
+    return write(
+        tmp_path,
+        f'scene = "tiny.toml"\n{extra}[sample]\nmethod = "{method}"\ncount = {count}\n'
+        f'seed = {seed}\n[sample.ranges]\n"physics.friction" = [0.1, 0.9]\n'
+        "seed = [0, 1000]\n",
+    )
+
+
+def test_sampling_is_reproducible_and_random_points_grow_by_count(tmp_path: Path) -> None:
+    first = plan_sweep(load_sweep(sampled(tmp_path, "random", 6)))
+    again = plan_sweep(load_sweep(sampled(tmp_path, "random", 6)))
+    more = plan_sweep(load_sweep(sampled(tmp_path, "random", 9)))
+    other = plan_sweep(load_sweep(sampled(tmp_path, "random", 6, seed=1)))
+    ids = [r.id for r in first.runs]
+    assert ids == [r.id for r in again.runs] == [r.id for r in more.runs][:6]
+    assert not set(ids) & {r.id for r in other.runs}
+    axis = first.sweep.axes[0]
+    assert (axis.name, axis.keys, axis.zipped, axis.sampled) == (
+        "sample",
+        ("physics.friction", "seed"),
+        True,
+        True,
+    )
+    for run in first.runs:  # a float range gives floats, a whole-number range integers
+        friction, seed = run.values["physics.friction"], run.values["seed"]
+        assert 0.1 <= friction < 0.9 and type(seed) is int and 0 <= seed <= 1000
+        assert run.scene.physics.friction == friction and run.scene.seed == seed
+
+
+def test_latin_hypercube_puts_one_point_in_every_stratum(tmp_path: Path) -> None:
+    plan = plan_sweep(load_sweep(sampled(tmp_path, "latin", 10, seed=3)))
+    friction = [r.values["physics.friction"] for r in plan.runs]
+    seeds = [r.values["seed"] for r in plan.runs]
+    assert sorted(int((f - 0.1) / 0.08) for f in friction) == list(range(10))
+    assert sorted(s * 10 // 1001 for s in seeds) == list(range(10))
+
+
+def test_a_sample_crosses_the_grid(tmp_path: Path) -> None:
+    path = write(
+        tmp_path,
+        'scene = "tiny.toml"\n[grid]\n"physics.model" = ["heightfield", "bcre"]\n'
+        '[sample]\ncount = 3\nseed = 0\n[sample.ranges]\n"physics.friction" = [0.1, 0.9]\n',
+    )
+    plan = plan_sweep(load_sweep(path))
+    assert plan.shape == (2, 3) and len({r.id for r in plan.runs}) == 6
+    assert [r.values["physics.friction"] for r in plan.runs[:3]] == [
+        r.values["physics.friction"] for r in plan.runs[3:]
+    ]
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("[sample]\ncount = 3\n", "s.toml: sample.seed: missing"),
+        ("[sample]\ncount = 0\nseed = 1\n", "s.toml: sample.count: must be a whole number >= 1"),
+        (
+            '[sample]\nmethod = "sobol"\ncount = 3\nseed = 1\n',
+            "s.toml: sample.method: must be one of 'random', 'latin', got 'sobol'",
+        ),
+        ("[sample]\ncount = 3\nseed = 1\n", "s.toml: sample.ranges: empty"),
+        ("[sample]\ncount = 3\nseed = 1\nsize = 2\n", "s.toml: sample.size: unknown key"),
+        (
+            '[sample]\ncount = 3\nseed = 1\n[sample.ranges]\n"physics.friction" = [0.9, 0.1]\n',
+            "s.toml: sample.ranges.physics.friction: low must be < high, got [0.9, 0.1]",
+        ),
+        (
+            '[sample]\ncount = 3\nseed = 1\n[sample.ranges]\n"physics.friction" = 0.5\n',
+            "s.toml: sample.ranges.physics.friction: must be [low, high], two numbers",
+        ),
+        (
+            '[sample]\ncount = 3\nseed = 1\n[sample.ranges]\n"physics.friction" = [-1.0, 0.5]\n',
+            "s.toml: sample.ranges.physics.friction[0]: physics.friction: must be >= 0.0",
+        ),
+        (
+            "[sample]\ncount = 30\nseed = 1\n[sample.ranges]\nseed = [0, 3]\n",
+            "s.toml: sample[",
+        ),
+        (
+            '[grid]\n"physics.friction" = [0.1]\n[sample]\ncount = 3\nseed = 1\n'
+            '[sample.ranges]\n"physics.friction" = [0.1, 0.5]\n',
+            "s.toml: sample.ranges.physics.friction: also in grid.physics.friction",
+        ),
+        ('keep = "everything"\n', "s.toml: keep: must be one of 'image', 'surface', 'grains'"),
+    ],
+)
+def test_bad_samples_and_keeps_are_one_line(tmp_path: Path, text: str, message: str) -> None:
+    path = write(tmp_path, 'scene = "tiny.toml"\n' + text)
+    with pytest.raises(SceneError) as caught:
+        plan_sweep(load_sweep(path))
+    assert str(caught.value).startswith(
+        str(tmp_path / message) if message.startswith("s.toml") else message
+    ), str(caught.value)

@@ -19,7 +19,7 @@ from sandpic.scene import SceneError
 from sandpic.sweep.browse import records
 from sandpic.sweep.plan import plan_sweep
 from sandpic.sweep.spec import load_sweep
-from sandpic.sweep.store import Store
+from sandpic.sweep.store import Store, disk_bytes
 from sandpic.sweep.task import compute
 from tests.sweep.conftest import TINY
 
@@ -246,3 +246,97 @@ def test_leftovers_of_the_given_runs_only_are_removed(stored: tuple) -> None:
         (store.runs / name).write_bytes(b"half")
     assert store.remove_leftovers([mine]) == 2
     assert sorted(p.name for p in store.runs.glob(".*.tmp")) == [names[2]]
+
+
+def test_adding_runs_reads_only_the_new_ones_and_equals_a_rebuild(stored: tuple) -> None:
+    """The dataset brought up to date runs by runs (a new run, a failure, a deleted run
+    file, a corrupt one) takes the runs it already holds from itself, reads only the
+    files that changed, and is the dataset a rebuild from every run file gives."""
+    store, runs = stored
+    ids = [r.id for r in runs]
+    store.write_dataset()
+    assert store.table(ids).fresh == {}  # nothing changed: nothing read
+    run = runs[1]
+    store.write_run(compute(str(run.scene.source), run.values, run.id))
+    store.write_failure(runs[2].id, "RuntimeError: boom")
+    assert sorted(store.table(ids).fresh) == [1]  # the new run only
+    store.write_dataset()
+    assert store.table(ids).fresh == {}
+    for change in (
+        lambda: None,
+        lambda: store.run_path(runs[3].id).unlink(),  # done, then gone: missing
+        lambda: store.run_path(runs[1].id).write_bytes(b"not hdf5"),  # corrupt
+    ):
+        change()
+        added = xr.open_dataset(store.write_dataset(), engine="h5netcdf").load()
+        rebuilt = xr.open_dataset(store.write_dataset(rebuild=True), engine="h5netcdf").load()
+        assert added.identical(rebuilt)
+    assert added.status.values.tolist() == [["done", "corrupt"], ["failed", "missing"]]
+    assert np.array_equal(added.image.values[0, 0], store_image(store, runs[0].id))
+
+
+def store_image(store: Store, run_id: str) -> np.ndarray:
+    with xr.open_dataset(store.run_path(run_id), engine="h5netcdf") as ds:
+        return ds.image.values
+
+
+def test_a_larger_picture_added_later_repads_the_others(tmp_path: Path) -> None:
+    """A sweep over the window's size whose larger run ends last: the dataset grows to
+    it, the pictures it held re-padded from itself, equal to a rebuild."""
+    (tmp_path / "tiny.toml").write_text(TINY)
+    (tmp_path / "s.toml").write_text(
+        'scene = "tiny.toml"\n[zip.size]\n"window.width" = [60, 80]\n"window.height" = [40, 56]\n'
+    )
+    plan = plan_sweep(load_sweep(tmp_path / "s.toml"))
+    store = Store(tmp_path / "out")
+    store.write_plan(plan)
+    small, large = plan.runs
+    store.write_run(compute(str(small.scene.source), small.values, small.id))
+    assert xr.open_dataset(store.write_dataset(), engine="h5netcdf").image.shape == (2, 40, 60, 3)
+    store.write_run(compute(str(large.scene.source), large.values, large.id))
+    added = xr.open_dataset(store.write_dataset(), engine="h5netcdf").load()
+    assert sorted(store.table([small.id, large.id]).fresh) == []
+    rebuilt = xr.open_dataset(store.write_dataset(rebuild=True), engine="h5netcdf").load()
+    assert added.image.shape == (2, 56, 80, 3) and added.identical(rebuilt)
+
+
+def test_the_dataset_opens_lazily_one_chunk_a_run(stored: tuple) -> None:
+    store, runs = stored
+    store.write_dataset()
+    with store.open_dataset() as ds:
+        assert ds.image.data.chunksize == (1, 1, 40, 60, 3)
+        one = ds.image.sel({"physics.friction": 0.9, "seed": 2}).data
+        assert one.npartitions == 1  # one chunk to read
+        assert np.array_equal(one.compute(), store_image(store, runs[3].id))
+    with h5py.File(store.dataset, "r") as f:  # the missing runs' chunks are not even stored
+        assert f["image"].id.get_num_chunks() == 2
+
+
+@pytest.mark.parametrize(
+    ("keep", "kept"),
+    [
+        ("image", {"image"}),
+        ("surface", {"image", "surface"}),
+        ("grains", {"image", "surface", "grain_x"}),
+    ],
+)
+def test_a_sweep_keeps_what_it_asks_of_each_run(
+    sweep_file: Path, tmp_path: Path, keep: str, kept: set[str]
+) -> None:
+    sweep_file.write_text(f'keep = "{keep}"\n' + sweep_file.read_text())
+    plan = plan_sweep(load_sweep(sweep_file))
+    assert plan.sweep.keep == keep
+    store = Store(tmp_path / "out")
+    store.write_plan(plan)
+    run = plan.runs[0]
+    store.write_run(compute(str(run.scene.source), run.values, run.id, keep=keep))
+    with xr.open_dataset(store.run_path(run.id), engine="h5netcdf") as ds:
+        names = set(ds.data_vars)
+        assert {"image", "surface", "grain_x"} & names == kept and ds.attrs["keep"] == keep
+        assert "wall_time" in names and ("release_index" in names) == (keep == "grains")
+    ds = xr.open_dataset(store.write_dataset(), engine="h5netcdf")
+    assert ds.status.values.tolist()[0][0] == "done"
+    assert ds.surface.shape[-1] == (0 if keep == "image" else 60)
+    files = {k: disk_bytes(plan.runs, k)[0] for k in ("image", "surface", "grains")}
+    assert files["image"] < files["surface"] < files["grains"]
+    assert store.run_path(run.id).stat().st_size <= files[keep] / len(plan.runs)
