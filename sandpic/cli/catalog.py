@@ -47,8 +47,9 @@ def run(args: argparse.Namespace) -> int:
         made = write_catalog(store, rows, grid, args.output)
     except OSError as exc:
         raise SceneError(f"cannot write output: {exc}") from None
+    sheets = "contact-sheet.png" if made["sheets"] == 1 else f"{made['sheets']} contact sheets"
     print(
-        f"{args.output}: index.html, contact-sheet.png ({len(grid.row_labels)} x "
+        f"{args.output}: index.html, {sheets} ({len(grid.row_labels)} x "
         f"{len(grid.col_labels)}); {made['pictures']} of {made['runs']} runs pictured, "
         f"{made['tiles']} pattern tiles",
         file=sys.stderr,

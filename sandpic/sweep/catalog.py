@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import html
 import json
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -29,10 +29,17 @@ from sandpic.scene import SceneError
 from sandpic.sweep.compare import flatten, summary
 from sandpic.sweep.store import Store
 
-__all__ = ["Grid", "contact_sheet", "layout", "seamless_tile", "write_catalog"]
+__all__ = ["Grid", "contact_sheet", "layout", "seamless_tile", "sheet_blocks", "write_catalog"]
 
 #: Width of a contact-sheet cell and of an HTML thumbnail, px.
 THUMB_WIDTH = 240
+#: Cells of one contact sheet at most (a larger grid is cut into several sheets).
+SHEET_ROWS = 20
+SHEET_COLUMNS = 20
+#: Run cards on one page of the HTML catalog; axes with more values than
+#: ``SELECT_LIMIT`` are filtered by a range (numbers) or by text, not by a list.
+PAGE = 100
+SELECT_LIMIT = 50
 #: Padding between contact-sheet cells, px, and the colours of the sheet.
 PADDING = 8
 SHEET_FILL = (255, 255, 255)
@@ -90,10 +97,14 @@ def _show(v: Any) -> str:
     return v if isinstance(v, str) else json.dumps(v)
 
 
-def contact_sheet(grid: Grid, pictures: dict[str, NDArray[np.uint8]]) -> NDArray[np.uint8]:
-    """The pictures of the grid's runs in equal cells, rows and columns labelled."""
-    shapes = [p.shape for p in pictures.values()] or [(THUMB_WIDTH, THUMB_WIDTH, 3)]
-    aspect = max(s[0] / s[1] for s in shapes)
+def contact_sheet(
+    grid: Grid,
+    thumbnail: Callable[[str], NDArray[np.uint8] | None],
+    aspect: float,
+) -> NDArray[np.uint8]:
+    """The grid's runs in equal cells (``THUMB_WIDTH`` wide, ``aspect`` times as high),
+    rows and columns labelled; ``thumbnail(run_id)`` is a run's picture (scaled to fit a
+    cell), or None for a grey cell with its status."""
     cell_w, cell_h = THUMB_WIDTH, max(1, round(THUMB_WIDTH * aspect))
     font = ImageFont.load_default()
     line = 14
@@ -111,7 +122,7 @@ def contact_sheet(grid: Grid, pictures: dict[str, NDArray[np.uint8]]) -> NDArray
         draw.text((PADDING, y + cell_h // 2 - line // 2), label, fill=TEXT, font=font)
         for j, record in enumerate(grid.cells[i]):
             x = left + j * (cell_w + PADDING)
-            picture = pictures.get(record["id"]) if record else None
+            picture = thumbnail(record["id"]) if record else None
             if picture is None:
                 draw.rectangle([x, y, x + cell_w - 1, y + cell_h - 1], fill=MISSING_FILL)
                 status = record["status"] if record else "no run"
@@ -119,6 +130,26 @@ def contact_sheet(grid: Grid, pictures: dict[str, NDArray[np.uint8]]) -> NDArray
                 continue
             sheet.paste(_thumbnail(picture, cell_w, cell_h), (x, y))
     return np.asarray(sheet)
+
+
+def sheet_blocks(grid: Grid) -> list[tuple[str, Grid]]:
+    """The grid cut into contact sheets of at most :data:`SHEET_ROWS` x
+    :data:`SHEET_COLUMNS` cells, with their file names: ``contact-sheet.png`` for the
+    first, ``contact-sheet-<row block>-<column block>.png`` (from 1) for the others."""
+    blocks: list[tuple[str, Grid]] = []
+    for bi, r0 in enumerate(range(0, len(grid.row_labels), SHEET_ROWS)):
+        for bj, c0 in enumerate(range(0, len(grid.col_labels), SHEET_COLUMNS)):
+            rows, cols = slice(r0, r0 + SHEET_ROWS), slice(c0, c0 + SHEET_COLUMNS)
+            part = Grid(
+                grid.row_labels[rows],
+                grid.col_labels[cols],
+                [row[cols] for row in grid.cells[rows]],
+                grid.col_axis,
+                grid.row_axes,
+            )
+            name = "contact-sheet.png" if not blocks else f"contact-sheet-{bi + 1}-{bj + 1}.png"
+            blocks.append((name, part))
+    return blocks
 
 
 def _fitted(font: Any, text: str, width: int) -> str:
@@ -208,16 +239,18 @@ def is_pattern(params: dict[str, Any]) -> bool:
 def write_catalog(
     store: Store, rows: list[dict[str, Any]], grid: Grid, out: Path
 ) -> dict[str, Any]:
-    """Write the contact sheet, the HTML catalog and the pattern tiles into ``out``."""
-    pictures: dict[str, NDArray[np.uint8]] = {}
-    pages: list[dict[str, Any]] = []
+    """Write the contact sheets, the HTML catalog and the pattern tiles into ``out``.
+    Runs are read one at a time; the sheets are drawn from the thumbnails written (a
+    sheet other than the first with no stored run in it is left out)."""
+    pictured: dict[str, tuple[int, int]] = {}
+    tiles = 0
     for record in rows:
         if record["status"] != "done":
             continue
         with xr.open_dataset(store.run_path(record["id"]), engine="h5netcdf") as ds:
             ds.load()
         picture = ds.image.values
-        pictures[record["id"]] = picture
+        pictured[record["id"]] = picture.shape[:2]
         info = summary(ds)
         params = info["provenance"]["params"]
         save_png(picture, out / "pictures" / f"{record['id']}.png")
@@ -229,87 +262,166 @@ def write_catalog(
         if is_pattern(params) and picture.shape[1] >= 16:
             tile = f"tiles/{record['id']}.png"
             save_png(_without_sky(seamless_tile(picture)), out / tile)
-        pages.append({"record": record, "info": info, "tile": tile})
+            tiles += 1
         _write_run_page(out / "runs" / f"{record['id']}.html", record, info, tile)
-    sheet = contact_sheet(grid, pictures)
-    save_png(sheet, out / "contact-sheet.png")
+    aspect = max((h / w for h, w in pictured.values()), default=1.0)
+
+    def thumbnail(run_id: str) -> NDArray[np.uint8] | None:
+        if run_id not in pictured:
+            return None
+        with Image.open(out / "thumbs" / f"{run_id}.png") as image:
+            return np.asarray(image.convert("RGB"))
+
+    sheets: list[str] = []
+    for name, part in sheet_blocks(grid):
+        if sheets and not any(c and c["id"] in pictured for row in part.cells for c in row):
+            continue  # no picture in it: the index and the first sheet show the statuses
+        save_png(contact_sheet(part, thumbnail, aspect), out / name)
+        sheets.append(name)
     axes = [key for axis in store.read_plan()["axes"] for key in axis["keys"]]
-    _write_index(out / "index.html", store, axes, rows, pages)
-    return {
-        "runs": len(rows),
-        "pictures": len(pictures),
-        "tiles": sum(1 for p in pages if p["tile"]),
-    }
+    _write_index(out / "index.html", store, axes, rows, set(pictured), sheets)
+    return {"runs": len(rows), "pictures": len(pictured), "tiles": tiles, "sheets": len(sheets)}
 
 
 _STYLE = """
 body { font-family: sans-serif; margin: 1.5em; color: #222; background: #fafafa; }
 h1 { font-size: 1.4em; } table { border-collapse: collapse; }
 td, th { border: 1px solid #ccc; padding: 2px 6px; text-align: left; font-size: 0.9em; }
-#filters label { margin-right: 1em; }
+#filters label { margin-right: 1em; } #filters input { width: 6em; }
+#pager { margin-top: 0.8em; }
 #runs { display: flex; flex-wrap: wrap; gap: 12px; margin-top: 1em; }
 .run { background: #fff; border: 1px solid #ddd; padding: 6px; width: 240px; font-size: 0.8em; }
 .run img { display: block; width: 240px; }
-.run.hidden { display: none; }
 .missing { width: 240px; height: 120px; background: #ccc; }
 """
 
+#: The index page's script: filters the runs (the JSON in ``#data``) and shows one page
+#: of cards at a time, so the page holds ``PAGE`` cards however many runs there are.
 _SCRIPT = """
-const selects = document.querySelectorAll('#filters select');
-function apply() {
-  const wanted = {};
-  selects.forEach(s => { if (s.value !== '*') wanted[s.dataset.key] = s.value; });
-  let shown = 0;
-  document.querySelectorAll('.run').forEach(card => {
-    const values = JSON.parse(card.dataset.values);
-    const keep = Object.entries(wanted).every(([k, v]) => values[k] === v);
-    card.classList.toggle('hidden', !keep);
-    if (keep) shown += 1;
+const runs = JSON.parse(document.getElementById('data').textContent);
+const PAGE = Number(document.getElementById('runs').dataset.page);
+const inputs = document.querySelectorAll('#filters select, #filters input');
+let kept = runs, page = 0;
+function card(run) {
+  const div = document.createElement('div');
+  div.className = 'run';
+  div.dataset.id = run.id;
+  div.dataset.values = JSON.stringify(run.values);
+  if (run.pictured) {
+    const a = document.createElement('a');
+    a.href = 'runs/' + run.id + '.html';
+    const img = document.createElement('img');
+    img.src = 'thumbs/' + run.id + '.png';
+    img.alt = 'run ' + run.id;
+    img.loading = 'lazy';
+    a.appendChild(img);
+    div.appendChild(a);
+  } else {
+    const missing = document.createElement('div');
+    missing.className = 'missing';
+    missing.textContent = run.status;
+    div.appendChild(missing);
+  }
+  const caption = document.createElement('div');
+  Object.entries(run.values).forEach(([k, v], i) => {
+    if (i) caption.appendChild(document.createElement('br'));
+    caption.appendChild(document.createTextNode(k + ' = ' + v));
   });
-  document.getElementById('count').textContent = shown + ' runs shown';
+  div.appendChild(caption);
+  const id = document.createElement('div');
+  id.textContent = run.id + ' \u00b7 ' + run.status;
+  div.appendChild(id);
+  return div;
 }
-selects.forEach(s => s.addEventListener('change', apply));
+function show() {
+  const pages = Math.max(1, Math.ceil(kept.length / PAGE));
+  page = Math.min(Math.max(page, 0), pages - 1);
+  const cards = kept.slice(page * PAGE, (page + 1) * PAGE).map(card);
+  document.getElementById('runs').replaceChildren(...cards);
+  document.getElementById('count').textContent = kept.length + ' runs shown';
+  document.getElementById('page').textContent = 'page ' + (page + 1) + ' of ' + pages;
+  document.getElementById('prev').disabled = page === 0;
+  document.getElementById('next').disabled = page >= pages - 1;
+}
+function keeps(run, input) {
+  const v = run.values[input.dataset.key];
+  if (input.tagName === 'SELECT') return input.value === '*' || v === input.value;
+  if (input.value === '') return true;
+  if (input.dataset.bound === 'text') return v.includes(input.value);
+  const x = Number(v), bound = Number(input.value);
+  return input.dataset.bound === 'min' ? x >= bound : x <= bound;
+}
+function apply() {
+  kept = runs.filter(run => Array.from(inputs).every(input => keeps(run, input)));
+  page = 0;
+  show();
+}
+inputs.forEach(input => {
+  input.addEventListener(input.tagName === 'SELECT' ? 'change' : 'input', apply);
+});
+document.getElementById('prev').addEventListener('click', () => { page -= 1; show(); });
+document.getElementById('next').addEventListener('click', () => { page += 1; show(); });
 apply();
 """
 
 
-def _write_index(
-    path: Path, store: Store, axes: list[str], rows: list[dict[str, Any]], pages: list[dict]
-) -> None:
-    doc = store.read_plan()
-    by_id = {p["record"]["id"]: p for p in pages}
-    filters = []
-    for key in axes:
-        options = list(dict.fromkeys(_show(r.get(key)) for r in rows))
+def _filter(key: str, options: list[str]) -> str:
+    """The filter of one axis key: a list of its values, or for a key with more than
+    :data:`SELECT_LIMIT` of them a range (numbers) or a text to look for."""
+    name = html.escape(key)
+    if len(options) <= SELECT_LIMIT:
         choices = "".join(f"<option>{html.escape(o)}</option>" for o in options)
-        filters.append(
-            f'<label>{html.escape(key)} <select data-key="{html.escape(key)}">'
+        return (
+            f'<label>{name} <select data-key="{name}">'
             f'<option value="*">all</option>{choices}</select></label>'
         )
-    cards = []
-    for record in rows:
-        values = {k: _show(record.get(k)) for k in axes}
-        caption = "<br>".join(f"{html.escape(k)} = {html.escape(v)}" for k, v in values.items())
-        if record["id"] in by_id:
-            body = (
-                f'<a href="runs/{record["id"]}.html"><img src="thumbs/{record["id"]}.png" '
-                f'alt="run {record["id"]}"></a>'
-            )
-        else:
-            body = f'<div class="missing">{html.escape(record["status"])}</div>'
-        cards.append(
-            f'<div class="run" data-id="{record["id"]}" '
-            f'data-values="{html.escape(json.dumps(values))}">{body}'
-            f"<div>{caption}</div><div>{record['id']} · {html.escape(record['status'])}</div></div>"
-        )
+    try:
+        [float(o) for o in options]
+    except ValueError:
+        return f'<label>{name} <input type="text" data-key="{name}" data-bound="text"></label>'
+    return (
+        f'<label>{name} <input type="number" step="any" data-key="{name}" data-bound="min" '
+        f'placeholder="from"> .. <input type="number" step="any" data-key="{name}" '
+        f'data-bound="max" placeholder="to"></label>'
+    )
+
+
+def _write_index(
+    path: Path,
+    store: Store,
+    axes: list[str],
+    rows: list[dict[str, Any]],
+    pictured: set[str],
+    sheets: list[str],
+) -> None:
+    doc = store.read_plan()
+    filters = [_filter(key, list(dict.fromkeys(_show(r.get(key)) for r in rows))) for key in axes]
+    data = [
+        {
+            "id": record["id"],
+            "values": {k: _show(record.get(k)) for k in axes},
+            "status": record["status"],
+            "pictured": record["id"] in pictured,
+        }
+        for record in rows
+    ]
+    text = json.dumps(data, separators=(",", ":")).replace("</", "<\\/")
+    links = " ".join(
+        f'<a href="{name}">{"contact sheet" if i == 0 else name[len("contact-sheet-") : -4]}</a>'
+        for i, name in enumerate(sheets)
+    )
     title = html.escape(Path(doc["sweep"]).stem)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(
         f'<!doctype html>\n<html lang="en"><head><meta charset="utf-8">'
         f"<title>{title}: sandpic catalog</title><style>{_STYLE}</style></head><body>"
         f"<h1>{title}</h1><p>{html.escape(doc.get('description', ''))}</p>"
-        f'<p><a href="contact-sheet.png">contact sheet</a> · <span id="count"></span></p>'
-        f'<div id="filters">{"".join(filters)}</div><div id="runs">{"".join(cards)}</div>'
+        f'<p>{links} · <span id="count"></span></p>'
+        f'<div id="filters">{"".join(filters)}</div>'
+        f'<div id="pager"><button id="prev">previous</button> <span id="page"></span> '
+        f'<button id="next">next</button></div><div id="runs" data-page="{PAGE}"></div>'
+        f"<noscript>The run cards need JavaScript; the contact sheets do not.</noscript>"
+        f'<script type="application/json" id="data">{text}</script>'
         f"<script>{_SCRIPT}</script></body></html>\n",
         encoding="utf-8",
     )

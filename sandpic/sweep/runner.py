@@ -26,6 +26,7 @@ import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
+from typing import Any
 
 import dask
 from distributed import Client, Future, LocalCluster, as_completed
@@ -33,7 +34,7 @@ from distributed.scheduler import KilledWorker
 
 from sandpic.scene import SceneError
 from sandpic.sweep.plan import Plan, Run
-from sandpic.sweep.store import CORRUPT, DONE, Store
+from sandpic.sweep.store import CORRUPT, DONE, Store, Stored
 from sandpic.sweep.task import execute
 
 __all__ = ["Outcome", "run_plan"]
@@ -99,14 +100,15 @@ def run_plan(
             keep=plan.sweep.keep,
         )
         progress = _Progress(len(todo), say, _Running(client))
+        known: dict[str, Stored] = {}
         try:
-            _collect(submit, store, progress, refresh)
+            _collect(submit, store, progress, refresh, known)
         except KeyboardInterrupt:  # keep what is stored, laid out, for the next run
-            store.write_dataset()
+            store.write_dataset(known=known)
             raise
         progress.show(final=True)
     store.remove_leftovers(r.id for r in todo)
-    store.write_dataset()
+    store.write_dataset(known=known)
     return Outcome(len(plan.runs), skipped, progress.done, progress.failed)
 
 
@@ -135,7 +137,7 @@ class _Submitter:
         self.retries, self.timeout, self.memory_mib = retries, timeout, memory_mib
         self.next = 0
         self.in_flight: dict[Future, Run] = {}
-        self.ended = as_completed()
+        self.ended = as_completed(with_results=True, raise_errors=False)
 
     def top_up(self) -> None:
         """Submit the next batches while no more than a batch is in flight."""
@@ -159,28 +161,39 @@ class _Submitter:
                 self.in_flight[future] = run
                 self.ended.add(future)
 
-    def __iter__(self) -> Iterator[tuple[Future, Run]]:
-        """Each run as it ends (topping up as they do), until every run has ended."""
+    def __iter__(self) -> Iterator[tuple[Future, Run, Any]]:
+        """Each run as it ends, with its result or exception (topping up as they do),
+        until every run has ended."""
         self.top_up()
-        for future in self.ended:
-            yield future, self.in_flight.pop(future)
+        for future, result in self.ended:
+            yield future, self.in_flight.pop(future), result
             self.top_up()
 
 
-def _collect(submit: _Submitter, store: Store, progress: _Progress, refresh: float) -> None:
-    """Record each run as it ends; rebuild the dataset now and then."""
+def _collect(
+    submit: _Submitter,
+    store: Store,
+    progress: _Progress,
+    refresh: float,
+    known: dict[str, Stored],
+) -> None:
+    """Record each run as it ends (its report into ``known``); bring the dataset up to
+    date now and then."""
     next_refresh = time.monotonic() + refresh
-    for future, run in submit:
-        if future.status == "finished":  # the worker stored it
+    for future, run, result in submit:
+        if future.status == "finished":  # the worker stored it, and reported it
             progress.done += 1
+            if isinstance(result, Stored):
+                known[run.id] = result
         else:
             store.write_failure(run.id, _reason(future.exception()))
             progress.failed += 1
         future.release()
         progress.show()
-        if time.monotonic() > next_refresh:  # at most a tenth of the time rebuilding
+        if time.monotonic() > next_refresh:  # at most a tenth of the time on the dataset
             began = time.monotonic()
-            store.write_dataset()
+            store.write_dataset(known=known)
+            known.clear()  # in the dataset's index now
             next_refresh = time.monotonic() + max(refresh, 9 * (time.monotonic() - began))
 
 

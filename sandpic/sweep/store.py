@@ -64,7 +64,7 @@ from sandpic.sweep.spec import label_of
 if TYPE_CHECKING:  # imported where used: browsing reads no dataset
     import xarray as xr
 
-__all__ = ["METRICS", "STATES", "RunFile", "Store", "Table", "disk_bytes", "size_text"]
+__all__ = ["METRICS", "STATES", "RunFile", "Store", "Stored", "Table", "disk_bytes", "size_text"]
 
 #: Scalar metrics of a run, as stored.
 METRICS = ("wall_time", "deposit_time", "steps", "body_steps", "grains", "peak_memory_mib")
@@ -83,6 +83,24 @@ class RunFile:
     model: str
 
 
+@dataclass(frozen=True)
+class Stored:
+    """What the writer of a run file reports of it, so that the process running the
+    sweep need not read it back: its summary, its picture when small
+    (:data:`SHIPPED_IMAGE_BYTES`), and ``key``, the inode, size and modification time of
+    the file as renamed into place (the summary stands for the file while it is that one)."""
+
+    run_id: str
+    key: tuple[int, int, int]
+    summary: RunFile
+    image: np.ndarray | None
+
+
+#: Pictures up to this size travel with a run's report (a 40 x 30 picture is 3,600 bytes);
+#: larger ones are read from the run file.
+SHIPPED_IMAGE_BYTES = 64 * 1024
+
+
 class Store:
     """A sweep's results folder (module docstring)."""
 
@@ -91,6 +109,7 @@ class Store:
         self.runs = self.root / "runs"
         self.dataset = self.root / "sweep.h5"
         self.plan_file = self.root / "plan.json"
+        self._plan: tuple[tuple[int, int, int], dict[str, Any]] | None = None
 
     # ------------------------------------------------------------------ writing
 
@@ -155,23 +174,44 @@ class Store:
                 f"{here}{smaller}"
             )
 
+    def report(self, ds: xr.Dataset, path: Path) -> Stored:
+        """The report of the run file at ``path``, just written from ``ds``."""
+        st = os.stat(path)
+        image = ds.image.values
+        summary = RunFile(
+            path,
+            (image.shape[0], image.shape[1], image.shape[2]),
+            ds.surface.values if "surface" in ds else np.zeros(0),
+            {name: float(ds[name].item()) for name in METRICS},
+            str(ds.attrs.get("model", "")),
+        )
+        small = image if image.nbytes <= SHIPPED_IMAGE_BYTES else None
+        return Stored(
+            str(ds.attrs["run_id"]), (st.st_ino, st.st_size, st.st_mtime_ns), summary, small
+        )
+
     def write_failure(self, run_id: str, error: str) -> None:
         """Record why a run failed (it is tried again on the next ``sweep run``)."""
         doc = {"id": run_id, "error": error, "time": datetime.now(UTC).isoformat()}
         write_atomic(self.error_path(run_id), lambda tmp: tmp.write_text(json.dumps(doc)))
 
-    def write_dataset(self, *, rebuild: bool = False) -> Path:
+    def write_dataset(
+        self, *, rebuild: bool = False, known: dict[str, Stored] | None = None
+    ) -> Path:
         """Bring the consolidated dataset up to date with the run files and failure
         records; returns its path.
 
         Incremental: a run whose file (or failure record) is the one the dataset was
         made from (the same inode, size and modification time, from one listing of the
         runs folder) is copied from the old dataset, its picture as its compressed chunk;
-        only the others are read. ``rebuild`` reads every run file instead (``sweep
-        consolidate``); both give the same dataset.
+        only the others are read, or taken from ``known``, the reports of their writers
+        (:class:`Stored`) when they are of the same files. ``rebuild`` reads every run
+        file instead (``sweep consolidate``); both give the same dataset.
         """
         doc = self.read_plan()
-        write_atomic(self.dataset, lambda tmp: self._write(doc, tmp, reuse=not rebuild))
+        write_atomic(
+            self.dataset, lambda tmp: self._write(doc, tmp, reuse=not rebuild, known=known)
+        )
         return self.dataset
 
     def build_dataset(self) -> xr.Dataset:
@@ -208,8 +248,14 @@ class Store:
         return self.run_path(run_id).with_suffix(".error.json")
 
     def read_plan(self) -> dict[str, Any]:
-        """The recorded plan; :class:`SceneError` if the folder holds none."""
+        """The recorded plan; :class:`SceneError` if the folder holds none. Read once
+        while plan.json stays the same file (by inode, size and modification time): the
+        readers of a large sweep ask for it several times. Do not change what it returns."""
         try:
+            st = os.stat(self.plan_file)
+            key = (st.st_ino, st.st_size, st.st_mtime_ns)
+            if self._plan is not None and self._plan[0] == key:
+                return self._plan[1]
             doc: dict[str, Any] = json.loads(self.plan_file.read_text(encoding="utf-8"))
         except FileNotFoundError:
             raise SceneError(f"{self.root}: not a sweep results folder (no plan.json)") from None
@@ -220,6 +266,7 @@ class Store:
             raise SceneError(f"{self.plan_file}: unreadable: not a sweep plan: {problem}")
         for run in doc["runs"]:
             self.run_path(run["id"])  # every id must be one
+        self._plan = (key, doc)
         return doc
 
     def read_run(self, run_id: str) -> RunFile | None:
@@ -252,8 +299,11 @@ class Store:
         is taken from the dataset's index, the others are read (``reuse=False``: all)."""
         return self._table(ids, _Index.read(self.dataset) if reuse else None)
 
-    def _table(self, ids: list[str], old: _Index | None) -> Table:
+    def _table(
+        self, ids: list[str], old: _Index | None, known: dict[str, Stored] | None = None
+    ) -> Table:
         listing = _Listing.of(self.runs)
+        known = known or {}
         n = len(ids)
         table = Table(
             ids=ids,
@@ -265,6 +315,7 @@ class Store:
             shape=np.zeros((n, 3), np.int64),
             reused=np.full(n, -1, np.int64),
             fresh={},
+            images={},
             root=self.runs,
         )
         where = old.position if old is not None else {}
@@ -276,7 +327,13 @@ class Store:
                 table.reused[i] = q
                 continue
             if key[0] == _RUN_FILE:
-                found = _read_run(self.runs / f"{run_id}.h5", run_id)
+                report = known.get(run_id)
+                if report is not None and report.key == key[1:]:
+                    found: RunFile | None = report.summary
+                    if report.image is not None:
+                        table.images[i] = report.image
+                else:
+                    found = _read_run(self.runs / f"{run_id}.h5", run_id)
                 if found is None:
                     table.state[i], table.error[i] = CORRUPT, "unreadable run file"
                 else:
@@ -312,7 +369,14 @@ class Store:
                     removed += 1
         return removed
 
-    def _write(self, doc: dict[str, Any], path: Path, *, reuse: bool) -> None:
+    def _write(
+        self,
+        doc: dict[str, Any],
+        path: Path,
+        *,
+        reuse: bool,
+        known: dict[str, Stored] | None = None,
+    ) -> None:
         """Write the dataset of plan ``doc`` to ``path`` (module docstring): the small
         variables through xarray, then each done run's picture as one chunk, copied
         compressed from the old dataset when it is the same run in the same layout."""
@@ -321,7 +385,7 @@ class Store:
         runs = doc["runs"]
         ids = [run["id"] for run in runs]
         old = _Index.read(self.dataset) if reuse else None
-        table = self._table(ids, old)
+        table = self._table(ids, old, known)
         axes = doc["axes"]
         shape = tuple(len(a["values"]) for a in axes)
         dims = tuple(a["name"] for a in axes)
@@ -398,8 +462,10 @@ class Store:
                             h, w = (int(v) for v in table.shape[i, :2])
                             image[place] = _padded(picture[:h, :w], height, width)
             for i, found in table.fresh.items():
-                with h5py.File(found.path, "r") as run:
-                    picture = run["image"][()]
+                picture = table.images.get(i)
+                if picture is None:
+                    with h5py.File(found.path, "r") as run:
+                        picture = run["image"][()]
                 image[places[i]] = _padded(picture, height, width)
             _Index.write(f, table, flat)
 
@@ -456,7 +522,8 @@ class Table:
     of a done run; ``key``, what decided it (nothing, the run file or the failure
     record, with that file's inode, size and modification time); ``reused``, its
     position in the old dataset's index when taken from there (-1 when read now);
-    ``fresh``, the run files read now, by position."""
+    ``fresh``, the run files read now (or taken from their writers' reports), by
+    position, and ``images``, the pictures that came with those reports."""
 
     ids: list[str]
     state: np.ndarray
@@ -467,6 +534,7 @@ class Table:
     shape: np.ndarray
     reused: np.ndarray
     fresh: dict[int, RunFile]
+    images: dict[int, np.ndarray]
     root: Path
 
     def status(self, i: int) -> str:

@@ -32,7 +32,7 @@ from sandpic.pipeline import run_scene
 from sandpic.scene import scene_tree
 from sandpic.scene_file import resolve_scene
 from sandpic.sweep.plan import file_digest, run_id
-from sandpic.sweep.store import Store
+from sandpic.sweep.store import Store, Stored
 
 __all__ = ["LIBRARIES", "compute", "execute", "provenance"]
 
@@ -59,9 +59,10 @@ def execute(
     timeout: float | None = None,
     memory_mib: float | None = None,
     keep: str = "grains",
-) -> str:
+) -> Stored:
     """The task of one run: compute it and store it in the results folder ``results``,
-    keeping what ``keep`` says (:data:`~sandpic.sweep.spec.KEEP`); returns the run id.
+    keeping what ``keep`` says (:data:`~sandpic.sweep.spec.KEEP`); returns its report
+    (:class:`~sandpic.sweep.store.Stored`: the summary and a small picture, not the run).
     With a ``timeout`` or ``memory_mib``, the run has a process of its own that enforces
     them (:mod:`sandpic.sweep.limits`)."""
     if timeout is None and memory_mib is None:
@@ -69,14 +70,16 @@ def execute(
     from sandpic.sweep.limits import run_limited
 
     args = (results, scene_path, values, expected_id, keep)
-    return str(run_limited(_store, args, timeout=timeout, memory_mib=memory_mib))
+    stored: Stored = run_limited(_store, args, timeout=timeout, memory_mib=memory_mib)
+    return stored
 
 
 def _store(
     results: str, scene_path: str, values: dict[str, Any], expected_id: str, keep: str
-) -> str:
-    Store(results).write_run(compute(scene_path, values, expected_id, keep=keep))
-    return expected_id
+) -> Stored:
+    store = Store(results)
+    ds = compute(scene_path, values, expected_id, keep=keep)
+    return store.report(ds, store.write_run(ds))
 
 
 #: The variables of a run's grain states, kept with ``keep = "grains"``.

@@ -14,6 +14,7 @@ import pytest
 import xarray as xr
 from PIL import Image
 
+from benchmarks import bench_plan
 from sandpic.sweep.browse import records
 from sandpic.sweep.catalog import layout, seamless_tile
 from sandpic.sweep.plan import plan_sweep
@@ -124,14 +125,15 @@ def test_catalog_in_a_real_browser(browser: Any, results: Store, catalog: Path) 
     thumbs = driver.find_elements(By.CSS_SELECTOR, ".run img")
     assert len(thumbs) == 3  # one per stored run, the failed one shows its status
     assert all(driver.execute_script("return arguments[0].naturalWidth", t) > 0 for t in thumbs)
+    assert driver.find_element(By.ID, "page").text == "page 1 of 1"
     select = Select(driver.find_element(By.CSS_SELECTOR, 'select[data-key="physics.friction"]'))
     select.select_by_visible_text("0.9")
-    shown = [c for c in cards if c.is_displayed()]
-    assert len(shown) == 2
-    assert all('"physics.friction": "0.9"' in c.get_attribute("data-values") for c in shown)
+    shown = driver.find_elements(By.CSS_SELECTOR, ".run")
+    assert len(shown) == 2 and all(c.is_displayed() for c in shown)
+    assert all('"physics.friction":"0.9"' in c.get_attribute("data-values") for c in shown)
     assert "2 runs shown" in driver.find_element(By.ID, "count").text
     select.select_by_visible_text("all")
-    assert sum(c.is_displayed() for c in cards) == 4
+    assert len(driver.find_elements(By.CSS_SELECTOR, ".run")) == 4
 
     run_id = records(results)[0]["id"]
     driver.get((catalog / "runs" / f"{run_id}.html").as_uri())
@@ -255,3 +257,82 @@ def test_a_pattern_runs_page_shows_its_tile(browser: Any, patterns: tuple[Store,
     tile = browser.find_element(By.CSS_SELECTOR, 'img[alt="tile"]')
     width = np.asarray(Image.open(out / "tiles" / f"{run_id}.png")).shape[1]
     assert browser.execute_script("return arguments[0].naturalWidth", tile) == width > 0
+
+
+#: A 40 x 30 window, 600 grains (the scene of the planning benchmark).
+SMALL = bench_plan.TINY
+
+
+@pytest.fixture(scope="module")
+def large(tmp_path_factory: pytest.TempPathFactory) -> tuple[list[str], Path]:
+    """The catalog of a 10,000-run sweep of a 40 x 30 scene (100 seeds x 100 frictions)
+    with its first 120 runs stored (one real run, its file copied under each of the
+    others' ids with the id stamped in) and the rest missing."""
+    import h5py
+
+    tmp_path = tmp_path_factory.mktemp("large")
+    (tmp_path / "small.toml").write_text(SMALL)
+    frictions = [round(0.1 + 0.008 * k, 3) for k in range(100)]
+    (tmp_path / "s.toml").write_text(
+        f'scene = "small.toml"\n[grid]\nseed = {list(range(100))}\n'
+        f'"physics.friction" = {frictions}\n'
+    )
+    plan = plan_sweep(load_sweep(tmp_path / "s.toml"))
+    store = Store(tmp_path / "results" / "s")
+    store.write_plan(plan)
+    first = plan.runs[0]
+    template = store.write_run(compute(str(first.scene.source), first.values, first.id))
+    for run in plan.runs[1:120]:
+        path = store.run_path(run.id)
+        shutil.copyfile(template, path)
+        with h5py.File(path, "r+") as f:
+            f.attrs["run_id"] = run.id
+    store.write_dataset()
+    out = tmp_path / "catalog"
+    done = sandpic("catalog", store.root, "-o", out, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    # 5 x 5 sheets of 20 x 20 cells; those of rows 20-99 have no stored run: left out
+    assert "5 contact sheets (100 x 100); 120 of 10000 runs pictured" in done.stderr
+    return [r.id for r in plan.runs], out
+
+
+def test_a_catalog_of_10000_runs_shows_one_page_of_cards(
+    browser: Any, large: tuple[list[str], Path]
+) -> None:
+    """10,000 runs: the page holds 100 cards at a time, pages on, and filters the whole
+    sweep (by a range: friction and seed have more values than a list would show)."""
+    from selenium.webdriver.common.by import By
+
+    ids, out = large
+    driver = browser
+    driver.get((out / "index.html").as_uri())
+    assert severe(driver) == []
+    cards = driver.find_elements(By.CSS_SELECTOR, ".run")
+    assert [c.get_attribute("data-id") for c in cards] == ids[:100]
+    assert driver.find_element(By.ID, "count").text == "10000 runs shown"
+    assert driver.find_element(By.ID, "page").text == "page 1 of 100"
+    assert driver.execute_script("return document.getElementsByTagName('*').length") < 1500
+    first = driver.find_element(By.CSS_SELECTOR, ".run img")
+    assert driver.execute_script("return arguments[0].complete && arguments[0].naturalWidth", first)
+    driver.find_element(By.ID, "next").click()
+    cards = driver.find_elements(By.CSS_SELECTOR, ".run")
+    assert [c.get_attribute("data-id") for c in cards] == ids[100:200]
+    assert len(driver.find_elements(By.CSS_SELECTOR, ".run img")) == 20  # runs 100-119
+    assert driver.find_element(By.ID, "page").text == "page 2 of 100"
+    low = driver.find_element(
+        By.CSS_SELECTOR, 'input[data-key="physics.friction"][data-bound="min"]'
+    )
+    high = driver.find_element(
+        By.CSS_SELECTOR, 'input[data-key="physics.friction"][data-bound="max"]'
+    )
+    low.send_keys("0.5")
+    high.send_keys("0.5")
+    cards = driver.find_elements(By.CSS_SELECTOR, ".run")
+    assert [c.get_attribute("data-id") for c in cards] == ids[50::100]  # one a seed
+    assert driver.find_element(By.ID, "page").text == "page 1 of 1"
+    seed = driver.find_element(By.CSS_SELECTOR, 'input[data-key="seed"][data-bound="max"]')
+    seed.send_keys("9")
+    assert driver.find_element(By.ID, "count").text == "10 runs shown"
+    assert severe(driver) == []
+    sheet = Image.open(out / "contact-sheet-1-5.png")  # seeds 0-19, the last 20 frictions
+    assert sheet.width > 20 * 240 and not (out / "contact-sheet-2-1.png").exists()

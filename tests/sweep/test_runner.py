@@ -143,7 +143,7 @@ def test_runs_are_handed_over_in_bounded_batches(
             client, store, list(plan.runs), window=2, retries=0, timeout=None, memory_mib=None
         )
         ended, most = [], 0
-        for future, run in submit:
+        for future, run, _ in submit:
             most = max(most, len(submit.in_flight) + 1)  # + the one that just ended
             assert future.status == "finished"
             ended.append(run.id)

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import os
 import re
 import shutil
 from collections.abc import Callable
@@ -340,3 +342,27 @@ def test_a_sweep_keeps_what_it_asks_of_each_run(
     files = {k: disk_bytes(plan.runs, k)[0] for k in ("image", "surface", "grains")}
     assert files["image"] < files["surface"] < files["grains"]
     assert store.run_path(run.id).stat().st_size <= files[keep] / len(plan.runs)
+
+
+def test_a_writers_report_stands_for_its_file_while_it_is_that_file(stored: tuple) -> None:
+    """The report a worker returns of the run file it wrote is taken instead of reading
+    the file back, as long as the file is the one it wrote (inode, size, mtime)."""
+    store, runs = stored
+    run = runs[1]
+    ds = compute(str(run.scene.source), run.values, run.id)
+    report = store.report(ds, store.write_run(ds))
+    assert report.image is not None and np.array_equal(report.image, ds.image.values)
+    marked = dataclasses.replace(
+        report,
+        summary=dataclasses.replace(
+            report.summary, metrics={**report.summary.metrics, "wall_time": -1.0}
+        ),
+    )
+    at = {"physics.friction": 0.2, "seed": 2}
+    taken = xr.open_dataset(store.write_dataset(known={run.id: marked}), engine="h5netcdf")
+    assert taken.wall_time.sel(at).item() == -1.0  # the report, not the file
+    os.utime(store.run_path(run.id), ns=(1, 1))  # another file now, as far as anyone knows
+    read = xr.open_dataset(store.write_dataset(known={run.id: marked}), engine="h5netcdf").load()
+    assert read.wall_time.sel(at).item() == float(ds.wall_time)
+    rebuilt = xr.open_dataset(store.write_dataset(rebuild=True), engine="h5netcdf").load()
+    assert read.identical(rebuilt)
