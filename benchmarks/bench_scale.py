@@ -36,6 +36,7 @@ import sys
 import tempfile
 import threading
 import time
+from collections.abc import Callable
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -50,6 +51,38 @@ from sandpic.sweep.spec import load_sweep
 from sandpic.sweep.store import Store
 
 RESULTS = Path(__file__).parent / "results"
+
+
+class Stalls:
+    """Counts the times this process was stopped and continued (SIGSTOP and SIGCONT, a
+    suspended terminal): a thread that wakes every 50 ms and finds over a second gone.
+    :func:`unstalled` takes a measurement again when one happened during it."""
+
+    def __init__(self) -> None:
+        self.count = 0
+        threading.Thread(target=self._watch, daemon=True).start()
+
+    def _watch(self) -> None:
+        while True:
+            before = time.monotonic()
+            time.sleep(0.05)
+            if time.monotonic() - before > 1.0:
+                self.count += 1
+
+
+STALLS = Stalls()
+
+
+def unstalled(measure: Callable[[], Any], tries: int = 5) -> Any:
+    """``measure()``, done again (up to ``tries`` times) while this process was stopped
+    during it."""
+    for _ in range(tries):
+        before = STALLS.count
+        result = measure()
+        if STALLS.count == before:
+            return result
+        print("stopped during the measurement: again", flush=True)
+    raise RuntimeError(f"stopped during each of {tries} tries")
 
 
 def make_sweep(work: Path, n: int) -> tuple[Path, Plan]:
@@ -71,10 +104,11 @@ def overhead(work: Path, plan: Plan, repeats: int) -> dict[str, Any]:
     ):
         warm = Plan(plan.sweep, plan.runs[:50])
         bare(client, warm, work / "warm")  # the workers' imports, not timed
+        address = cluster.scheduler_address
         for _ in range(repeats):
-            times["bare"].append(bare(client, plan, work / "bare"))
+            times["bare"].append(unstalled(lambda: bare(client, plan, work / "bare")))
             print(f"bare {times['bare'][-1]:.1f} s", flush=True)
-            times["service"].append(service(cluster.scheduler_address, plan, work / "service"))
+            times["service"].append(unstalled(lambda: service(address, plan, work / "service")))
             print(f"service {times['service'][-1]:.1f} s", flush=True)
     shutil.rmtree(work / "bare", ignore_errors=True)
     shutil.rmtree(work / "service", ignore_errors=True)
@@ -140,14 +174,19 @@ def _sweep_run(sweep: Path, out: Path, kill_at: int | None) -> dict[str, Any]:
 
 
 def _timed(command: list[str]) -> float:
-    start = time.perf_counter()
-    subprocess.run(command, check=True, capture_output=True)
-    return time.perf_counter() - start
+    def once() -> float:
+        start = time.perf_counter()
+        subprocess.run(command, check=True, capture_output=True)
+        return time.perf_counter() - start
+
+    seconds: float = unstalled(once)
+    return seconds
 
 
 def resume(work: Path, sweep: Path, plan: Plan) -> dict[str, Any]:
     out = work / "results"
     runs = len(plan.runs)
+    stops = STALLS.count
     killed = _sweep_run(sweep, out, kill_at=runs // 2)
     time.sleep(2)  # let the killed processes go
     store = Store(out)
@@ -157,6 +196,7 @@ def resume(work: Path, sweep: Path, plan: Plan) -> dict[str, Any]:
     leftovers = sum(1 for n in os.listdir(store.runs) if n.endswith(".tmp"))
     print(f"killed with {len(done)} stored, {leftovers} temporary files", flush=True)
     resumed = _sweep_run(sweep, out, kill_at=None)
+    stops = STALLS.count - stops  # their times and memory are not comparable then
     after = {i: os.stat(store.run_path(i)) for i in done}
     redone = [
         i
@@ -166,9 +206,13 @@ def resume(work: Path, sweep: Path, plan: Plan) -> dict[str, Any]:
     status = store.status()
     sandpic = [sys.executable, "-m", "sandpic"]
     consolidate = _timed([*sandpic, "sweep", "consolidate", str(out)])
-    update = time.perf_counter()
-    store.write_dataset()
-    up_to_date = time.perf_counter() - update
+
+    def update() -> float:
+        start = time.perf_counter()
+        store.write_dataset()
+        return time.perf_counter() - start
+
+    up_to_date = unstalled(update)
     browse = [*sandpic, "browse", str(out)]
     where = [*browse, "--where", "physics.friction=0.5", "--sort", "wall_time"]
     return {
@@ -177,6 +221,7 @@ def resume(work: Path, sweep: Path, plan: Plan) -> dict[str, Any]:
         "stored_at_kill": len(done),
         "temporary_files_at_kill": leftovers,
         "resumed_run": resumed,
+        "stops_during_the_sweep_runs": stops,
         "redone_of_stored": len(redone),
         "done_at_end": sum(1 for s, _ in status.values() if s == "done"),
         "consolidate_seconds": consolidate,
@@ -189,9 +234,12 @@ def resume(work: Path, sweep: Path, plan: Plan) -> dict[str, Any]:
 
 def catalog(work: Path) -> dict[str, Any]:
     out = work / "catalog"
-    seconds = _timed(
-        [sys.executable, "-m", "sandpic", "catalog", str(work / "results"), "-o", str(out)]
-    )
+    stops = STALLS.count
+    start = time.perf_counter()  # once: minutes long, it is not taken again when stopped
+    command = [sys.executable, "-m", "sandpic", "catalog", str(work / "results"), "-o", str(out)]
+    subprocess.run(command, check=True, capture_output=True)
+    seconds = time.perf_counter() - start
+    stops = STALLS.count - stops
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
     from selenium.webdriver.common.by import By
@@ -211,11 +259,16 @@ def catalog(work: Path) -> dict[str, Any]:
                     "return (t.loadEventEnd - t.startTime) / 1000;"
                 )
             )
-        low = driver.find_element(
-            By.CSS_SELECTOR, 'input[data-key="physics.friction"][data-bound="min"]'
-        )
         start = time.perf_counter()
-        low.send_keys("0.5")
+        bound = 'input[data-key="physics.friction"][data-bound="min"]'
+        inputs = driver.find_elements(By.CSS_SELECTOR, bound)
+        if inputs:
+            inputs[0].send_keys("0.5")
+        else:  # a short axis: a list of its values
+            from selenium.webdriver.support.ui import Select
+
+            chooser = 'select[data-key="physics.friction"]'
+            Select(driver.find_element(By.CSS_SELECTOR, chooser)).select_by_index(1)
         shown = driver.find_element(By.ID, "count").text
         refilter = time.perf_counter() - start
         nodes = driver.execute_script("return document.getElementsByTagName('*').length")
@@ -223,6 +276,7 @@ def catalog(work: Path) -> dict[str, Any]:
         driver.quit()
     return {
         "catalog_seconds": seconds,
+        "stops_during_the_catalog": stops,
         "index_html_mib": (out / "index.html").stat().st_size / 2**20,
         "load_event_seconds": loads,
         "refilter_seconds_incl_webdriver": refilter,

@@ -37,6 +37,7 @@ from typing import Any
 import h5py
 
 from benchmarks.bench_plan import TINY
+from benchmarks.bench_scale import unstalled
 from sandpic.sweep.plan import plan_sweep
 from sandpic.sweep.spec import load_sweep
 from sandpic.sweep.store import Store
@@ -58,9 +59,25 @@ def stamp_copies(store: Store, template: Path, ids: list[str]) -> None:
 
 
 def timed(command: list[str]) -> tuple[float, str]:
-    start = time.perf_counter()
-    done = subprocess.run(command, capture_output=True, text=True, check=True)
-    return time.perf_counter() - start, done.stdout
+    def once() -> tuple[float, str]:
+        start = time.perf_counter()
+        done = subprocess.run(command, capture_output=True, text=True, check=True)
+        return time.perf_counter() - start, done.stdout
+
+    result: tuple[float, str] = unstalled(once)
+    return result
+
+
+def seconds(action: Any) -> float:
+    """Wall time of ``action()`` (taken again if this process was stopped during it)."""
+
+    def once() -> float:
+        start = time.perf_counter()
+        action()
+        return time.perf_counter() - start
+
+    taken: float = unstalled(once)
+    return taken
 
 
 def measure(work: Path, seeds: int, frictions: int) -> dict[str, Any]:
@@ -81,18 +98,22 @@ def measure(work: Path, seeds: int, frictions: int) -> dict[str, Any]:
     made = time.perf_counter() - start
     print(f"{len(ids) - ADDED:,} run files made in {made:.0f} s", flush=True)
 
-    start = time.perf_counter()
-    store.write_dataset(rebuild=True)
-    rebuild = time.perf_counter() - start
+    rebuild = seconds(lambda: store.write_dataset(rebuild=True))
     print(f"rebuilt in {rebuild:.1f} s", flush=True)
+    kept = store.dataset.with_name("kept.h5")
+    shutil.copyfile(store.dataset, kept)  # the 100,000-run dataset, to add to again
     stamp_copies(store, store.run_path(first.id), ids[len(ids) - ADDED :])
-    start = time.perf_counter()
-    store.write_dataset()
-    add = time.perf_counter() - start
+
+    def add_runs() -> float:  # to the 100,000-run dataset, each try
+        shutil.copyfile(kept, store.dataset)
+        start = time.perf_counter()
+        store.write_dataset()
+        return time.perf_counter() - start
+
+    add: float = unstalled(add_runs)
     print(f"{ADDED} added in {add:.1f} s", flush=True)
-    again = time.perf_counter()
     store.write_dataset()
-    nothing = time.perf_counter() - again
+    nothing = seconds(store.write_dataset)
 
     sandpic = [sys.executable, "-m", "sandpic", "browse", str(store.root)]
     where = [
@@ -106,11 +127,14 @@ def measure(work: Path, seeds: int, frictions: int) -> dict[str, Any]:
     lines = timed(where)[1].count("\n")
     browse_all = [timed([*sandpic, "--sort", "wall_time"])[0] for _ in range(3)]
 
-    start = time.perf_counter()
-    with store.open_dataset() as ds:
-        opened = time.perf_counter() - start
-        picture = ds.image.isel(seed=seeds // 2, **{"physics.friction": 3}).values
-    one_run = time.perf_counter() - start
+    def read_one() -> tuple[float, float, Any]:
+        start = time.perf_counter()
+        with store.open_dataset() as ds:
+            opened = time.perf_counter() - start
+            picture = ds.image.isel(seed=seeds // 2, **{"physics.friction": 3}).values
+        return opened, time.perf_counter() - start, picture
+
+    opened, one_run, picture = unstalled(read_one)
     assert picture.any()
     return {
         "runs": len(ids),

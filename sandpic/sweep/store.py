@@ -318,14 +318,23 @@ class Store:
             images={},
             root=self.runs,
         )
-        where = old.position if old is not None else {}
-        for i, run_id in enumerate(ids):
-            key = listing.key(run_id)
-            table.key[i] = key
-            q = where.get(run_id)
-            if q is not None and old is not None and old.key[q].tolist() == list(key):
-                table.reused[i] = q
-                continue
+        none = (_NONE, 0, 0, 0)
+        runs, errors = listing.runs, listing.errors
+        keys = [
+            (_RUN_FILE, *runs[i])
+            if i in runs
+            else (_ERROR_FILE, *errors[i])
+            if i in errors
+            else none
+            for i in ids
+        ]
+        table.key[:] = np.array(keys, dtype=np.int64).reshape(n, 4)
+        if old is not None and old.position:  # the dataset's entry is of the same file: reused
+            at = np.array([old.position.get(i, -1) for i in ids], dtype=np.int64)
+            same = (at >= 0) & (old.key[np.maximum(at, 0)] == table.key).all(axis=1)
+            table.reused[same] = at[same]
+        for i in np.flatnonzero(table.reused < 0).tolist():
+            run_id, key = ids[i], keys[i]
             if key[0] == _RUN_FILE:
                 report = known.get(run_id)
                 if report is not None and report.key == key[1:]:
