@@ -8,6 +8,7 @@ benchmark's scene) on an embedded ``LocalCluster`` of 2 single-threaded worker p
   runs (all submitted at once; each writes its run file) against ``run_plan`` (batches,
   progress, dataset brought up to date every 30 s and at the end), alternately, into empty
   folders; goal: the service within 5 % (per-run overhead = the difference / runs).
+  Every time here leaves out the time the processes were stopped (:class:`Stalls`).
 - ``resume``: ``sandpic sweep run`` as a user runs it (its own cluster), its process's
   resident memory sampled every 0.2 s; killed (SIGKILL to its process group: it, its
   nannies and workers) once about 5,000 run files are stored; then run again to the end.
@@ -54,35 +55,38 @@ RESULTS = Path(__file__).parent / "results"
 
 
 class Stalls:
-    """Counts the times this process was stopped and continued (SIGSTOP and SIGCONT, a
-    suspended terminal): a thread that wakes every 50 ms and finds over a second gone.
-    :func:`unstalled` takes a measurement again when one happened during it."""
+    """The times this process was stopped and continued (SIGSTOP and SIGCONT: the
+    machine's owner pausing background jobs while it times its own), and how long it
+    was stopped in all: a thread that wakes every 50 ms and finds over a second gone."""
 
     def __init__(self) -> None:
         self.count = 0
+        self.stopped = 0.0
         threading.Thread(target=self._watch, daemon=True).start()
 
     def _watch(self) -> None:
         while True:
             before = time.monotonic()
             time.sleep(0.05)
-            if time.monotonic() - before > 1.0:
+            gap = time.monotonic() - before
+            if gap > 1.0:
                 self.count += 1
+                self.stopped += gap - 0.05
 
 
 STALLS = Stalls()
 
 
-def unstalled(measure: Callable[[], Any], tries: int = 5) -> Any:
-    """``measure()``, done again (up to ``tries`` times) while this process was stopped
-    during it."""
-    for _ in range(tries):
-        before = STALLS.count
-        result = measure()
-        if STALLS.count == before:
-            return result
-        print("stopped during the measurement: again", flush=True)
-    raise RuntimeError(f"stopped during each of {tries} tries")
+def active(action: Callable[[], Any]) -> tuple[float, Any]:
+    """Wall seconds of ``action()`` less the time this process was stopped meanwhile (its
+    workers, children of it at the same niceness, are stopped and continued with it),
+    and what it returned."""
+    stopped = STALLS.stopped
+    start = time.perf_counter()
+    result = action()
+    wall = time.perf_counter() - start
+    time.sleep(0.2)  # the watcher has seen the last stop
+    return wall - (STALLS.stopped - stopped), result
 
 
 def make_sweep(work: Path, n: int) -> tuple[Path, Plan]:
@@ -106,9 +110,9 @@ def overhead(work: Path, plan: Plan, repeats: int) -> dict[str, Any]:
         bare(client, warm, work / "warm")  # the workers' imports, not timed
         address = cluster.scheduler_address
         for _ in range(repeats):
-            times["bare"].append(unstalled(lambda: bare(client, plan, work / "bare")))
+            times["bare"].append(active(lambda: bare(client, plan, work / "bare"))[0])
             print(f"bare {times['bare'][-1]:.1f} s", flush=True)
-            times["service"].append(unstalled(lambda: service(address, plan, work / "service")))
+            times["service"].append(active(lambda: service(address, plan, work / "service"))[0])
             print(f"service {times['service'][-1]:.1f} s", flush=True)
     shutil.rmtree(work / "bare", ignore_errors=True)
     shutil.rmtree(work / "service", ignore_errors=True)
@@ -151,7 +155,7 @@ def _sweep_run(sweep: Path, out: Path, kill_at: int | None) -> dict[str, Any]:
     command = [sys.executable, "-m", "sandpic", "sweep", "run", str(sweep), "--out", str(out)]
     command += ["--workers", "2"]
     log = out.parent / f"{out.name}-{'killed' if kill_at else 'resumed'}.log"
-    start = time.perf_counter()
+    start, stopped = time.perf_counter(), STALLS.stopped
     with log.open("w") as err:
         child = subprocess.Popen(command, stderr=err, stdout=err, start_new_session=True)
         sampler = _Sampler(child.pid)
@@ -165,7 +169,7 @@ def _sweep_run(sweep: Path, out: Path, kill_at: int | None) -> dict[str, Any]:
                 child.wait()
         sampler.stop.set()
     return {
-        "seconds": time.perf_counter() - start,
+        "seconds": time.perf_counter() - start - (STALLS.stopped - stopped),
         "returncode": child.returncode,
         "killed": killed,
         "peak_rss_mib": sampler.peak / 2**20,
@@ -174,12 +178,7 @@ def _sweep_run(sweep: Path, out: Path, kill_at: int | None) -> dict[str, Any]:
 
 
 def _timed(command: list[str]) -> float:
-    def once() -> float:
-        start = time.perf_counter()
-        subprocess.run(command, check=True, capture_output=True)
-        return time.perf_counter() - start
-
-    seconds: float = unstalled(once)
+    seconds, _ = active(lambda: subprocess.run(command, check=True, capture_output=True))
     return seconds
 
 
@@ -207,12 +206,7 @@ def resume(work: Path, sweep: Path, plan: Plan) -> dict[str, Any]:
     sandpic = [sys.executable, "-m", "sandpic"]
     consolidate = _timed([*sandpic, "sweep", "consolidate", str(out)])
 
-    def update() -> float:
-        start = time.perf_counter()
-        store.write_dataset()
-        return time.perf_counter() - start
-
-    up_to_date = unstalled(update)
+    up_to_date, _ = active(store.write_dataset)
     browse = [*sandpic, "browse", str(out)]
     where = [*browse, "--where", "physics.friction=0.5", "--sort", "wall_time"]
     return {
@@ -221,7 +215,7 @@ def resume(work: Path, sweep: Path, plan: Plan) -> dict[str, Any]:
         "stored_at_kill": len(done),
         "temporary_files_at_kill": leftovers,
         "resumed_run": resumed,
-        "stops_during_the_sweep_runs": stops,
+        "stops_during_the_sweep_runs": stops,  # seconds stopped are left out of the times
         "redone_of_stored": len(redone),
         "done_at_end": sum(1 for s, _ in status.values() if s == "done"),
         "consolidate_seconds": consolidate,
@@ -235,10 +229,8 @@ def resume(work: Path, sweep: Path, plan: Plan) -> dict[str, Any]:
 def catalog(work: Path) -> dict[str, Any]:
     out = work / "catalog"
     stops = STALLS.count
-    start = time.perf_counter()  # once: minutes long, it is not taken again when stopped
     command = [sys.executable, "-m", "sandpic", "catalog", str(work / "results"), "-o", str(out)]
-    subprocess.run(command, check=True, capture_output=True)
-    seconds = time.perf_counter() - start
+    seconds = _timed(command)
     stops = STALLS.count - stops
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service

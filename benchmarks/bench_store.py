@@ -12,6 +12,8 @@ file of its id as the store checks it. Then, timed:
   included (goal: under 2 s), over 101,000 runs, and the whole table printed;
 - ``one_run``: the lazily opened dataset (``Store.open_dataset``), one run's picture read.
 
+Times leave out the time the process was stopped (``bench_scale.Stalls``).
+
 Results go to ``benchmarks/results/store.json``. Run from the repository root::
 
     PYTHONPATH=. python benchmarks/bench_store.py [--seeds 100] [--frictions 1010] [--work DIR]
@@ -37,7 +39,7 @@ from typing import Any
 import h5py
 
 from benchmarks.bench_plan import TINY
-from benchmarks.bench_scale import unstalled
+from benchmarks.bench_scale import active
 from sandpic.sweep.plan import plan_sweep
 from sandpic.sweep.spec import load_sweep
 from sandpic.sweep.store import Store
@@ -59,24 +61,15 @@ def stamp_copies(store: Store, template: Path, ids: list[str]) -> None:
 
 
 def timed(command: list[str]) -> tuple[float, str]:
-    def once() -> tuple[float, str]:
-        start = time.perf_counter()
-        done = subprocess.run(command, capture_output=True, text=True, check=True)
-        return time.perf_counter() - start, done.stdout
-
-    result: tuple[float, str] = unstalled(once)
-    return result
+    seconds, done = active(
+        lambda: subprocess.run(command, capture_output=True, text=True, check=True)
+    )
+    return seconds, done.stdout
 
 
 def seconds(action: Any) -> float:
-    """Wall time of ``action()`` (taken again if this process was stopped during it)."""
-
-    def once() -> float:
-        start = time.perf_counter()
-        action()
-        return time.perf_counter() - start
-
-    taken: float = unstalled(once)
+    """Wall time of ``action()``, less the time this process was stopped meanwhile."""
+    taken, _ = active(action)
     return taken
 
 
@@ -100,17 +93,9 @@ def measure(work: Path, seeds: int, frictions: int) -> dict[str, Any]:
 
     rebuild = seconds(lambda: store.write_dataset(rebuild=True))
     print(f"rebuilt in {rebuild:.1f} s", flush=True)
-    kept = store.dataset.with_name("kept.h5")
-    shutil.copyfile(store.dataset, kept)  # the 100,000-run dataset, to add to again
     stamp_copies(store, store.run_path(first.id), ids[len(ids) - ADDED :])
 
-    def add_runs() -> float:  # to the 100,000-run dataset, each try
-        shutil.copyfile(kept, store.dataset)
-        start = time.perf_counter()
-        store.write_dataset()
-        return time.perf_counter() - start
-
-    add: float = unstalled(add_runs)
+    add = seconds(store.write_dataset)
     print(f"{ADDED} added in {add:.1f} s", flush=True)
     store.write_dataset()
     nothing = seconds(store.write_dataset)
@@ -134,7 +119,7 @@ def measure(work: Path, seeds: int, frictions: int) -> dict[str, Any]:
             picture = ds.image.isel(seed=seeds // 2, **{"physics.friction": 3}).values
         return opened, time.perf_counter() - start, picture
 
-    opened, one_run, picture = unstalled(read_one)
+    _, (opened, one_run, picture) = active(read_one)
     assert picture.any()
     return {
         "runs": len(ids),
