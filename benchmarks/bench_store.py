@@ -5,7 +5,9 @@ and its plan written. One run is computed for real; its file is copied under eve
 run's id with the id stamped in (``run_id`` attribute), so that each is a whole, valid run
 file of its id as the store checks it. Then, timed:
 
-- ``rebuild``: ``sweep consolidate`` of the first 100,000 run files (every one read);
+- ``from reports``: the first 100,000 consolidated as a sweep does it, from the reports
+  its workers return (:class:`~sandpic.sweep.store.Stored`), no run file read back;
+- ``rebuild`` (with ``--rebuild``): ``sweep consolidate`` of them, every file read;
 - ``add``: 1,000 more run files appear and the dataset is brought up to date (goal: under
   30 s): only those are read, the others' pictures copied from the dataset as chunks;
 - ``browse``: ``sandpic browse DIR --where ... --sort wall_time`` as a subprocess, start-up
@@ -16,12 +18,13 @@ Times leave out the time the process was stopped (``bench_scale.Stalls``).
 
 Results go to ``benchmarks/results/store.json``. Run from the repository root::
 
-    PYTHONPATH=. python benchmarks/bench_store.py [--seeds 100] [--frictions 1010] [--work DIR]
+    PYTHONPATH=. python benchmarks/bench_store.py [--seeds 100] [--frictions 1010] [--rebuild]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import platform
@@ -42,7 +45,7 @@ from benchmarks.bench_plan import TINY
 from benchmarks.bench_scale import active
 from sandpic.sweep.plan import plan_sweep
 from sandpic.sweep.spec import load_sweep
-from sandpic.sweep.store import Store
+from sandpic.sweep.store import Store, Stored
 from sandpic.sweep.task import compute
 
 RESULTS = Path(__file__).parent / "results"
@@ -50,14 +53,21 @@ RESULTS = Path(__file__).parent / "results"
 ADDED = 1000
 
 
-def stamp_copies(store: Store, template: Path, ids: list[str]) -> None:
-    """A copy of the run file ``template`` under each id, its ``run_id`` set to it."""
+def stamp_copies(store: Store, template: Path, ids: list[str], report: Stored) -> dict[str, Stored]:
+    """A copy of the run file ``template`` under each id, its ``run_id`` set to it; and
+    the report its writer would have made of each (:meth:`Store.report`)."""
     data = template.read_bytes()
+    reports = {}
     for run_id in ids:
         path = store.run_path(run_id)
         path.write_bytes(data)
         with h5py.File(path, "r+") as f:
             f.attrs["run_id"] = run_id
+        st = os.stat(path)
+        summary = dataclasses.replace(report.summary, path=path)
+        key = (st.st_ino, st.st_size, st.st_mtime_ns)
+        reports[run_id] = dataclasses.replace(report, run_id=run_id, key=key, summary=summary)
+    return reports
 
 
 def timed(command: list[str]) -> tuple[float, str]:
@@ -73,7 +83,7 @@ def seconds(action: Any) -> float:
     return taken
 
 
-def measure(work: Path, seeds: int, frictions: int) -> dict[str, Any]:
+def measure(work: Path, seeds: int, frictions: int, full_rebuild: bool) -> dict[str, Any]:
     (work / "tiny.toml").write_text(TINY)
     sweep = work / "big.toml"
     values = [round(0.1 + 0.8 * k / frictions, 6) for k in range(frictions)]
@@ -84,16 +94,21 @@ def measure(work: Path, seeds: int, frictions: int) -> dict[str, Any]:
     store = Store(work / "out")
     store.write_plan(plan)
     first = plan.runs[0]
-    store.write_run(compute(str(first.scene.source), first.values, first.id))
+    ds = compute(str(first.scene.source), first.values, first.id)
+    report = store.report(ds, store.write_run(ds))
     ids = [r.id for r in plan.runs]
     start = time.perf_counter()
-    stamp_copies(store, store.run_path(first.id), ids[1 : len(ids) - ADDED])
+    reports = stamp_copies(store, store.run_path(first.id), ids[1 : len(ids) - ADDED], report)
+    reports[first.id] = report
     made = time.perf_counter() - start
     print(f"{len(ids) - ADDED:,} run files made in {made:.0f} s", flush=True)
 
-    rebuild = seconds(lambda: store.write_dataset(rebuild=True))
-    print(f"rebuilt in {rebuild:.1f} s", flush=True)
-    stamp_copies(store, store.run_path(first.id), ids[len(ids) - ADDED :])
+    # as a sweep does: from its workers' reports, no run file read back
+    from_reports = seconds(lambda: store.write_dataset(known=reports))
+    print(f"consolidated from reports in {from_reports:.1f} s", flush=True)
+    rebuild = seconds(lambda: store.write_dataset(rebuild=True)) if full_rebuild else None
+    print(f"rebuilt in {rebuild} s", flush=True)
+    stamp_copies(store, store.run_path(first.id), ids[len(ids) - ADDED :], report)
 
     add = seconds(store.write_dataset)
     print(f"{ADDED} added in {add:.1f} s", flush=True)
@@ -125,6 +140,7 @@ def measure(work: Path, seeds: int, frictions: int) -> dict[str, Any]:
         "runs": len(ids),
         "image_shape": list(picture.shape),
         "rebuild_runs": len(ids) - ADDED,
+        "consolidate_from_reports_seconds": from_reports,
         "rebuild_seconds": rebuild,
         "added_runs": ADDED,
         "add_seconds": add,
@@ -143,12 +159,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--seeds", type=int, default=100)
     parser.add_argument("--frictions", type=int, default=1010)
+    parser.add_argument(
+        "--rebuild", action="store_true", help="also time sweep consolidate of the 100,000"
+    )
     parser.add_argument("--work", type=Path, help="folder for the runs (default: a temporary one)")
     parser.add_argument("--output", type=Path, default=RESULTS / "store.json")
     args = parser.parse_args()
     work = args.work or Path(tempfile.mkdtemp(prefix="bench_store."))
     try:
-        measured = measure(work, args.seeds, args.frictions)
+        measured = measure(work, args.seeds, args.frictions, args.rebuild)
     finally:
         shutil.rmtree(work, ignore_errors=True)
     measured["measured_at"] = datetime.now(UTC).isoformat(timespec="seconds")

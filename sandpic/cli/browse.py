@@ -37,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
     store = open_results(args.results)
     rows = records(store)
     axes = [k for axis in store.read_plan()["axes"] for k in axis["keys"]]
-    known = list(dict.fromkeys(k for row in rows for k in row)) or ["id", *axes, *COLUMNS]
+    known = list(rows[0]) if rows else ["id", *axes, *COLUMNS]  # the same keys in every record
     filters = [parse_filter(text, known) for text in args.where]
     if args.sort is not None and args.sort not in known:
         raise SceneError(f"--sort {args.sort}: unknown key (known: {', '.join(known)})")

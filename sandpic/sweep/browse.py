@@ -17,9 +17,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from sandpic.scene import SceneError
 from sandpic.sweep.spec import label_of
-from sandpic.sweep.store import METRICS, Store
+from sandpic.sweep.store import METRICS, STATES, Store
 
 __all__ = [
     "Filter",
@@ -56,16 +58,23 @@ def records(store: Store) -> list[dict[str, Any]]:
     """
     runs = store.read_plan()["runs"]
     table = store.table([run["id"] for run in runs])
-    counts = {name for name in COUNTS}
-    metrics = table.metrics.tolist()
+    columns = []  # each metric for every run, as a record has it
+    for k, name in enumerate(METRICS):
+        column = table.metrics[:, k]
+        missing = np.isnan(column)
+        whole = np.where(missing, 0, column).astype(np.int64) if name in COUNTS else column
+        shown: list[Any] = whole.tolist()
+        for i in np.flatnonzero(missing).tolist():
+            shown[i] = None
+        columns.append(shown)
+    states = [STATES[s] for s in table.state.tolist()]
     out = []
-    for i, run in enumerate(runs):
+    for i, (run, *metrics) in enumerate(zip(runs, *columns, strict=True)):
         values = run["values"]
-        record: dict[str, Any] = {"id": run["id"], **values, "status": table.status(i)}
-        record["error"] = table.message(i)
+        record: dict[str, Any] = {"id": run["id"], **values, "status": states[i]}
+        record["error"] = table.message(i) if states[i] == "corrupt" else table.error[i]
         record["model"] = table.model[i] or values.get("physics.model", "")
-        for name, value in zip(METRICS, metrics[i], strict=True):
-            record[name] = None if math.isnan(value) else int(value) if name in counts else value
+        record.update(zip(METRICS, metrics, strict=True))
         out.append(record)
     return out
 

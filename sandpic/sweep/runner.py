@@ -14,9 +14,10 @@ fails with "worker died"). ``timeout`` and ``memory_mib`` limit each run
 (:mod:`sandpic.sweep.task`), keeping what the sweep's ``keep`` asks, and returns its
 report (:class:`~sandpic.sweep.store.Stored`), so that the process running the sweep
 need not read the file back; that process writes the plan, the failure records and the
-consolidated dataset, brought up to date with the runs that ended every ``refresh`` seconds (less often when that takes
-over a tenth of the time) and at the end. A sweep that would not fit on the results
-folder's disk is refused before anything runs (:meth:`Store.check_room`).
+consolidated dataset, brought up to date with the runs that ended every ``refresh``
+seconds (less often when that takes over a tenth of the time) and at the end. A sweep
+that would not fit on the results folder's disk is refused before anything runs
+(:meth:`Store.check_room`).
 """
 
 from __future__ import annotations

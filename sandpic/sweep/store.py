@@ -264,8 +264,9 @@ class Store:
         problem = _plan_problem(doc)
         if problem is not None:
             raise SceneError(f"{self.plan_file}: unreadable: not a sweep plan: {problem}")
-        for run in doc["runs"]:
-            self.run_path(run["id"])  # every id must be one
+        for run in doc["runs"]:  # every id must be one
+            if not _ID.fullmatch(run["id"]):
+                self.run_path(run["id"])  # names it
         self._plan = (key, doc)
         return doc
 
@@ -709,6 +710,8 @@ def _plan_problem(doc: Any) -> str | None:
                 if not isinstance(item, dict) or not isinstance(item.get(key), kind):
                     return f"{name}[{i}].{key}: must be {_JSON_NAMES[kind]}"
     sizes = [len(axis["values"]) for axis in doc["axes"]]
+    if _indices_fit(doc["runs"], sizes):
+        return None
     for i, run in enumerate(doc["runs"]):
         index = run["index"]
         if len(index) != len(sizes) or not all(
@@ -716,6 +719,21 @@ def _plan_problem(doc: Any) -> str | None:
         ):
             return f"runs[{i}].index: must be a place on the axes, got {index}"
     return None
+
+
+def _indices_fit(runs: list[dict[str, Any]], sizes: list[int]) -> bool:
+    """Whether every run's index is a place on axes of ``sizes`` (whole numbers, one an
+    axis, in range), checked as one array; :func:`_plan_problem` names the first that is
+    not."""
+    if not runs or not sizes:
+        return all(r["index"] == [] for r in runs)
+    try:
+        index = np.array([r["index"] for r in runs])
+    except ValueError:  # ragged
+        return False
+    if index.dtype.kind != "i" or index.shape != (len(runs), len(sizes)):
+        return False
+    return bool(((index >= 0) & (index < np.array(sizes))).all())
 
 
 def _axis_coords(axis: dict[str, Any]) -> dict[str, Any]:
