@@ -8,8 +8,6 @@ from pathlib import Path
 from typing import Any
 
 from sandpic.scene import SceneError
-from sandpic.sweep.browse import open_results, parse_filter, records, select
-from sandpic.sweep.catalog import layout, write_catalog
 
 
 def add_parser(subparsers: Any) -> None:
@@ -30,6 +28,9 @@ def add_parser(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from sandpic.sweep.browse import open_results, parse_filter, records, select
+    from sandpic.sweep.catalog import layout, write_catalog
+
     store = open_results(args.results)
     if args.output.exists() and not args.output.is_dir():
         raise SceneError(f"{args.output}: -o: is not a folder")
@@ -46,8 +47,9 @@ def run(args: argparse.Namespace) -> int:
         made = write_catalog(store, rows, grid, args.output)
     except OSError as exc:
         raise SceneError(f"cannot write output: {exc}") from None
+    sheets = "contact-sheet.png" if made["sheets"] == 1 else f"{made['sheets']} contact sheets"
     print(
-        f"{args.output}: index.html, contact-sheet.png ({len(grid.row_labels)} x "
+        f"{args.output}: index.html, {sheets} ({len(grid.row_labels)} x "
         f"{len(grid.col_labels)}); {made['pictures']} of {made['runs']} runs pictured, "
         f"{made['tiles']} pattern tiles",
         file=sys.stderr,

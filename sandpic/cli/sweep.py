@@ -1,4 +1,5 @@
-"""``sandpic sweep plan|run|status``: plan a sweep file, run it on Dask, see what is stored."""
+"""``sandpic sweep plan|run|status|consolidate``: plan a sweep file, run it on Dask, see what
+is stored, rebuild its dataset."""
 
 from __future__ import annotations
 
@@ -8,13 +9,19 @@ import os
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from sandpic.cli.table import print_table
 from sandpic.scene import SceneError
-from sandpic.sweep.plan import Plan, plan_sweep
+from sandpic.sweep.plan import plan_sweep
 from sandpic.sweep.spec import load_sweep
-from sandpic.sweep.store import Store
+from sandpic.sweep.store import Store, disk_bytes, size_text
+
+if TYPE_CHECKING:
+    from sandpic.sweep.plan import Plan
+
+#: Runs ``sweep plan`` lists without ``--all``.
+SHOWN = 40
 
 
 def add_parser(subparsers: Any) -> None:
@@ -23,6 +30,9 @@ def add_parser(subparsers: Any) -> None:
     sub = p.add_subparsers(dest="sweep_command", required=True)
     plan = sub.add_parser("plan", help="list a sweep's runs and their estimated cost; run nothing")
     plan.add_argument("sweep", type=Path, help="sweep file (TOML)")
+    plan.add_argument(
+        "--all", action="store_true", help=f"list every run (default: {SHOWN} at most)"
+    )
     plan.set_defaults(run=run_plan)
     run = sub.add_parser("run", help="run what is missing of a sweep on Dask")
     run.add_argument("sweep", type=Path, help="sweep file (TOML)")
@@ -41,21 +51,38 @@ def add_parser(subparsers: Any) -> None:
     )
     status.add_argument("results", type=Path, help="results folder of a sweep")
     status.set_defaults(run=run_status)
+    consolidate = sub.add_parser(
+        "consolidate", help="rebuild a results folder's sweep.h5 from every run file"
+    )
+    consolidate.add_argument("results", type=Path, help="results folder of a sweep")
+    consolidate.set_defaults(run=run_consolidate)
 
 
 def run_plan(args: argparse.Namespace) -> int:
-    """Print the runs of a sweep with their ids and estimated cost."""
+    """Print the runs of a sweep with their ids and estimated cost (the first and last
+    :data:`SHOWN` halves of a larger sweep, unless ``--all``)."""
     plan = plan_sweep(load_sweep(args.sweep))
     keys = [k for axis in plan.sweep.axes for k in axis.keys]
+    runs = list(plan.runs)
+    hidden = 0 if args.all or len(runs) <= SHOWN else len(runs) - SHOWN
+    if hidden:
+        runs = runs[: SHOWN // 2] + runs[-SHOWN // 2 :]
     rows = [
         [r.id, *(json.dumps(r.values[k]) for k in keys), f"{r.grains:,}", f"{r.estimate:.1f}"]
-        for r in plan.runs
+        for r in runs
     ]
+    if hidden:
+        rows.insert(
+            SHOWN // 2, [f"... {hidden:,} more runs (--all lists them)"] + [""] * (len(keys) + 2)
+        )
     print_table(["id", *keys, "grains", "est. s"], rows)
     cores = os.cpu_count() or 1
+    files, dataset = disk_bytes(plan.runs, plan.sweep.keep)
     print(
         f"{len(plan.runs)} runs; estimated {plan.estimate:,.0f} CPU-seconds "
-        f"(~{plan.estimate / cores / 60:.1f} min on {cores} workers)"
+        f"(~{plan.estimate / cores / 60:.1f} min on {cores} workers); disk up to "
+        f"{size_text(files + dataset)} (keep = {json.dumps(plan.sweep.keep)}: run files "
+        f"{size_text(files)}, sweep.h5 {size_text(dataset)})"
     )
     return 0
 
@@ -119,6 +146,15 @@ def run_status(args: argparse.Namespace) -> int:
         f"{doc['sweep']}: {len(status)} runs: {counts['done']} done, {counts['failed']} failed, "
         f"{counts['corrupt']} corrupt, {counts['missing']} missing"
     )
+    return 0
+
+
+def run_consolidate(args: argparse.Namespace) -> int:
+    """Rebuild the dataset from every run file and failure record."""
+    store = Store(args.results)
+    start = time.perf_counter()
+    path = store.write_dataset(rebuild=True)
+    print(f"{path}: rebuilt in {time.perf_counter() - start:.1f} s", file=sys.stderr)
     return 0
 
 

@@ -5,14 +5,19 @@ processes with one thread each, as many as cores, listening on 127.0.0.1; each r
 engine may use the cores the workers leave, ``NUMBA_NUM_THREADS`` = cores // workers, so
 that workers times engine threads never exceed the cores: a run's result does not depend
 on it); with one, a running Dask scheduler (whose workers set their own). Each run is a
-task keyed by its id (a run is computed once however many sweeps ask for it at a time);
+task keyed by its id (a run is computed once however many sweeps ask for it at a time),
+handed to the scheduler in batches so that at most ``window`` are in flight;
 a run that raised is tried ``retries`` times more, and one whose worker died goes to
 another worker (up to Dask's ``distributed.scheduler.allowed-failures``; past it, the run
 fails with "worker died"). ``timeout`` and ``memory_mib`` limit each run
 (:mod:`sandpic.sweep.limits`). Each worker writes the run files of its runs
-(:mod:`sandpic.sweep.task`); the process running the sweep writes the plan, the failure
-records and the consolidated dataset, rebuilt every ``refresh`` seconds (less often when
-rebuilding takes over a tenth of that: 8 s for 1,000 run files) and at the end.
+(:mod:`sandpic.sweep.task`), keeping what the sweep's ``keep`` asks, and returns its
+report (:class:`~sandpic.sweep.store.Stored`), so that the process running the sweep
+need not read the file back; that process writes the plan, the failure records and the
+consolidated dataset, brought up to date with the runs that ended every ``refresh``
+seconds (less often when that takes over a tenth of the time) and at the end. A sweep
+that would not fit on the results folder's disk is refused before anything runs
+(:meth:`Store.check_room`).
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
+from typing import Any
 
 import dask
 from distributed import Client, Future, LocalCluster, as_completed
@@ -30,13 +36,15 @@ from distributed.scheduler import KilledWorker
 
 from sandpic.scene import SceneError
 from sandpic.sweep.plan import Plan, Run
-from sandpic.sweep.store import Store
+from sandpic.sweep.store import CORRUPT, DONE, Store, Stored
 from sandpic.sweep.task import execute
 
 __all__ = ["Outcome", "run_plan"]
 
 #: Seconds to reach a scheduler given by address before giving up.
 CONNECT_TIMEOUT = 10
+#: Runs in flight at most (handed to the scheduler and not yet ended).
+WINDOW = 1000
 #: ``report(line, final)``: progress and messages for the user.
 Report = Callable[[str, bool], None]
 
@@ -61,13 +69,16 @@ def run_plan(
     timeout: float | None = None,
     memory_mib: float | None = None,
     refresh: float = 30.0,
+    window: int = WINDOW,
     report: Report | None = None,
 ) -> Outcome:
-    """Run every planned run that the store does not hold yet."""
+    """Run every planned run that the store does not hold yet, at most ``window`` of
+    them handed to the scheduler at a time."""
     say = report or (lambda line, final: None)
-    todo = [r for r in plan.runs if store.read_run(r.id) is None]
+    table = store.table([r.id for r in plan.runs])
+    todo = [r for r, state in zip(plan.runs, table.state, strict=True) if state != DONE]
     skipped = len(plan.runs) - len(todo)
-    corrupt = [r.id for r in todo if store.run_path(r.id).exists()]
+    corrupt = [r.id for r, state in zip(plan.runs, table.state, strict=True) if state == CORRUPT]
     if corrupt:
         say(f"{len(corrupt)} unreadable run files, run again: {', '.join(corrupt)}", True)
     if skipped:
@@ -76,54 +87,115 @@ def run_plan(
         store.write_plan(plan)
         store.write_dataset()
         return Outcome(len(plan.runs), skipped, 0, 0)
+    store.check_room(plan, todo)
     with _client(workers, scheduler) as client:  # connected: now the folder is written
         store.write_plan(plan)
         say(f"Dask dashboard: {client.dashboard_link}", True)
-        futures = dict(
-            zip(
-                client.map(
-                    execute,
-                    [str(store.root.resolve())] * len(todo),
-                    [str(run.scene.source) for run in todo],
-                    [run.values for run in todo],
-                    [run.id for run in todo],
-                    key=[f"sandpic-run-{run.id}" for run in todo],
-                    retries=retries,
-                    pure=False,
-                    timeout=timeout,
-                    memory_mib=memory_mib,
-                ),
-                todo,
-                strict=True,
-            )
+        submit = _Submitter(
+            client,
+            store,
+            todo,
+            window=window,
+            retries=retries,
+            timeout=timeout,
+            memory_mib=memory_mib,
+            keep=plan.sweep.keep,
         )
         progress = _Progress(len(todo), say, _Running(client))
+        known: dict[str, Stored] = {}
         try:
-            _collect(futures, store, progress, refresh)
+            _collect(submit, store, progress, refresh, known)
         except KeyboardInterrupt:  # keep what is stored, laid out, for the next run
-            store.write_dataset()
+            store.write_dataset(known=known)
             raise
         progress.show(final=True)
     store.remove_leftovers(r.id for r in todo)
-    store.write_dataset()
+    store.write_dataset(known=known)
     return Outcome(len(plan.runs), skipped, progress.done, progress.failed)
 
 
-def _collect(futures: dict[Future, Run], store: Store, progress: _Progress, refresh: float) -> None:
-    """Record each run as it ends; rebuild the dataset now and then."""
+class _Submitter:
+    """Hands the runs to the scheduler in batches, at most ``window`` in flight: a batch
+    of ``window // 2`` more whenever half of them have ended, so that the workers never
+    run dry and neither the scheduler nor this process holds a task per run of a large
+    sweep at once."""
+
+    def __init__(
+        self,
+        client: Client,
+        store: Store,
+        todo: list[Run],
+        *,
+        window: int,
+        retries: int,
+        timeout: float | None,
+        memory_mib: float | None,
+        keep: str = "grains",
+    ) -> None:
+        self.client, self.todo = client, todo
+        self.keep = keep
+        self.root = str(store.root.resolve())
+        self.batch = max(1, window // 2)
+        self.retries, self.timeout, self.memory_mib = retries, timeout, memory_mib
+        self.next = 0
+        self.in_flight: dict[Future, Run] = {}
+        self.ended = as_completed(with_results=True, raise_errors=False)
+
+    def top_up(self) -> None:
+        """Submit the next batches while no more than a batch is in flight."""
+        while len(self.in_flight) <= self.batch and self.next < len(self.todo):
+            runs = self.todo[self.next : self.next + self.batch]
+            self.next += len(runs)
+            futures = self.client.map(
+                execute,
+                [self.root] * len(runs),
+                [str(run.scene.source) for run in runs],
+                [run.values for run in runs],
+                [run.id for run in runs],
+                key=[f"sandpic-run-{run.id}" for run in runs],
+                retries=self.retries,
+                pure=False,
+                timeout=self.timeout,
+                memory_mib=self.memory_mib,
+                keep=self.keep,
+            )
+            for future, run in zip(futures, runs, strict=True):
+                self.in_flight[future] = run
+                self.ended.add(future)
+
+    def __iter__(self) -> Iterator[tuple[Future, Run, Any]]:
+        """Each run as it ends, with its result or exception (topping up as they do),
+        until every run has ended."""
+        self.top_up()
+        for future, result in self.ended:
+            yield future, self.in_flight.pop(future), result
+            self.top_up()
+
+
+def _collect(
+    submit: _Submitter,
+    store: Store,
+    progress: _Progress,
+    refresh: float,
+    known: dict[str, Stored],
+) -> None:
+    """Record each run as it ends (its report into ``known``); bring the dataset up to
+    date now and then."""
     next_refresh = time.monotonic() + refresh
-    for future in as_completed(futures):
-        run = futures[future]
-        if future.status == "finished":  # the worker stored it
+    for future, run, result in submit:
+        if future.status == "finished":  # the worker stored it, and reported it
             progress.done += 1
+            if isinstance(result, Stored):
+                known[run.id] = result
         else:
             store.write_failure(run.id, _reason(future.exception()))
             progress.failed += 1
         future.release()
         progress.show()
-        if time.monotonic() > next_refresh:  # at most a tenth of the time rebuilding
+        if time.monotonic() > next_refresh:  # at most a tenth of the time on the dataset
             began = time.monotonic()
-            store.write_dataset()
+            store.write_dataset(known=known)
+            known.clear()  # in the dataset's index now
             next_refresh = time.monotonic() + max(refresh, 9 * (time.monotonic() - began))
 
 
