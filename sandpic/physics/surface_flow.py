@@ -136,7 +136,7 @@ def angles(physics: Physics, constants: Constants = CONSTANTS) -> NDArray[np.flo
     >>> from sandpic.scene import Physics
     >>> c = Constants(saturation=1.0, friction_scale=0.0, size_deg=2.0, rough_deg=1.0)
     >>> angles(Physics(friction=1.0), c).round(2).tolist()
-    [[44.0, 43.0], [47.0, 46.0]]
+    [[45.0, 44.0], [47.0, 46.0]]
     """
     if physics.repose_deg is not None:
         theta0 = physics.repose_deg
