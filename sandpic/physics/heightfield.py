@@ -57,7 +57,16 @@ from sandpic.grains import (
 if TYPE_CHECKING:
     from sandpic.scene import Physics, Scene
 
-__all__ = ["MAX_REPOSE_DEG", "grain_area", "pour", "replay", "repose_slope", "simulate"]
+__all__ = [
+    "MAX_REPOSE_DEG",
+    "check_fits",
+    "check_lengths",
+    "grain_area",
+    "pour",
+    "replay",
+    "repose_slope",
+    "simulate",
+]
 
 #: Highest repose angle the model accepts (degrees): ``tan`` is infinite at 90.
 MAX_REPOSE_DEG = 80.0
@@ -256,11 +265,7 @@ def simulate(
     start = time.perf_counter()
     n = len(grains)
     width, height = scene.window.width, scene.window.height
-    if cells.grain_cell.shape != (n,) or schedule.grain_order.shape != (n,):
-        raise ValueError(
-            f"grains ({n}), cells.grain_cell {cells.grain_cell.shape} and "
-            f"schedule.grain_order {schedule.grain_order.shape} must have the same length"
-        )
+    check_lengths(grains, cells, schedule)
     if not 0.0 < batch_fraction <= 1.0:
         raise ValueError(f"batch_fraction must be in (0, 1], got {batch_fraction}")
     slope = repose_slope(scene.physics)
@@ -318,6 +323,26 @@ def simulate(
     )
 
 
+def check_lengths(grains: GrainField, cells: Cells, schedule: Schedule) -> None:
+    """Raise ValueError unless the cells and the schedule hold one entry per grain."""
+    n = len(grains)
+    if cells.grain_cell.shape != (n,) or schedule.grain_order.shape != (n,):
+        raise ValueError(
+            f"grains ({n}), cells.grain_cell {cells.grain_cell.shape} and "
+            f"schedule.grain_order {schedule.grain_order.shape} must have the same length"
+        )
+
+
+def check_fits(apex: float, height: int) -> None:
+    """Raise ValueError when a pile ``apex`` px above the floor overflows the window."""
+    if apex > height:
+        raise ValueError(
+            f"pile overflows the window: the pile would reach {apex:.1f} px above the "
+            f"floor, but the window is {height} px high; use a taller window, fewer "
+            "grains or a lower friction (repose angle)"
+        )
+
+
 def replay(
     scene: Scene,
     grains: GrainField,
@@ -362,12 +387,7 @@ def _pour_batch(
     """
     share = area[ids]
     lo, active, new, apex = _solve(h, c, float(share.sum()), slope, left, right)
-    if apex > height:
-        raise ValueError(
-            f"pile overflows the window: the pile would reach {apex:.1f} px above the "
-            f"floor, but the window is {height} px high; use a taller window, fewer "
-            "grains or a lower friction (repose angle)"
-        )
+    check_fits(apex, height)
     columns = np.flatnonzero(active)
     old = h[lo + columns]
     thickness = new[columns] - old

@@ -79,7 +79,13 @@ from sandpic.grains import (
     Recorder,
     Schedule,
 )
-from sandpic.physics.heightfield import MAX_REPOSE_DEG, grain_area, replay
+from sandpic.physics.heightfield import (
+    MAX_REPOSE_DEG,
+    check_fits,
+    check_lengths,
+    grain_area,
+    replay,
+)
 from sandpic.physics.layers import raise_to
 from sandpic.physics.release import fall_time, launch_velocity
 from sandpic.physics.units import stepping
@@ -201,11 +207,7 @@ def simulate(
     start = time.perf_counter()
     n = len(grains)
     width, height = scene.window.width, scene.window.height
-    if cells.grain_cell.shape != (n,) or schedule.grain_order.shape != (n,):
-        raise ValueError(
-            f"grains ({n}), cells.grain_cell {cells.grain_cell.shape} and "
-            f"schedule.grain_order {schedule.grain_order.shape} must have the same length"
-        )
+    check_lengths(grains, cells, schedule)
     tangent = np.tan(np.radians(angles(scene.physics, constants)))
     capture = np.asarray(constants.capture, dtype=np.float64)
     area = grain_area(scene, grains.cls)
@@ -237,13 +239,7 @@ def simulate(
         column,
         level,
     )
-    peak = float(fine.max()) if width else 0.0
-    if peak > height:
-        raise ValueError(
-            f"pile overflows the window: the pile would reach {peak:.1f} px above the "
-            f"floor, but the window is {height} px high; use a taller window, fewer "
-            "grains or a lower friction (repose angle)"
-        )
+    check_fits(float(fine.max()) if width else 0.0, height)
     x = np.empty(n, dtype=np.float64)
     y = np.empty(n, dtype=np.float64)
     x[order] = column + jitter[order]
