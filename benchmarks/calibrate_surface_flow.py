@@ -8,17 +8,19 @@ Two sources, both pymunk ``full`` at its defaults:
   is compared (:func:`sandpic.metrics.errors`) with the reference run at the other, and
   each error is read as a ratio of the reference's own spread (its two fit seeds against
   each other), as ``bench_speed_error.py`` reads them.
-- Fig. 9's flank angles at friction 0.1 / 0.4 / 0.9 (``bench_physics.py``'s measure, one
-  seed of pymunk ``full`` in ``benchmarks/results/engines-physics.json``); the model's
-  angle is the mean over :data:`FIG9_SEEDS` of its runs of the same scene.
+- Fig. 9's flank angles at friction 0.1 / 0.4 / 0.9 (``bench_physics.py``'s measure: the
+  mean over three seeds of pymunk ``full`` in ``benchmarks/results/engines-fig9-seeds.json``);
+  the model's angle is the mean over :data:`FIG9_SEEDS` of its runs of the same scene.
 
 The loss of a set of constants is ``max(worst ratio, 2 * worst angle miss / 3 degrees)``
 plus a tenth of the mean ratio: the goal is every ratio at most 2 and every angle within
 3 degrees. A seeded random search over :data:`BOUNDS`, then a coordinate search around the
-best, chooses the constants. Nothing of the held-out seed (3) or kind (the halftone) is
-used here. Writes ``benchmarks/results/surface_flow_fit.json``; ``--validate`` then scores
-its constants on every kind and seed (the held-out seed 3 against the reference's other
-seeds) and adds that to the file::
+best (from the better of the random search's best and the model's current
+:data:`~sandpic.physics.surface_flow.CONSTANTS`), chooses the constants. Nothing of the
+held-out seed (3) or kind (the halftone) is used here. Writes
+``benchmarks/results/surface_flow_fit.json``; ``--validate`` then scores its constants on
+every kind and seed (the held-out seed 3 against the reference's other seeds) and adds
+that to the file::
 
     PYTHONPATH=. python benchmarks/calibrate_surface_flow.py <reference results folder>
     PYTHONPATH=. python benchmarks/calibrate_surface_flow.py <same folder> --validate
@@ -54,7 +56,7 @@ from bench_physics import scene_for, slope_angles
 ROOT = Path(__file__).parent.parent
 RESULTS = Path(__file__).parent / "results"
 SWEEP = ROOT / "sweeps" / "speed-vs-error-reference.toml"
-FIG9 = RESULTS / "engines-physics.json"
+FIG9 = RESULTS / "engines-fig9-seeds.json"
 
 #: Kinds (index on the sweep's ``kind`` axis) and seeds the fit reads.
 FIT_KINDS = (0, 2)  # tessellated mountains, the regular pattern
@@ -71,6 +73,8 @@ BOUNDS = {
     "capture_small": (0.05, 5.0),
     "settle_large": (0.0, 1.0),
     "settle_small": (0.0, 1.0),
+    "impact": (0.0, 1.0),
+    "dynamic_deg": (0.0, 15.0),
 }
 
 
@@ -83,6 +87,8 @@ def constants_of(point: dict[str, float]) -> surface_flow.Constants:
         rough_deg=point["rough_deg"],
         capture=(point["capture_large"], point["capture_small"]),
         settle=(point["settle_large"], point["settle_small"]),
+        impact=point["impact"],
+        dynamic_deg=point["dynamic_deg"],
     )
 
 
@@ -97,6 +103,8 @@ def point_of(c: surface_flow.Constants) -> dict[str, float]:
         "capture_small": c.capture[1],
         "settle_large": c.settle[0],
         "settle_small": c.settle[1],
+        "impact": c.impact,
+        "dynamic_deg": c.dynamic_deg,
     }
 
 
@@ -223,7 +231,7 @@ def search(study: Study, targets: dict[float, float], samples: int, rounds: int)
     """Random search, then a coordinate search around the best point (halving steps)."""
     rng = np.random.default_rng(2025)
     history = []
-    best_point = point_of(surface_flow.Constants())
+    best_point = point_of(surface_flow.CONSTANTS)
     best = loss(study, targets, constants_of(best_point))
     history.append((best_point, best["loss"]))
     for _ in range(samples):
