@@ -32,6 +32,7 @@ import argparse
 import copy
 import dataclasses
 import json
+import multiprocessing
 import shlex
 import sys
 import time
@@ -73,6 +74,8 @@ BOUNDS = {
     "capture_small": (0.05, 5.0),
     "settle_large": (0.0, 1.0),
     "settle_small": (0.0, 1.0),
+    "tolerance_large": (0.0, 3.0),
+    "tolerance_small": (0.0, 3.0),
     "impact": (0.0, 1.0),
     "dynamic_deg": (0.0, 15.0),
 }
@@ -87,6 +90,7 @@ def constants_of(point: dict[str, float]) -> surface_flow.Constants:
         rough_deg=point["rough_deg"],
         capture=(point["capture_large"], point["capture_small"]),
         settle=(point["settle_large"], point["settle_small"]),
+        tolerance=(point["tolerance_large"], point["tolerance_small"]),
         impact=point["impact"],
         dynamic_deg=point["dynamic_deg"],
     )
@@ -103,6 +107,8 @@ def point_of(c: surface_flow.Constants) -> dict[str, float]:
         "capture_small": c.capture[1],
         "settle_large": c.settle[0],
         "settle_small": c.settle[1],
+        "tolerance_large": c.tolerance[0],
+        "tolerance_small": c.tolerance[1],
         "impact": c.impact,
         "dynamic_deg": c.dynamic_deg,
     }
@@ -227,32 +233,51 @@ def loss(study: Study, targets: dict[float, float], c: surface_flow.Constants) -
     }
 
 
-def search(study: Study, targets: dict[float, float], samples: int, rounds: int) -> list[Any]:
-    """Random search, then a coordinate search around the best point (halving steps)."""
+_WORKER: dict[str, Any] = {}
+
+
+def _start_worker(results: Path, targets: dict[float, float]) -> None:
+    _WORKER["study"], _WORKER["targets"] = Study(results), targets
+
+
+def _loss_at(point: dict[str, float]) -> float:
+    return float(loss(_WORKER["study"], _WORKER["targets"], constants_of(point))["loss"])
+
+
+def search(
+    results: Path, targets: dict[float, float], samples: int, rounds: int, jobs: int
+) -> tuple[dict[str, float], list[tuple[dict[str, float], float]]]:
+    """Random search over :data:`BOUNDS`, then a pattern search around the best point:
+    each round tries a step up and down along every constant (all at once, on ``jobs``
+    processes), moves to the best of them if it is better and else halves the steps.
+    The result depends on nothing but the inputs (the points are drawn before any runs)."""
     rng = np.random.default_rng(2025)
-    history = []
-    best_point = point_of(surface_flow.CONSTANTS)
-    best = loss(study, targets, constants_of(best_point))
-    history.append((best_point, best["loss"]))
-    for _ in range(samples):
-        point = {k: float(rng.uniform(lo, hi)) for k, (lo, hi) in BOUNDS.items()}
-        result = loss(study, targets, constants_of(point))
-        history.append((point, result["loss"]))
-        if result["loss"] < best["loss"]:
-            best_point, best = point, result
-    step = {k: (hi - lo) / 8 for k, (lo, hi) in BOUNDS.items()}
-    for _ in range(rounds):
-        for key in BOUNDS:
-            for sign in (-1.0, 1.0):
-                lo, hi = BOUNDS[key]
-                point = dict(best_point)
-                point[key] = float(np.clip(point[key] + sign * step[key], lo, hi))
-                result = loss(study, targets, constants_of(point))
-                history.append((point, result["loss"]))
-                if result["loss"] < best["loss"]:
-                    best_point, best = point, result
-        step = {k: v / 2 for k, v in step.items()}
-    return [best_point, best, history]
+    points = [point_of(surface_flow.CONSTANTS)]
+    points += [
+        {k: float(rng.uniform(lo, hi)) for k, (lo, hi) in BOUNDS.items()} for _ in range(samples)
+    ]
+    with multiprocessing.get_context("spawn").Pool(
+        jobs, initializer=_start_worker, initargs=(results, targets)
+    ) as pool:
+        losses = pool.map(_loss_at, points, chunksize=4)
+        history = list(zip(points, losses, strict=True))
+        best_point, best = min(history, key=lambda h: h[1])
+        step = {k: (hi - lo) / 8 for k, (lo, hi) in BOUNDS.items()}
+        for _ in range(rounds):
+            tries = []
+            for key, (lo, hi) in BOUNDS.items():
+                for sign in (-1.0, 1.0):
+                    point = dict(best_point)
+                    point[key] = float(np.clip(point[key] + sign * step[key], lo, hi))
+                    tries.append(point)
+            found = list(zip(tries, pool.map(_loss_at, tries), strict=True))
+            history += found
+            point, value = min(found, key=lambda h: h[1])
+            if value < best:
+                best_point, best = point, value
+            else:
+                step = {k: v / 2 for k, v in step.items()}
+    return best_point, history
 
 
 def validate(study: Study, c: surface_flow.Constants) -> dict[str, Any]:
@@ -270,7 +295,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("results", type=Path, help="results folder of the reference sweep")
     parser.add_argument("--samples", type=int, default=800)
-    parser.add_argument("--rounds", type=int, default=4)
+    parser.add_argument("--rounds", type=int, default=16, help="rounds of the pattern search")
+    parser.add_argument("--jobs", type=int, default=2, help="processes evaluating points")
     parser.add_argument("--out", type=Path, default=RESULTS / "surface_flow_fit.json")
     parser.add_argument(
         "--fig9", type=Path, default=FIG9, help="bench_physics.py result with pymunk full's Fig. 9"
@@ -292,7 +318,7 @@ def main() -> None:
         return
     targets = fig9_targets(args.fig9)
     start = time.perf_counter()
-    best_point, _, history = search(study, targets, args.samples, args.rounds)
+    best_point, history = search(args.results, targets, args.samples, args.rounds, args.jobs)
     best_point = {k: round(v, 4) for k, v in best_point.items()}
     c = constants_of(best_point)
     best = loss(study, targets, c)
@@ -300,7 +326,7 @@ def main() -> None:
         "command": command,
         "fit_kinds": FIT_KINDS,
         "fit_seeds": FIT_SEEDS,
-        "fig9_source": str(args.fig9),
+        "fig9_source": str(args.fig9.resolve().relative_to(ROOT.resolve())),
         "fig9_targets_pymunk_full": targets,
         "bounds": BOUNDS,
         "evaluations": len(history),

@@ -107,7 +107,8 @@ class Constants:
     mu0)``. ``size_deg``: how much steeper the small grains stop than the large.
     ``rough_deg``: how much steeper any grain stops on large grains than on small.
     ``capture``: capture rate per cell of the large and the small grains. ``settle``: the
-    chance that a captured grain of each species moves to the lowest neighbouring column.
+    chance that a captured grain of each species moves to the lowest neighbouring column,
+    where that is more than ``tolerance`` (px, per species) lower than its own.
     ``impact``: the fraction of its landing's kinetic energy a grain keeps to run out on.
     ``dynamic_deg``: how much lower a running grain's angle of friction is than the angle
     it stops at. ``cell_px``: the width of the flow's cells.
@@ -119,6 +120,7 @@ class Constants:
     rough_deg: float = 1.0
     capture: tuple[float, float] = (0.3, 1.0)
     settle: tuple[float, float] = (1.0, 1.0)
+    tolerance: tuple[float, float] = (0.0, 0.0)
     impact: float = 0.0
     dynamic_deg: float = 0.0
     cell_px: int = 3
@@ -243,6 +245,7 @@ def simulate(
         constants.impact,
         capture,
         np.asarray(constants.settle, dtype=np.float64),
+        np.asarray(constants.tolerance, dtype=np.float64),
         key,
         column,
         level,
@@ -338,6 +341,7 @@ def _roll(
     impact: float,
     capture: NDArray[np.float64],
     settle: NDArray[np.float64],
+    tolerance: NDArray[np.float64],
     key: int,
     column: NDArray[np.int64],
     level: NDArray[np.float64],
@@ -411,9 +415,11 @@ def _roll(
         j = k * cell + min(int(_uniform(key, i, 2_000_003) * size[k]), int(size[k]) - 1)
         if _uniform(key, i, 3_000_017) < settle[a]:
             lowest = j
-            if j > 0 and fine[j - 1] < fine[lowest]:
+            if j > 0 and fine[j - 1] < fine[lowest] - tolerance[a]:
                 lowest = j - 1
-            if j < width - 1 and fine[j + 1] < fine[lowest]:
+            if j < width - 1 and fine[j + 1] < fine[lowest] - (
+                tolerance[a] if lowest == j else 0.0
+            ):
                 lowest = j + 1
             j = lowest
         column[i] = j

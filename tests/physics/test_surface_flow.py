@@ -216,3 +216,16 @@ def test_a_grain_running_into_a_side_wall_turns_back():
     runout = run(scene, grains, cells, schedule, constants=dataclasses.replace(SHARP, impact=0.5))
     assert runout.surface[:3].mean() < still.surface[:3].mean() - 2.0
     assert (runout.x > 40).sum() > (still.x > 40).sum()
+
+
+def test_a_settling_grain_stays_on_a_step_lower_than_its_tolerance():
+    # Every grain settles; with a tolerance it moves only down steps higher than that,
+    # so the top is rougher column to column, and as high as tolerance allows.
+    scene, grains, cells, schedule = make_inputs(outlets=(50.5, 150.5))
+    rough = []
+    for tolerance in (0.0, 1.5):
+        c = dataclasses.replace(SHARP, settle=(1.0, 1.0), tolerance=(tolerance, tolerance))
+        surface = run(scene, grains, cells, schedule, constants=c).surface
+        filled = surface > 0
+        rough.append(np.abs(np.diff(surface[filled])).mean())
+    assert rough[1] > rough[0] + 0.3
