@@ -14,9 +14,9 @@ Two sources, both pymunk ``full`` at its defaults:
 
 The loss of a set of constants is ``max(worst ratio, 2 * worst angle miss / 3 degrees)``
 plus a tenth of the mean ratio: the goal is every ratio at most 2 and every angle within
-3 degrees. A seeded random search over :data:`BOUNDS`, then a coordinate search around the
-best (from the better of the random search's best and the model's current
-:data:`~sandpic.physics.surface_flow.CONSTANTS`), chooses the constants. Nothing of the
+3 degrees. A seeded random search over :data:`BOUNDS` (with the model's current
+:data:`~sandpic.physics.surface_flow.CONSTANTS` among its points), then an evolution
+strategy from its best (:func:`search`), chooses the constants. Nothing of the
 held-out seed (3) or kind (the halftone) is used here. Writes
 ``benchmarks/results/surface_flow_fit.json``; ``--validate`` then scores its constants on
 every kind and seed (the held-out seed 3 against the reference's other seeds) and adds
@@ -76,8 +76,6 @@ BOUNDS = {
     "settle_small": (0.0, 1.0),
     "tolerance_large": (0.0, 3.0),
     "tolerance_small": (0.0, 3.0),
-    "impact": (0.0, 1.0),
-    "dynamic_deg": (0.0, 15.0),
 }
 
 
@@ -91,8 +89,6 @@ def constants_of(point: dict[str, float]) -> surface_flow.Constants:
         capture=(point["capture_large"], point["capture_small"]),
         settle=(point["settle_large"], point["settle_small"]),
         tolerance=(point["tolerance_large"], point["tolerance_small"]),
-        impact=point["impact"],
-        dynamic_deg=point["dynamic_deg"],
     )
 
 
@@ -109,8 +105,6 @@ def point_of(c: surface_flow.Constants) -> dict[str, float]:
         "settle_small": c.settle[1],
         "tolerance_large": c.tolerance[0],
         "tolerance_small": c.tolerance[1],
-        "impact": c.impact,
-        "dynamic_deg": c.dynamic_deg,
     }
 
 
@@ -245,12 +239,20 @@ def _loss_at(point: dict[str, float]) -> float:
 
 
 def search(
-    results: Path, targets: dict[float, float], samples: int, rounds: int, jobs: int
+    results: Path,
+    targets: dict[float, float],
+    samples: int,
+    rounds: int,
+    offspring: int,
+    jobs: int,
 ) -> tuple[dict[str, float], list[tuple[dict[str, float], float]]]:
-    """Random search over :data:`BOUNDS`, then a pattern search around the best point:
-    each round tries a step up and down along every constant (all at once, on ``jobs``
-    processes), moves to the best of them if it is better and else halves the steps.
-    The result depends on nothing but the inputs (the points are drawn before any runs)."""
+    """Random search over :data:`BOUNDS` (``samples`` points and the model's current
+    constants), then an evolution strategy from the best: each round ``offspring``
+    points, every constant moved at once by a normal step of ``sigma`` times its range
+    (clipped to it); the best of them replaces the parent if it is better, and ``sigma``
+    grows by 1.2 on a success and shrinks by 0.85 on a failure. Points are drawn from one
+    seeded generator and evaluated on ``jobs`` processes: the result depends on the
+    inputs only."""
     rng = np.random.default_rng(2025)
     points = [point_of(surface_flow.CONSTANTS)]
     points += [
@@ -262,21 +264,23 @@ def search(
         losses = pool.map(_loss_at, points, chunksize=4)
         history = list(zip(points, losses, strict=True))
         best_point, best = min(history, key=lambda h: h[1])
-        step = {k: (hi - lo) / 8 for k, (lo, hi) in BOUNDS.items()}
-        for _ in range(rounds):
+        sigma = 0.1
+        for done in range(1, rounds + 1):
             tries = []
-            for key, (lo, hi) in BOUNDS.items():
-                for sign in (-1.0, 1.0):
-                    point = dict(best_point)
-                    point[key] = float(np.clip(point[key] + sign * step[key], lo, hi))
-                    tries.append(point)
+            for _ in range(offspring):
+                point = {}
+                for key, (lo, hi) in BOUNDS.items():
+                    moved = best_point[key] + sigma * (hi - lo) * rng.standard_normal()
+                    point[key] = float(np.clip(moved, lo, hi))
+                tries.append(point)
             found = list(zip(tries, pool.map(_loss_at, tries), strict=True))
             history += found
             point, value = min(found, key=lambda h: h[1])
             if value < best:
-                best_point, best = point, value
+                best_point, best, sigma = point, value, min(sigma * 1.2, 0.5)
             else:
-                step = {k: v / 2 for k, v in step.items()}
+                sigma = max(sigma * 0.85, 0.002)
+            print(f"round {done}: loss {best:.3f}, sigma {sigma:.3f}", flush=True)
     return best_point, history
 
 
@@ -295,7 +299,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("results", type=Path, help="results folder of the reference sweep")
     parser.add_argument("--samples", type=int, default=800)
-    parser.add_argument("--rounds", type=int, default=16, help="rounds of the pattern search")
+    parser.add_argument("--rounds", type=int, default=200, help="rounds of the evolution")
+    parser.add_argument("--offspring", type=int, default=8, help="points tried a round")
     parser.add_argument("--jobs", type=int, default=2, help="processes evaluating points")
     parser.add_argument("--out", type=Path, default=RESULTS / "surface_flow_fit.json")
     parser.add_argument(
@@ -318,7 +323,9 @@ def main() -> None:
         return
     targets = fig9_targets(args.fig9)
     start = time.perf_counter()
-    best_point, history = search(args.results, targets, args.samples, args.rounds, args.jobs)
+    best_point, history = search(
+        args.results, targets, args.samples, args.rounds, args.offspring, args.jobs
+    )
     best_point = {k: round(v, 4) for k, v in best_point.items()}
     c = constants_of(best_point)
     best = loss(study, targets, c)

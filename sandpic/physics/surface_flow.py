@@ -109,9 +109,7 @@ class Constants:
     ``capture``: capture rate per cell of the large and the small grains. ``settle``: the
     chance that a captured grain of each species moves to the lowest neighbouring column,
     where that is more than ``tolerance`` (px, per species) lower than its own.
-    ``impact``: the fraction of its landing's kinetic energy a grain keeps to run out on.
-    ``dynamic_deg``: how much lower a running grain's angle of friction is than the angle
-    it stops at. ``cell_px``: the width of the flow's cells.
+    ``cell_px``: the width of the flow's cells.
     """
 
     saturation: float = 0.5
@@ -121,8 +119,6 @@ class Constants:
     capture: tuple[float, float] = (0.3, 1.0)
     settle: tuple[float, float] = (1.0, 1.0)
     tolerance: tuple[float, float] = (0.0, 0.0)
-    impact: float = 0.0
-    dynamic_deg: float = 0.0
     cell_px: int = 3
 
 
@@ -214,9 +210,7 @@ def simulate(
     n = len(grains)
     width, height = scene.window.width, scene.window.height
     check_lengths(grains, cells, schedule)
-    theta = angles(scene.physics, constants)
-    tangent = np.tan(np.radians(theta))
-    rolling = np.tan(np.radians(np.maximum(theta - constants.dynamic_deg, 0.0)))
+    tangent = np.tan(np.radians(angles(scene.physics, constants)))
     capture = np.asarray(constants.capture, dtype=np.float64)
     area = grain_area(scene, grains.cls)
     key = int(rng.integers(0, 2**63 - 1))
@@ -241,8 +235,6 @@ def simulate(
         SPECIES[grains.cls[order]],
         area[order],
         tangent,
-        rolling,
-        constants.impact,
         capture,
         np.asarray(constants.settle, dtype=np.float64),
         np.asarray(constants.tolerance, dtype=np.float64),
@@ -304,27 +296,23 @@ def _land(
     flight: NDArray[np.float64],
     i: int,
     fall: NDArray[np.float64],
-) -> tuple[int, int, float]:  # pragma: no cover - compiled
+) -> tuple[int, int]:  # pragma: no cover - compiled
     """Cell where grain ``i``'s flight below the outlet meets the pile (``h`` per cell of
-    ``cell`` px), its direction (the sign of its horizontal speed; 0 at a side wall) and
-    its falling speed there (px per step)."""
+    ``cell`` px), and its direction (the sign of its horizontal speed)."""
     cells = h.shape[0]
     x, z, vx, t_out = flight[0, i], flight[1, i], flight[2, i], flight[3, i]
-    gravity, terminal = fall[0], fall[1]
     k = min(int(x / cell), cells - 1)
-    start = _fallen(t_out, gravity, terminal)
     if vx == 0.0:
-        # Straight down onto the pile under it, from rest at the grain's start.
-        depth = start + max(z - h[k], 0.0)
-        return k, 0, min(math.sqrt(2.0 * gravity * depth), terminal)
+        return k, 0
     ahead = 1 if vx > 0 else -1
+    start = _fallen(t_out, fall[0], fall[1])
     while True:
         centre = (k + 0.5) * cell
         time = t_out + max(0.0, (centre - x) / vx)
-        if z - (_fallen(time, gravity, terminal) - start) <= h[k]:
-            return k, ahead, min(gravity * time, terminal)
+        if z - (_fallen(time, fall[0], fall[1]) - start) <= h[k]:
+            return k, ahead
         if not 0 <= k + ahead < cells:
-            return k, 0, min(gravity * time, terminal)
+            return k, 0
         k += ahead
 
 
@@ -337,8 +325,6 @@ def _roll(
     species: NDArray[np.int64],
     area: NDArray[np.float64],
     tangent: NDArray[np.float64],
-    rolling: NDArray[np.float64],
-    impact: float,
     capture: NDArray[np.float64],
     settle: NDArray[np.float64],
     tolerance: NDArray[np.float64],
@@ -346,11 +332,10 @@ def _roll(
     column: NDArray[np.int64],
     level: NDArray[np.float64],
 ) -> int:  # pragma: no cover - compiled
-    """Fly every grain (in release order) from the outlet to the pile, run it out with
-    the energy it keeps from its landing, roll it from cell to cell until it is captured,
-    settle it into the lowest pixel column around a random one of its cell; write its
-    column and the height of its centre; raise ``fine`` (the height of each pixel column)
-    by its area. Returns the cells rolled."""
+    """Fly every grain (in release order) from the outlet to the pile, roll it from cell
+    to cell until it is captured, settle it into the lowest pixel column around a random
+    one of its cell; write its column and the height of its centre; raise ``fine`` (the
+    height of each pixel column) by its area. Returns the cells rolled."""
     width = fine.shape[0]
     cells = (width + cell - 1) // cell
     size = np.empty(cells)
@@ -362,30 +347,8 @@ def _roll(
     rolled = 0
     for i in range(species.shape[0]):
         a = species[i]
-        k, direction, v_fall = _land(h, float(cell), flight, i, fall)
+        k, direction = _land(h, float(cell), flight, i, fall)
         step = 0
-        # Run-out: the energy kept from the landing (as px of height) carries the grain on
-        # its way, gaining the drops and losing ``rolling`` per px of run, off the walls.
-        energy = impact * (flight[2, i] ** 2 + v_fall**2) / (2.0 * fall[0])
-        if energy > 0.0 and direction == 0:
-            left = h[k - 1] if k > 0 else np.inf
-            right = h[k + 1] if k < cells - 1 else np.inf
-            if left == right:
-                direction = -1 if _uniform(key, i, 4_000_037) < 0.5 else 1
-            else:
-                direction = -1 if left < right else 1
-        while energy > 0.0 and step < 4 * cells:
-            if not 0 <= k + direction < cells:
-                direction = -direction
-                if not 0 <= k + direction < cells:
-                    break  # one cell between the walls
-            b = top[k] if top[k] >= 0 else a
-            run = 0.5 * (size[k] + size[k + direction])
-            energy += h[k] - h[k + direction] - rolling[a, b] * run
-            if energy <= 0.0 and h[k + direction] > h[k]:
-                break  # too slow to climb into the next cell
-            k += direction
-            step += 1
         while True:
             # Drops per px of run to each neighbour (the last cell may be narrower).
             left = (h[k] - h[k - 1]) / (0.5 * (size[k] + size[k - 1])) if k > 0 else -np.inf
@@ -415,11 +378,9 @@ def _roll(
         j = k * cell + min(int(_uniform(key, i, 2_000_003) * size[k]), int(size[k]) - 1)
         if _uniform(key, i, 3_000_017) < settle[a]:
             lowest = j
-            if j > 0 and fine[j - 1] < fine[lowest] - tolerance[a]:
+            if j > 0 and fine[j - 1] < fine[j] - tolerance[a]:
                 lowest = j - 1
-            if j < width - 1 and fine[j + 1] < fine[lowest] - (
-                tolerance[a] if lowest == j else 0.0
-            ):
+            if j < width - 1 and fine[j + 1] < min(fine[lowest], fine[j] - tolerance[a]):
                 lowest = j + 1
             j = lowest
         column[i] = j

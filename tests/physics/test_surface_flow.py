@@ -190,37 +190,9 @@ def test_overflow_and_inconsistent_inputs_raise():
         run(scene, grains, cells, Schedule(schedule.cell_order, schedule.grain_order[:-1]))
 
 
-def test_the_landing_energy_runs_grains_out_and_flattens_the_pile():
-    scene, grains, cells, schedule = make_inputs(init=40)
-    still = run(scene, grains, cells, schedule, constants=SHARP)
-    runout = run(scene, grains, cells, schedule, constants=dataclasses.replace(SHARP, impact=0.5))
-    distance = [np.abs(d.x - cells.outlet_x[0]).mean() for d in (still, runout)]
-    assert distance[1] > distance[0] + 3.0
-    assert runout.surface.max() < still.surface.max() - 3.0
-    # A lower running angle than the stopping one runs them further still.
-    slick = run(
-        scene,
-        grains,
-        cells,
-        schedule,
-        constants=dataclasses.replace(SHARP, impact=0.5, dynamic_deg=10.0),
-    )
-    assert np.abs(slick.x - cells.outlet_x[0]).mean() > distance[1] + 2.0
-
-
-def test_a_grain_running_into_a_side_wall_turns_back():
-    # One outlet beside the left wall: with run-out the grains that reach the wall come
-    # back, so the wall's column holds less than without it.
-    scene, grains, cells, schedule = make_inputs(outlets=(20.5,), init=20, width=120)
-    still = run(scene, grains, cells, schedule, constants=SHARP)
-    runout = run(scene, grains, cells, schedule, constants=dataclasses.replace(SHARP, impact=0.5))
-    assert runout.surface[:3].mean() < still.surface[:3].mean() - 2.0
-    assert (runout.x > 40).sum() > (still.x > 40).sum()
-
-
 def test_a_settling_grain_stays_on_a_step_lower_than_its_tolerance():
     # Every grain settles; with a tolerance it moves only down steps higher than that,
-    # so the top is rougher column to column, and as high as tolerance allows.
+    # so the top is rougher column to column.
     scene, grains, cells, schedule = make_inputs(outlets=(50.5, 150.5))
     rough = []
     for tolerance in (0.0, 1.5):
