@@ -63,7 +63,7 @@ FIG9 = RESULTS / "engines-fig9-seeds.json"
 FIT_KINDS = (0, 2)  # tessellated mountains, the regular pattern
 FIT_SEEDS = (1, 2)
 #: Seeds of the model's runs of the Fig. 9 scene.
-FIG9_SEEDS = (1, 2, 3)
+FIG9_SEEDS = (1, 2, 3, 4, 5, 6)
 #: Search range of each constant (``capture`` is searched per species).
 BOUNDS = {
     "saturation": (0.05, 1.5),
@@ -245,16 +245,18 @@ def search(
     rounds: int,
     offspring: int,
     jobs: int,
+    starts: list[dict[str, float]],
 ) -> tuple[dict[str, float], list[tuple[dict[str, float], float]]]:
-    """Random search over :data:`BOUNDS` (``samples`` points and the model's current
-    constants), then an evolution strategy from the best: each round ``offspring``
-    points, every constant moved at once by a normal step of ``sigma`` times its range
-    (clipped to it); the best of them replaces the parent if it is better, and ``sigma``
-    grows by 1.2 on a success and shrinks by 0.85 on a failure. Points are drawn from one
-    seeded generator and evaluated on ``jobs`` processes: the result depends on the
-    inputs only."""
+    """Random search over :data:`BOUNDS` (``samples`` points, the model's current
+    constants and those changed by each of ``starts``), then an evolution strategy from
+    the best: each round ``offspring`` points, every constant moved at once by a normal
+    step of ``sigma`` times its range (clipped to it); the best of them replaces the
+    parent if it is better, and ``sigma`` grows by 1.2 on a success and shrinks by 0.85
+    on a failure. Points are drawn from one seeded generator and evaluated on ``jobs``
+    processes: the result depends on the inputs only."""
     rng = np.random.default_rng(2025)
     points = [point_of(surface_flow.CONSTANTS)]
+    points += [{**points[0], **start} for start in starts]
     points += [
         {k: float(rng.uniform(lo, hi)) for k, (lo, hi) in BOUNDS.items()} for _ in range(samples)
     ]
@@ -302,6 +304,14 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=200, help="rounds of the evolution")
     parser.add_argument("--offspring", type=int, default=8, help="points tried a round")
     parser.add_argument("--jobs", type=int, default=2, help="processes evaluating points")
+    parser.add_argument(
+        "--start",
+        type=json.loads,
+        action="append",
+        default=[],
+        help="a point to start from: constants changed from the current, as JSON "
+        '({"tolerance_small": 2.0}); may be given more than once',
+    )
     parser.add_argument("--out", type=Path, default=RESULTS / "surface_flow_fit.json")
     parser.add_argument(
         "--fig9", type=Path, default=FIG9, help="bench_physics.py result with pymunk full's Fig. 9"
@@ -324,7 +334,7 @@ def main() -> None:
     targets = fig9_targets(args.fig9)
     start = time.perf_counter()
     best_point, history = search(
-        args.results, targets, args.samples, args.rounds, args.offspring, args.jobs
+        args.results, targets, args.samples, args.rounds, args.offspring, args.jobs, args.start
     )
     best_point = {k: round(v, 4) for k, v in best_point.items()}
     c = constants_of(best_point)

@@ -33,8 +33,10 @@ rolls at a time, and it comes to rest before the next lands):
   A grain with no lower neighbour (a pit, or a wall ahead on the level) stops.
 - Settling: the captured grain takes a random column of its cell and, with probability
   ``settle[a]``, moves to the lowest of that column and its two neighbours (random
-  deposition with surface relaxation, Family, J. Phys. A 19, L441, 1986): the grains
-  that do not settle leave the surface as rough as a loose layer's. It adds its area
+  deposition with surface relaxation, Family, J. Phys. A 19, L441, 1986), where that is
+  more than ``tolerance[a]`` px lower (a grain rests on a step lower than that, as in
+  restricted solid-on-solid growth, Kim and Kosterlitz, Phys. Rev. Lett. 62, 2289, 1989):
+  the grains that do not settle leave the surface as rough as a loose layer's. It adds its area
   ``pi * d**2 / 4 / packing`` to ``f[j]`` (and that over the cell's width to its
   ``h``); its centre goes to the middle of its share, at a random ``x`` in the column.
   Every grain ends in :attr:`Layer.FIXED`.
