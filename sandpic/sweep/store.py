@@ -23,7 +23,8 @@ metrics ``wall_time``, ``deposit_time``, ``steps``, ``body_steps``, ``grains``,
 ``peak_memory_mib``; and its provenance as attributes (``run_id``, ``values``,
 ``params``, ``seed``, ``model``, ``keep``, versions, commit, host, start and end times).
 A sweep's ``keep`` leaves out the grain states (``surface``) or the surface too
-(``image``).
+(``image``). Input files are recorded in ``params`` by their path relative to the base
+scene file and their content's hash.
 
 The consolidated dataset has one dimension per sweep axis (a grid key, or a zip group
 with one coordinate per key), with ``image``, ``surface``, the metrics, ``status``
@@ -38,6 +39,13 @@ to date (:meth:`Store.write_dataset`) and reading the runs' states (:meth:`Store
 ``browse``, ``status``, resuming) list the runs folder once and read only the files that
 are not the ones the index records; the rest comes from the index, and the pictures are
 copied as their compressed chunks.
+
+Both kinds of file follow the CF conventions that other tools read (``ncdump -h``,
+``h5ls -r``): every variable has a ``long_name``, every quantity its ``units`` and every
+code its ``flag_values`` and ``flag_meanings`` (:data:`VARIABLES`, the axes by
+:func:`key_units`). ``sweep.h5``'s global attributes name the sweep file relative to the
+results folder and the base scene relative to the sweep file, with their contents'
+hashes (``sweep_sha256``, ``scene_sha256``): no absolute path of the machine that ran it.
 """
 
 from __future__ import annotations
@@ -47,7 +55,7 @@ import math
 import os
 import re
 import shutil
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
@@ -64,10 +72,101 @@ from sandpic.sweep.spec import label_of
 if TYPE_CHECKING:  # imported where used: browsing reads no dataset
     import xarray as xr
 
-__all__ = ["METRICS", "STATES", "RunFile", "Store", "Stored", "Table", "disk_bytes", "size_text"]
+__all__ = [
+    "METRICS",
+    "STATES",
+    "VARIABLES",
+    "RunFile",
+    "Store",
+    "Stored",
+    "Table",
+    "describe",
+    "disk_bytes",
+    "key_units",
+    "size_text",
+]
 
 #: Scalar metrics of a run, as stored.
 METRICS = ("wall_time", "deposit_time", "steps", "body_steps", "grains", "peak_memory_mib")
+
+#: The CF attributes of the variables of run files and of ``sweep.h5``
+#: (:func:`describe`): ``long_name`` on every one; ``units`` on every number that is a
+#: quantity (px for surfaces and positions, s for times, MiB for memory, 1 for counts
+#: and colour values); ``flag_values`` and ``flag_meanings`` on the code variables
+#: instead; text variables carry only their ``long_name`` (CF gives text no units).
+VARIABLES: dict[str, dict[str, Any]] = {
+    "image": {"long_name": "picture of the window, 8-bit red, green, blue", "units": "1"},
+    "frames": {"long_name": "the window during the pile's formation, 8-bit RGB", "units": "1"},
+    "y": {"long_name": "window row, down from the top edge", "units": "px"},
+    "x": {"long_name": "window column, right from the left edge", "units": "px"},
+    "rgb": {"long_name": "colour channel: red, green, blue"},
+    "grain_x": {"long_name": "grain centre at rest, from the window's left edge", "units": "px"},
+    "grain_y": {"long_name": "grain centre at rest, down from the window's top edge", "units": "px"},
+    "grain_class": {
+        "long_name": "grain class (size and density, Sec. 4.1)",
+        "flag_values": [0, 1, 2, 3],
+        "flag_meanings": "S1 S2 S3 S4",
+    },
+    "grain_colour": {
+        "long_name": "grain colour, index into the scene's palette",
+        "flag_values": [0, 1, 2, 3],
+        "flag_meanings": "C1 C2 C3 C4",
+    },
+    "grain_layer": {
+        "long_name": "layer the grain ended in (Sec. 8)",
+        "flag_values": [0, 1, 2],
+        "flag_meanings": "dynamic static fixed",
+    },
+    "release_index": {"long_name": "position of the grain in the release order", "units": "1"},
+    "surface": {"long_name": "pile surface height per window column, above the floor", "units": "px"},
+    "wall_time": {"long_name": "wall time of the run, initialization to picture", "units": "s"},
+    "deposit_time": {"long_name": "wall time of the deposit model alone", "units": "s"},
+    "steps": {"long_name": "solver steps", "units": "1"},
+    "body_steps": {"long_name": "grains simulated, summed over the solver steps", "units": "1"},
+    "grains": {"long_name": "grains in the picture", "units": "1"},
+    "peak_memory_mib": {"long_name": "peak resident memory of the run's process", "units": "MiB"},
+    "status": {"long_name": "state of the run: done, failed, corrupt or missing"},
+    "error": {"long_name": "why the run failed, or why its file is unreadable"},
+    "run_id": {"long_name": "run id: hash of the run's resolved scene"},
+    "model": {"long_name": "deposit model that made the run"},
+}
+#: Units of scene keys (the last part of a dotted key) that are not plain numbers; a
+#: key ending in ``_mm`` is in mm, one in ``_deg`` in degrees, the rest have units 1.
+_KEY_UNITS = {
+    **dict.fromkeys(
+        ("width", "height", "init_height", "x", "y", "cell_width", "cell_height"), "px"
+    ),
+    **dict.fromkeys(("semi_major", "min_semi_major", "separator"), "px"),
+    "mm_per_px": "mm",
+    "density": "g cm-3",
+    "gravity": "m s-2",
+    "step_seconds": "s",
+    "static_speed": "m s-1",
+}
+
+
+def key_units(key: str) -> str:
+    """The units of a dotted scene key's values: ``key_units("physics.outlet_width_mm")
+    == "mm"``, ``key_units("segmentation.semi_major") == "px"``, and ``"1"`` for plain
+    numbers (friction, seed)."""
+    last = key.rsplit(".", 1)[-1]
+    if last.endswith("_mm"):
+        return "mm"
+    if last.endswith("_deg"):
+        return "degree"
+    return _KEY_UNITS.get(last, "1")
+
+
+def describe(ds: xr.Dataset) -> xr.Dataset:
+    """Put the CF attributes of :data:`VARIABLES` on the variables of ``ds`` that it
+    names (in place; returns ``ds``), the flag values in each variable's own type."""
+    for name, attrs in VARIABLES.items():
+        if name in ds.variables:
+            var = ds[name]
+            var.attrs.update(attrs)
+            if "flag_values" in attrs:
+                var.attrs["flag_values"] = np.array(attrs["flag_values"], dtype=var.dtype)
+    return ds
 _ID = re.compile(r"[0-9a-f]{16}")
 _COMPRESSED = {"zlib": True, "complevel": 1}
 
@@ -115,11 +214,14 @@ class Store:
 
     def write_plan(self, plan: Plan) -> None:
         """Record the plan (axes and runs) that the dataset and ``status`` lay out."""
+        from sandpic.sweep.plan import file_digest
+
         sweep = plan.sweep
         doc = {
             "sweep": str(sweep.path),
             "scene": str(sweep.scene),
             "description": sweep.description,
+            "files": _portable_files(self.root, sweep.path, sweep.scene, file_digest),
             "axes": [
                 {
                     "name": a.name,
@@ -443,8 +545,27 @@ class Store:
         coords: dict[str, Any] = {"rgb": ["r", "g", "b"]}
         for axis in axes:
             coords.update(_axis_coords(axis))
-        attrs = {"sweep": doc["sweep"], "scene": doc["scene"], "description": doc["description"]}
-        xr.Dataset(data, coords=coords, attrs=attrs).to_netcdf(path, engine="h5netcdf")
+        files = doc.get("files")
+        if not isinstance(files, dict):  # a plan written before it recorded them
+            files = _portable_files(self.root, Path(doc["sweep"]), Path(doc["scene"]))
+        attrs = {
+            "Conventions": "CF-1.8",
+            "title": f"sandpic sweep {Path(doc['sweep']).stem}",
+            "description": doc["description"],
+            **files,
+        }
+        dataset = describe(xr.Dataset(data, coords=coords, attrs=attrs))
+        for axis in axes:
+            for key in axis["keys"]:
+                coord = dataset[key]
+                coord.attrs["long_name"] = f"scene key {key} (sweep axis {axis['name']})"
+                if coord.dtype.kind in "iuf":
+                    coord.attrs["units"] = key_units(key)
+            if axis["zipped"]:
+                dataset[axis["name"]].attrs.update(
+                    long_name=f"point of the zipped axis {axis['name']}", units="1"
+                )
+        dataset.to_netcdf(path, engine="h5netcdf")
         chunk = (1,) * len(shape) + (height, width, 3)
         with h5netcdf.File(path, "a") as f:
             f.dimensions["y"], f.dimensions["x"] = height, width
@@ -453,7 +574,8 @@ class Store:
                 if height and width
                 else {}
             )
-            f.create_variable("image", (*dims, "y", "x", "rgb"), dtype=np.uint8, **layout)
+            made = f.create_variable("image", (*dims, "y", "x", "rgb"), dtype=np.uint8, **layout)
+            made.attrs.update(VARIABLES["image"])
         with h5py.File(path, "a") as f:
             image = f["image"]
             if old is not None and reused.size:
@@ -603,6 +725,30 @@ class _Listing:
 
 #: The group of ``sweep.h5`` holding its index (not a netCDF group: xarray ignores it).
 INDEX = "sandpic_index"
+#: The attributes of its variables, as :data:`VARIABLES` has them for the dataset's; a
+#: table of several units names them column by column (``column_units``).
+_INDEX_ATTRS: dict[str, dict[str, Any]] = {
+    "id": {"long_name": "run id, in plan order"},
+    "grid": {"long_name": "flat place of the run on the sweep's axes", "units": "1"},
+    "state": {"long_name": "state of the run", "flag_meanings": " ".join(STATES)},
+    "error": {"long_name": "why the run failed"},
+    "model": {"long_name": "deposit model that made the run"},
+    "metrics": {
+        "long_name": "metrics of the run: " + " ".join(METRICS),
+        "units": "1",
+        "column_units": [VARIABLES[m]["units"] for m in METRICS],
+    },
+    "key": {
+        "long_name": "what decided the status (0 nothing, 1 run file, 2 failure record), "
+        "with that file's inode, size and modification time",
+        "units": "1",
+        "column_units": ["1", "1", "byte", "ns"],
+    },
+    "shape": {
+        "long_name": "picture height and width and surface columns of the run",
+        "units": "px",
+    },
+}
 
 
 @dataclass(frozen=True)
@@ -655,6 +801,24 @@ class _Index:
         g["key"] = table.key
         g["shape"] = table.shape
         g.attrs["metrics"] = list(METRICS)
+        for name, attrs in _INDEX_ATTRS.items():
+            g[name].attrs.update(attrs)
+        g["state"].attrs["flag_values"] = np.arange(len(STATES), dtype=table.state.dtype)
+
+
+def _portable_files(
+    root: Path, sweep: Path, scene: Path, digest: Callable[[Path], str] | None = None
+) -> dict[str, str]:
+    """Where a sweep's files are, with no path of the machine that ran it: the sweep file
+    relative to the results folder ``root``, the base scene relative to the sweep file,
+    and (with ``digest``, while the files are there) their contents' hashes."""
+    out = {
+        "sweep": os.path.relpath(sweep.absolute(), root.absolute()),
+        "scene": os.path.relpath(scene.absolute(), sweep.absolute().parent),
+    }
+    if digest is not None:
+        out["sweep_sha256"], out["scene_sha256"] = digest(sweep), digest(scene)
+    return out
 
 
 def _read_run(path: Path, run_id: str) -> RunFile | None:

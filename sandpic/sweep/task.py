@@ -13,6 +13,7 @@ therefore be one the workers can write (on one machine, always).
 from __future__ import annotations
 
 import json
+import os
 import platform
 import subprocess
 import threading
@@ -32,7 +33,7 @@ from sandpic.pipeline import run_scene
 from sandpic.scene import scene_tree
 from sandpic.scene_file import resolve_scene
 from sandpic.sweep.plan import file_digest, run_id
-from sandpic.sweep.store import Store, Stored
+from sandpic.sweep.store import Store, Stored, describe
 
 __all__ = ["LIBRARIES", "compute", "execute", "provenance"]
 
@@ -140,7 +141,9 @@ def compute(
         attrs={
             "run_id": expected_id,
             "values": json.dumps(values, sort_keys=True),
-            "params": json.dumps(scene_tree(scene, path=_described), sort_keys=True),
+            "params": json.dumps(
+                scene_tree(scene, path=lambda p: _described(p, path.parent)), sort_keys=True
+            ),
             "seed": scene.seed,
             "model": d.model,
             "start_time": start.isoformat(),
@@ -150,9 +153,8 @@ def compute(
     )
     if d.frames is not None:
         ds["frames"] = (("frame", "y", "x", "rgb"), d.frames)
-    ds["surface"].attrs["description"] = "pile surface height per pixel column, px above floor"
-    ds["peak_memory_mib"].attrs["description"] = "peak resident memory of the worker process"
     ds.attrs["keep"] = keep
+    describe(ds)
     if keep != "grains":
         ds = ds.drop_vars(GRAIN_VARIABLES)
     if keep == "image":
@@ -160,8 +162,10 @@ def compute(
     return ds
 
 
-def _described(path: Path) -> dict[str, str]:
-    return {"path": str(path), "sha256": file_digest(path)}
+def _described(path: Path, base: Path) -> dict[str, str]:
+    """An input file as the run records it: its path relative to the folder of the base
+    scene file (no path of the machine that ran it), and its content's hash."""
+    return {"path": os.path.relpath(path, base.absolute()), "sha256": file_digest(path)}
 
 
 @cache
