@@ -10,10 +10,13 @@ from typing import Any
 
 from sandpic.cli.table import print_table
 from sandpic.scene import SceneError
-from sandpic.sweep.browse import open_results, parse_filter, records, select
+from sandpic.sweep.browse import case_hint, open_results, parse_filter, records, select
+from sandpic.sweep.spec import value_text
+from sandpic.sweep.store import METRICS, VARIABLES
 
-#: Columns after the axis keys, in the table (``--json`` gives every field).
-COLUMNS = ("status", "model", "wall_time", "grains", "error")
+#: Columns after the axis keys, in the table (``--json`` gives every field); then the
+#: key sorted by when it is not one of them, and ``error`` when a run shown has one.
+COLUMNS = ("status", "model", "wall_time", "grains")
 
 
 def add_parser(subparsers: Any) -> None:
@@ -37,27 +40,45 @@ def run(args: argparse.Namespace) -> int:
     store = open_results(args.results)
     rows = records(store)
     axes = [k for axis in store.read_plan()["axes"] for k in axis["keys"]]
-    known = list(rows[0]) if rows else ["id", *axes, *COLUMNS]  # the same keys in every record
-    filters = [parse_filter(text, known) for text in args.where]
+    # the same keys in every record
+    known = list(rows[0]) if rows else ["id", *axes, *COLUMNS, "error", *METRICS]
+    filters = [parse_filter(text, known, rows=rows, axes=axes) for text in args.where]
     if args.sort is not None and args.sort not in known:
-        raise SceneError(f"--sort {args.sort}: unknown key (known: {', '.join(known)})")
+        hint = case_hint(args.sort, known)
+        raise SceneError(f"--sort {args.sort}: unknown key{hint} (known: {', '.join(known)})")
     rows = select(rows, filters, args.sort, reverse=args.reverse)
     if args.json:
         print(json.dumps(rows, indent=1))
         return 0
-    print_table(
-        ["id", *axes, *COLUMNS],
-        [[_cell(row.get(k)) for k in ("id", *axes, *COLUMNS)] for row in rows],
-    )
+    columns = ["id", *axes, *COLUMNS]
+    if args.sort is not None and args.sort not in columns:
+        columns.append(args.sort)  # what the rows are in the order of is shown
+    if "error" not in columns and any(row.get("error") for row in rows):
+        columns.append("error")
+    print_table(columns, [[_cell(k, row.get(k)) for k in columns] for row in rows])
     print(f"{len(rows)} runs")
     return 0
 
 
-def _cell(v: Any) -> str:
-    if v is None:
+def _cell(key: str, v: Any) -> str:
+    """A value as the table shows it: metrics with their units (times rounded to what
+    matters, counts with thousands separators), palettes by their short name."""
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
         return ""
+    if key in METRICS and isinstance(v, int | float):
+        return metric_text(key, v)
     if isinstance(v, float):
-        return f"{v:.3g}" if math.isfinite(v) else ""
-    if isinstance(v, str):
-        return v
-    return json.dumps(v)
+        return f"{v:.3g}"
+    return value_text(v)
+
+
+def metric_text(name: str, v: float) -> str:
+    """A metric of :data:`~sandpic.sweep.store.METRICS` with its units:
+    ``metric_text("wall_time", 0.0683) == "0.07 s"``, ``"1,200"`` grains, ``"212 MiB"``."""
+    units = VARIABLES[name]["units"]
+    if units == "1":
+        return f"{round(v):,}"
+    if units == "s":
+        digits = 2 if abs(v) < 10 else 1 if abs(v) < 100 else 0
+        return f"{v:,.{digits}f} s"
+    return f"{v:,.{1 if abs(v) < 10 else 0}f} {units}"

@@ -81,6 +81,7 @@ def write_animation(frames: NDArray[np.uint8], path: Path, frame_ms: int) -> Non
 def run(args: argparse.Namespace) -> int:
     from sandpic.render import save_png
     from sandpic.sweep.compare import summary
+    from sandpic.sweep.spec import value_text
 
     if args.output.suffix.lower() != ".png":
         raise SceneError(f"{args.output}: output must be a .png file")
@@ -103,7 +104,8 @@ def run(args: argparse.Namespace) -> int:
     except OSError as exc:
         raise SceneError(f"cannot write output: {exc}") from None
     g = info["grains"]
-    print(f"run {info['id']}: {json.dumps(info['values'])}")
+    values = ", ".join(f"{k}={value_text(v)}" for k, v in info["values"].items())
+    print(f"run {info['id']}: {values}")
     if "by_layer" in g:
         print(f"  grains {g['count']:,}: {g['by_layer']}, by class {g['by_class']}")
     else:

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any
 from sandpic.cli.table import print_table
 from sandpic.scene import SceneError
 from sandpic.sweep.plan import plan_sweep
-from sandpic.sweep.spec import load_sweep
+from sandpic.sweep.spec import load_sweep, palette_name
 from sandpic.sweep.store import Store, disk_bytes, size_text
 
 if TYPE_CHECKING:
@@ -68,7 +68,7 @@ def run_plan(args: argparse.Namespace) -> int:
     if hidden:
         runs = runs[: SHOWN // 2] + runs[-SHOWN // 2 :]
     rows = [
-        [r.id, *(json.dumps(r.values[k]) for k in keys), f"{r.grains:,}", f"{r.estimate:.1f}"]
+        [r.id, *(_value(r.values[k]) for k in keys), f"{r.grains:,}", f"{r.estimate:.1f}"]
         for r in runs
     ]
     if hidden:
@@ -138,7 +138,7 @@ def run_status(args: argparse.Namespace) -> int:
     counts = {s: sum(1 for v, _ in status.values() if v == s) for s in states}
     keys = [k for axis in doc["axes"] for k in axis["keys"]]
     rows = [
-        [r["id"], *(json.dumps(r["values"].get(k)) for k in keys), *status[r["id"]]]
+        [r["id"], *(_value(r["values"].get(k)) for k in keys), *status[r["id"]]]
         for r in doc["runs"]
     ]
     print_table(["id", *keys, "status", "error"], rows)
@@ -156,6 +156,11 @@ def run_consolidate(args: argparse.Namespace) -> int:
     path = store.write_dataset(rebuild=True)
     print(f"{path}: rebuilt in {time.perf_counter() - start:.1f} s", file=sys.stderr)
     return 0
+
+
+def _value(v: Any) -> str:
+    """An axis value in a table: JSON, or a palette of RGB lists by its short name."""
+    return palette_name(v) or json.dumps(v)
 
 
 def _check_plan_matches(store: Store, plan: Plan) -> None:

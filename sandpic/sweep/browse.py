@@ -20,11 +20,12 @@ from typing import Any
 import numpy as np
 
 from sandpic.scene import SceneError
-from sandpic.sweep.spec import label_of
+from sandpic.sweep.spec import label_of, palette_name, value_text
 from sandpic.sweep.store import METRICS, STATES, Store
 
 __all__ = [
     "Filter",
+    "case_hint",
     "find_run",
     "open_results",
     "parse_filter",
@@ -39,13 +40,37 @@ COUNTS = ("steps", "body_steps", "grains")
 
 
 def open_results(path: str | Path) -> Store:
-    """The store of a results folder, or of the folder holding a dataset file."""
+    """The store of a results folder, or of the folder holding a dataset file; a sweep
+    or scene file (TOML) given instead is refused with one line saying where its results
+    are (:class:`SceneError`)."""
     path = Path(path)
+    if path.is_file() and path.suffix.lower() == ".toml":
+        raise SceneError(_not_results(path))
     if path.is_file():
         path = path.parent
     store = Store(path)
     store.read_plan()  # one clear line if it is not a results folder
     return store
+
+
+def _not_results(path: Path) -> str:
+    """What to say of a TOML file given where a results folder is expected."""
+    try:
+        doc = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        doc = {}
+    if "scene" not in doc:
+        return (
+            f"{path}: is a scene file, not a results folder "
+            f"(sandpic render {path} -o PICTURE.png renders it)"
+        )
+    made = Path("results") / path.stem  # where ``sweep run`` puts them by default
+    if (made / "plan.json").is_file():
+        return f"{path}: is a sweep file, not a results folder; its results are in {made}"
+    return (
+        f"{path}: is a sweep file, not a results folder; sandpic sweep run {path} writes "
+        f"its results to {made} (or --out DIR), then browse that folder"
+    )
 
 
 def records(store: Store) -> list[dict[str, Any]]:
@@ -96,19 +121,38 @@ class Filter:
             return (self.low is None or v >= self.low) and (self.high is None or v <= self.high)
         if isinstance(v, int | float) and isinstance(self.value, int | float):
             return math.isclose(v, self.value, rel_tol=1e-12, abs_tol=0.0)
+        if isinstance(self.value, str) and not isinstance(v, str) and v is not None:
+            return palette_name(v) == self.value  # a palette by its short name
         return label_of(v) == label_of(self.value)
 
 
-def parse_filter(text: str, known: Iterable[str]) -> Filter:
+def parse_filter(
+    text: str,
+    known: Iterable[str],
+    *,
+    rows: Sequence[dict[str, Any]] | None = None,
+    axes: Iterable[str] = (),
+) -> Filter:
     """A ``--where`` filter; :class:`SceneError` naming it if it is malformed or its key
-    is not one of ``known``."""
+    is not one of ``known``.
+
+    With the records ``rows`` it is also checked against the values its key takes:
+    a range needs numbers on both sides, low <= high and a key whose values are numbers;
+    a value must be a number where the key's values are; and a value that no run has is
+    refused when the key is an axis of ``axes`` or ``status`` (naming the values it
+    takes), or when it differs from one only in case (naming that one)."""
     key, sep, raw = text.partition("=")
     key = key.strip()
     known = list(known)
     if not sep or not key:
         raise SceneError(f"--where {text}: expected key=value or key=low..high")
     if key not in known:
-        raise SceneError(f"--where {text}: unknown key {key!r} (known: {', '.join(known)})")
+        hint = case_hint(key, known)
+        raise SceneError(
+            f"--where {text}: unknown key {key!r}{hint} (known: {', '.join(known)})"
+        )
+    present = [] if rows is None else [r[key] for r in rows if r.get(key) is not None]
+    numbers = bool(present) and all(_is_number(v) for v in present)
     if ".." in raw:
         lo, _, hi = raw.partition("..")
         try:
@@ -116,12 +160,56 @@ def parse_filter(text: str, known: Iterable[str]) -> Filter:
             high = float(hi) if hi.strip() else None
         except ValueError:
             raise SceneError(f"--where {text}: a range needs numbers, low..high") from None
+        if low is None and high is None:
+            raise SceneError(f"--where {text}: a range needs at least one end, low..high")
+        if low is not None and high is not None and low > high:
+            raise SceneError(
+                f"--where {text}: empty range, {lo.strip()} > {hi.strip()} "
+                f"(low..high: {hi.strip()}..{lo.strip()})"
+            )
+        if present and not numbers:
+            raise SceneError(
+                f"--where {text}: {key} is not a number; a range needs one "
+                f"(values: {_listed(present)})"
+            )
         return Filter(key, low=low, high=high)
     try:
         value = tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:
         value = raw.strip()
-    return Filter(key, value)
+    found = Filter(key, value)
+    if rows is None or any(found.keeps(r) for r in rows):
+        return found
+    if numbers and not _is_number(value):
+        raise SceneError(f"--where {text}: {key} is a number, got {raw.strip()!r}")
+    taken = list(STATES) if key == "status" else present
+    hint = case_hint(value_text(value), [value_text(v) for v in taken])
+    if hint:
+        raise SceneError(f"--where {text}: no run has this value{hint}")
+    if (key == "status" and value not in STATES) or key in set(axes):
+        raise SceneError(
+            f"--where {text}: not a value of {key} (values: {_listed(taken)})"
+        )
+    return found
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool)
+
+
+def case_hint(given: str, names: Iterable[str]) -> str:
+    """``"; did you mean 'x'?"`` when ``given`` is one of ``names`` but for case."""
+    for name in dict.fromkeys(names):
+        if name != given and name.lower() == given.lower():
+            return f"; did you mean {name!r}?"
+    return ""
+
+
+def _listed(values: Sequence[Any], most: int = 12) -> str:
+    """The distinct values, as a table shows them, the first ``most`` of them."""
+    texts = list(dict.fromkeys(value_text(v) for v in values))
+    more = f", ... ({len(texts) - most} more)" if len(texts) > most else ""
+    return ", ".join(texts[:most]) + more
 
 
 def select(
@@ -168,9 +256,14 @@ def find_run(prefix: str, roots: Sequence[Path]) -> tuple[Store, str]:
             for path in store.runs.glob(f"{prefix}*.h5")
         }
     )
+    if not roots:
+        raise SceneError(
+            f"{prefix}: no results folder to look in (none under ./results); "
+            f"give one with --results DIR"
+        )
     if not matches:
-        where = ", ".join(map(str, roots)) or "no results folder"
-        raise SceneError(f"{prefix}: unknown run id (looked in {where})")
+        where = ", ".join(map(str, roots))
+        raise SceneError(f"{prefix}: unknown run id (looked in {where}; --results DIR adds one)")
     ids = sorted({run_id for _, run_id in matches})
     if len(ids) > 1:
         raise SceneError(f"{prefix}: ambiguous prefix: {', '.join(ids)}")

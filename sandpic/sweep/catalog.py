@@ -25,8 +25,9 @@ from numpy.typing import NDArray
 from PIL import Image, ImageDraw, ImageFont
 
 from sandpic.render import save_png
-from sandpic.scene import SceneError
+from sandpic.scene import PALETTES, SceneError
 from sandpic.sweep.compare import flatten, summary
+from sandpic.sweep.spec import palette_name, value_text
 from sandpic.sweep.store import Store
 
 __all__ = ["Grid", "contact_sheet", "layout", "seamless_tile", "sheet_blocks", "write_catalog"]
@@ -94,7 +95,27 @@ def _label(record: dict[str, Any], keys: Sequence[str]) -> str:
 
 
 def _show(v: Any) -> str:
-    return v if isinstance(v, str) else json.dumps(v)
+    return value_text(v)
+
+
+#: The named palettes' colours in hex, for the index page's swatches.
+_PALETTES_JSON = json.dumps(
+    {name: ["#{:02x}{:02x}{:02x}".format(*c) for c in colours] for name, colours in PALETTES.items()}
+)
+
+
+def _swatches(v: Any) -> str:
+    """A palette of RGB lists as four colour swatches and its short name (HTML); any
+    other value as its text."""
+    name = palette_name(v)
+    if name is None:
+        return html.escape(_show(v))
+    boxes = "".join(
+        f'<span class="swatch" title="C{i + 1} {r},{g},{b}" '
+        f'style="background:rgb({r},{g},{b})"></span>'
+        for i, (r, g, b) in enumerate(v)
+    )
+    return f'<span class="palette">{boxes}</span> {html.escape(name)}'
 
 
 def contact_sheet(
@@ -293,12 +314,15 @@ td, th { border: 1px solid #ccc; padding: 2px 6px; text-align: left; font-size: 
 .run { background: #fff; border: 1px solid #ddd; padding: 6px; width: 240px; font-size: 0.8em; }
 .run img { display: block; width: 240px; }
 .missing { width: 240px; height: 120px; background: #ccc; }
+.swatch { display: inline-block; width: 1em; height: 1em; border: 1px solid #888;
+  vertical-align: middle; margin-right: 1px; }
 """
 
 #: The index page's script: filters the runs (the JSON in ``#data``) and shows one page
 #: of cards at a time, so the page holds ``PAGE`` cards however many runs there are.
 _SCRIPT = """
 const runs = JSON.parse(document.getElementById('data').textContent);
+const PALETTES = JSON.parse(document.getElementById('palettes').textContent);
 const PAGE = Number(document.getElementById('runs').dataset.page);
 const inputs = document.querySelectorAll('#filters select, #filters input');
 let kept = runs, page = 0;
@@ -325,7 +349,15 @@ function card(run) {
   const caption = document.createElement('div');
   Object.entries(run.values).forEach(([k, v], i) => {
     if (i) caption.appendChild(document.createElement('br'));
-    caption.appendChild(document.createTextNode(k + ' = ' + v));
+    caption.appendChild(document.createTextNode(k + ' = '));
+    const colours = PALETTES[v] || (/^#[0-9a-f]{6}(\/#[0-9a-f]{6}){3}$/.test(v) ? v.split('/') : null);
+    (colours || []).forEach((c) => {
+      const box = document.createElement('span');
+      box.className = 'swatch';
+      box.style.background = c;
+      caption.appendChild(box);
+    });
+    caption.appendChild(document.createTextNode((colours ? ' ' : '') + v));
   });
   div.appendChild(caption);
   const id = document.createElement('div');
@@ -422,6 +454,7 @@ def _write_index(
         f'<button id="next">next</button></div><div id="runs" data-page="{PAGE}"></div>'
         f"<noscript>The run cards need JavaScript; the contact sheets do not.</noscript>"
         f'<script type="application/json" id="data">{text}</script>'
+        f'<script type="application/json" id="palettes">{_PALETTES_JSON}</script>'
         f"<script>{_SCRIPT}</script></body></html>\n",
         encoding="utf-8",
     )
@@ -432,7 +465,7 @@ def _write_run_page(
 ) -> None:
     def table(items: dict[str, Any]) -> str:
         rows = "".join(
-            f"<tr><th>{html.escape(str(k))}</th><td>{html.escape(_show(v))}</td></tr>"
+            f"<tr><th>{html.escape(str(k))}</th><td>{_swatches(v)}</td></tr>"
             for k, v in items.items()
         )
         return f"<table>{rows}</table>"

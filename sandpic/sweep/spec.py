@@ -47,10 +47,20 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from sandpic.scene import SceneError
+from sandpic.scene import PALETTES, SceneError
 from sandpic.scene_file import read_scene_file
 
-__all__ = ["KEEP", "SAMPLING", "Axis", "Sweep", "label_of", "load_sweep", "sample_points"]
+__all__ = [
+    "KEEP",
+    "SAMPLING",
+    "Axis",
+    "Sweep",
+    "label_of",
+    "load_sweep",
+    "palette_name",
+    "sample_points",
+    "value_text",
+]
 
 _TOP_LEVEL = {"scene", "description", "set", "grid", "zip", "sample", "keep"}
 #: What a run file may keep (``keep``), each holding more than the one before: the picture
@@ -109,6 +119,47 @@ class Sweep:
 def label_of(value: Any) -> str:
     """Canonical text of an axis value: equal values, equal text (duplicates, labels)."""
     return json.dumps(value, sort_keys=True, separators=(",", ":"))
+
+
+def palette_name(value: Any) -> str | None:
+    """The short name of a palette given as four RGB lists: its name if it is one of
+    :data:`~sandpic.scene.PALETTES`, else its colours in hex; None if ``value`` is not
+    such a palette.
+
+    >>> palette_name([[10, 10, 10], [63, 63, 63], [198, 53, 59], [240, 182, 40]])
+    'sunset'
+    >>> palette_name([[255, 0, 0], [0, 128, 0], [0, 0, 255], [250, 250, 250]])
+    '#ff0000/#008000/#0000ff/#fafafa'
+    >>> palette_name("sunset") is None
+    True
+    """
+    if not (isinstance(value, list | tuple) and len(value) == 4):
+        return None
+    colours = []
+    for c in value:
+        if not (
+            isinstance(c, list | tuple)
+            and len(c) == 3
+            and all(isinstance(x, int) and not isinstance(x, bool) and 0 <= x <= 255 for x in c)
+        ):
+            return None
+        colours.append(tuple(c))
+    for name, palette in PALETTES.items():
+        if tuple(colours) == palette:
+            return name
+    return "/".join("#{:02x}{:02x}{:02x}".format(*c) for c in colours)
+
+
+def value_text(value: Any) -> str:
+    """An axis value as people read it in a table or a label: a string as it is, a
+    palette of RGB lists by :func:`palette_name`, anything else as compact JSON.
+
+    >>> value_text("desert"), value_text(0.4), value_text([0.45, 0.65])
+    ('desert', '0.4', '[0.45,0.65]')
+    """
+    if isinstance(value, str):
+        return value
+    return palette_name(value) or label_of(value)
 
 
 def load_sweep(path: str | Path) -> Sweep:
