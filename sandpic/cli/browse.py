@@ -8,11 +8,11 @@ import math
 from pathlib import Path
 from typing import Any
 
-from sandpic.cli.table import print_table
+from sandpic.cli.table import metric_text, print_table
 from sandpic.scene import SceneError
 from sandpic.sweep.browse import case_hint, open_results, parse_filter, records, select
 from sandpic.sweep.spec import value_text
-from sandpic.sweep.store import METRICS, VARIABLES
+from sandpic.sweep.store import METRICS
 
 #: Columns after the axis keys, in the table (``--json`` gives every field); then the
 #: key sorted by when it is not one of them, and ``error`` when a run shown has one.
@@ -70,15 +70,3 @@ def _cell(key: str, v: Any) -> str:
     if isinstance(v, float):
         return f"{v:.3g}"
     return value_text(v)
-
-
-def metric_text(name: str, v: float) -> str:
-    """A metric of :data:`~sandpic.sweep.store.METRICS` with its units:
-    ``metric_text("wall_time", 0.0683) == "0.07 s"``, ``"1,200"`` grains, ``"212 MiB"``."""
-    units = VARIABLES[name]["units"]
-    if units == "1":
-        return f"{round(v):,}"
-    if units == "s":
-        digits = 2 if abs(v) < 10 else 1 if abs(v) < 100 else 0
-        return f"{v:,.{digits}f} s"
-    return f"{v:,.{1 if abs(v) < 10 else 0}f} {units}"

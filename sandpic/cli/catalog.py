@@ -38,10 +38,12 @@ def run(args: argparse.Namespace) -> int:
         raise SceneError(f"{args.output}: -o: must be outside the results folder {store.root}")
     rows = records(store)
     known = list(dict.fromkeys(k for row in rows for k in row))
-    rows = select(rows, [parse_filter(text, known) for text in args.where])
+    axes = {axis["name"]: tuple(axis["keys"]) for axis in store.read_plan()["axes"]}
+    keys = [k for names in axes.values() for k in names]
+    filters = [parse_filter(text, known, rows=rows, axes=keys) for text in args.where]
+    rows = select(rows, filters)
     if not rows:
         raise SceneError(f"{args.results}: no run matches {' '.join(args.where)}")
-    axes = {axis["name"]: tuple(axis["keys"]) for axis in store.read_plan()["axes"]}
     grid = layout(rows, axes, row=args.rows, col=args.cols)
     try:
         made = write_catalog(store, rows, grid, args.output)

@@ -148,9 +148,7 @@ def parse_filter(
         raise SceneError(f"--where {text}: expected key=value or key=low..high")
     if key not in known:
         hint = case_hint(key, known)
-        raise SceneError(
-            f"--where {text}: unknown key {key!r}{hint} (known: {', '.join(known)})"
-        )
+        raise SceneError(f"--where {text}: unknown key {key!r}{hint} (known: {', '.join(known)})")
     present = [] if rows is None else [r[key] for r in rows if r.get(key) is not None]
     numbers = bool(present) and all(_is_number(v) for v in present)
     if ".." in raw:
@@ -187,9 +185,7 @@ def parse_filter(
     if hint:
         raise SceneError(f"--where {text}: no run has this value{hint}")
     if (key == "status" and value not in STATES) or key in set(axes):
-        raise SceneError(
-            f"--where {text}: not a value of {key} (values: {_listed(taken)})"
-        )
+        raise SceneError(f"--where {text}: not a value of {key} (values: {_listed(taken)})")
     return found
 
 

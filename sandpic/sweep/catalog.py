@@ -100,7 +100,10 @@ def _show(v: Any) -> str:
 
 #: The named palettes' colours in hex, for the index page's swatches.
 _PALETTES_JSON = json.dumps(
-    {name: ["#{:02x}{:02x}{:02x}".format(*c) for c in colours] for name, colours in PALETTES.items()}
+    {
+        name: ["#{:02x}{:02x}{:02x}".format(*c) for c in colours]
+        for name, colours in PALETTES.items()
+    }
 )
 
 
@@ -323,6 +326,7 @@ td, th { border: 1px solid #ccc; padding: 2px 6px; text-align: left; font-size: 
 _SCRIPT = """
 const runs = JSON.parse(document.getElementById('data').textContent);
 const PALETTES = JSON.parse(document.getElementById('palettes').textContent);
+const HEX_PALETTE = new RegExp('^#[0-9a-f]{6}(/#[0-9a-f]{6}){3}$');
 const PAGE = Number(document.getElementById('runs').dataset.page);
 const inputs = document.querySelectorAll('#filters select, #filters input');
 let kept = runs, page = 0;
@@ -350,7 +354,7 @@ function card(run) {
   Object.entries(run.values).forEach(([k, v], i) => {
     if (i) caption.appendChild(document.createElement('br'));
     caption.appendChild(document.createTextNode(k + ' = '));
-    const colours = PALETTES[v] || (/^#[0-9a-f]{6}(\/#[0-9a-f]{6}){3}$/.test(v) ? v.split('/') : null);
+    const colours = PALETTES[v] || (HEX_PALETTE.test(v) ? v.split('/') : null);
     (colours || []).forEach((c) => {
       const box = document.createElement('span');
       box.className = 'swatch';

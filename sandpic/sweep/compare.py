@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 
 from sandpic.grains import Layer
 from sandpic.render import save_png
+from sandpic.sweep.spec import value_text
 from sandpic.sweep.store import METRICS
 
 __all__ = ["compare", "flatten", "summary"]
@@ -70,28 +71,53 @@ def _summary(ds: xr.Dataset, attrs: dict[str, Any], grains: dict[str, Any]) -> d
 
 def compare(a: xr.Dataset, b: xr.Dataset, out: Path) -> dict[str, Any]:
     """Write ``side-by-side.png``, ``difference.png``, ``profiles.png`` and
-    ``report.json`` into ``out``; returns the report."""
+    ``report.json`` into ``out``; returns the report.
+
+    The runs are A and B: each picture of ``side-by-side.png`` is headed by its letter,
+    its run id and its values of the parameters that differ, and so is each profile in the
+    legend of ``profiles.png`` (both PNGs also carry those labels as their ``Description``
+    text). The report's ``warnings`` say when A and B are the same run, or runs of
+    different windows (their pictures are then padded to the larger, their profiles
+    compared over the columns they share)."""
     out.mkdir(parents=True, exist_ok=True)
-    pa, pb = _padded(a.image.values, b.image.values)
-    gap = np.full((pa.shape[0], GAP, 3), 255, np.uint8)
-    save_png(np.concatenate([pa, gap, pb], axis=1), out / "side-by-side.png")
-    magnitude = np.abs(pa.astype(np.int16) - pb.astype(np.int16)).max(axis=2).astype(np.uint8)
-    save_png(_difference_picture(magnitude), out / "difference.png")
+    pa_params = flatten(json.loads(a.attrs["params"]))
+    pb_params = flatten(json.loads(b.attrs["params"]))
+    parameters = {
+        key: {"a": pa_params.get(key), "b": pb_params.get(key)}
+        for key in sorted(set(pa_params) | set(pb_params))
+        if pa_params.get(key) != pb_params.get(key)
+    }
+    labels = {
+        side: [f"{side.upper()}  run {ds.attrs['run_id']}"]
+        + [f"{key} = {value_text(pair[side])}" for key, pair in parameters.items()]
+        for side, ds in (("a", a), ("b", b))
+    }
     none = np.zeros(0)  # a run of a sweep that kept no surface
     sa = a.surface.values if "surface" in a else none
     sb = b.surface.values if "surface" in b else none
-    _plot_profiles(sa, sb, str(a.attrs["run_id"]), str(b.attrs["run_id"]), out / "profiles.png")
-    pa_params = flatten(json.loads(a.attrs["params"]))
-    pb_params = flatten(json.loads(b.attrs["params"]))
     width = min(sa.shape[0], sb.shape[0])
+    warnings = []
+    if a.attrs["run_id"] == b.attrs["run_id"]:
+        warnings.append(f"A and B are the same run ({a.attrs['run_id']}): nothing differs")
+    ha, wa = a.image.shape[:2]
+    hb, wb = b.image.shape[:2]
+    if (ha, wa) != (hb, wb):
+        warnings.append(
+            f"the runs have different windows (A {wa} x {ha}, B {wb} x {hb} px): the "
+            f"pictures are padded to the larger, the profiles compared over the first "
+            f"{width} columns"
+        )
+    pa, pb = _padded(a.image.values, b.image.values)
+    _side_by_side(pa, pb, labels, out / "side-by-side.png")
+    magnitude = np.abs(pa.astype(np.int16) - pb.astype(np.int16)).max(axis=2).astype(np.uint8)
+    save_png(_difference_picture(magnitude), out / "difference.png")
+    _plot_profiles(sa, sb, labels, out / "profiles.png")
     report = {
         "a": a.attrs["run_id"],
         "b": b.attrs["run_id"],
-        "parameters": {
-            key: {"a": pa_params.get(key), "b": pb_params.get(key)}
-            for key in sorted(set(pa_params) | set(pb_params))
-            if pa_params.get(key) != pb_params.get(key)
-        },
+        "labels": {side: "; ".join(lines) for side, lines in labels.items()},
+        "warnings": warnings,
+        "parameters": parameters,
         "metrics": {
             name: {"a": a[name].item(), "b": b[name].item(), "b_over_a": _ratio(a, b, name)}
             for name in METRICS
@@ -150,8 +176,67 @@ def _difference_picture(magnitude: NDArray[np.uint8]) -> NDArray[np.uint8]:
     return out
 
 
+#: Height of a line of the labels above the pictures of ``side-by-side.png``, px.
+LINE = 14
+#: Parameters named in a picture's label; more are counted ("and 3 more").
+LABELLED = 4
+
+
+def _side_by_side(
+    pa: NDArray[np.uint8], pb: NDArray[np.uint8], labels: dict[str, list[str]], path: Path
+) -> None:
+    """Both pictures side by side, :data:`GAP` apart, each under its label (letter, run
+    id, the values that differ; lines cut to the picture's width), written atomically
+    with the labels as the PNG's ``Description``."""
+    from PIL import Image, ImageDraw, ImageFont
+    from PIL.PngImagePlugin import PngInfo
+
+    from sandpic.files import write_atomic
+
+    shown = {side: _shortened(lines) for side, lines in labels.items()}
+    top = LINE * max(len(lines) for lines in shown.values()) + GAP
+    h, w = pa.shape[:2]
+    canvas = Image.new("RGB", (2 * w + GAP, top + h), (255, 255, 255))
+    canvas.paste(Image.fromarray(pa), (0, top))
+    canvas.paste(Image.fromarray(pb), (w + GAP, top))
+    draw = ImageDraw.Draw(canvas)
+    font = ImageFont.load_default()
+    for left, side in ((0, "a"), (w + GAP, "b")):
+        for i, line in enumerate(shown[side]):
+            text = _fitted(font, line, w)
+            draw.text((left, GAP // 2 + i * LINE), text, fill=(30, 30, 30), font=font)
+    info = PngInfo()
+    info.add_text("Description", _description(labels))
+    write_atomic(path, lambda tmp: canvas.save(tmp, format="PNG", pnginfo=info))
+
+
+def _shortened(lines: list[str]) -> list[str]:
+    """A label's first line and at most :data:`LABELLED` parameters."""
+    if len(lines) <= LABELLED + 1:
+        return lines
+    return [*lines[: LABELLED + 1], f"and {len(lines) - LABELLED - 1} more"]
+
+
+def _fitted(font: Any, text: str, width: int) -> str:
+    """``text`` cut short with an ellipsis to fit ``width`` px."""
+
+    def size(t: str) -> float:
+        box = font.getbbox(t)
+        return float(box[2] - box[0])
+
+    if size(text) <= width:
+        return text
+    while text and size(text + "...") > width:
+        text = text[:-1]
+    return text + "..."
+
+
+def _description(labels: dict[str, list[str]]) -> str:
+    return "\n".join("; ".join(lines) for lines in labels.values())
+
+
 def _plot_profiles(
-    sa: NDArray[np.float64], sb: NDArray[np.float64], a: str, b: str, path: Path
+    sa: NDArray[np.float64], sb: NDArray[np.float64], labels: dict[str, list[str]], path: Path
 ) -> None:
     import matplotlib
 
@@ -159,13 +244,13 @@ def _plot_profiles(
     from matplotlib import pyplot as plt
 
     fig, ax = plt.subplots(figsize=(8, 3), dpi=100)
-    ax.plot(sa, label=f"a {a}", lw=1)
-    ax.plot(sb, label=f"b {b}", lw=1)
+    for side, profile in (("a", sa), ("b", sb)):
+        ax.plot(profile, label=", ".join(_shortened(labels[side])), lw=1)
     ax.set_xlabel("column (px)")
     ax.set_ylabel("pile height (px)")
     ax.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
-    fig.savefig(path)
+    fig.savefig(path, metadata={"Description": _description(labels)})
     plt.close(fig)
 
 

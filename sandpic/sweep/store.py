@@ -101,7 +101,10 @@ VARIABLES: dict[str, dict[str, Any]] = {
     "x": {"long_name": "window column, right from the left edge", "units": "px"},
     "rgb": {"long_name": "colour channel: red, green, blue"},
     "grain_x": {"long_name": "grain centre at rest, from the window's left edge", "units": "px"},
-    "grain_y": {"long_name": "grain centre at rest, down from the window's top edge", "units": "px"},
+    "grain_y": {
+        "long_name": "grain centre at rest, down from the window's top edge",
+        "units": "px",
+    },
     "grain_class": {
         "long_name": "grain class (size and density, Sec. 4.1)",
         "flag_values": [0, 1, 2, 3],
@@ -118,7 +121,10 @@ VARIABLES: dict[str, dict[str, Any]] = {
         "flag_meanings": "dynamic static fixed",
     },
     "release_index": {"long_name": "position of the grain in the release order", "units": "1"},
-    "surface": {"long_name": "pile surface height per window column, above the floor", "units": "px"},
+    "surface": {
+        "long_name": "pile surface height per window column, above the floor",
+        "units": "px",
+    },
     "wall_time": {"long_name": "wall time of the run, initialization to picture", "units": "s"},
     "deposit_time": {"long_name": "wall time of the deposit model alone", "units": "s"},
     "steps": {"long_name": "solver steps", "units": "1"},
@@ -167,6 +173,8 @@ def describe(ds: xr.Dataset) -> xr.Dataset:
             if "flag_values" in attrs:
                 var.attrs["flag_values"] = np.array(attrs["flag_values"], dtype=var.dtype)
     return ds
+
+
 _ID = re.compile(r"[0-9a-f]{16}")
 _COMPRESSED = {"zlib": True, "complevel": 1}
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -20,6 +21,7 @@ from sandpic.sweep.spec import load_sweep
 from sandpic.sweep.store import Store
 from sandpic.sweep.task import compute
 from tests.helpers import assert_bad_input, sandpic
+from tests.sweep.conftest import TINY
 
 
 def ids(store: Store) -> list[str]:
@@ -89,18 +91,29 @@ def test_compare_writes_pictures_profiles_and_report(results: Store, tmp_path: P
     out = tmp_path / "cmp"
     done = sandpic("compare", a, b, "-o", out, "--results", results.root, cwd=tmp_path)
     assert done.returncode == 0, done.stderr
-    assert "physics.friction: 0.2 -> 0.9" in done.stdout
+    assert re.search(r"^physics\.friction\s+0\.2\s+0\.9\s*$", done.stdout, re.M), done.stdout
+    assert re.search(r"^wall_time\s+[\d.]+ s\s+[\d.]+ s\s+[\d.]+$", done.stdout, re.M)
+    assert "None" not in done.stdout and "{" not in done.stdout and "warning" not in done.stderr
     report = json.loads((out / "report.json").read_text())
-    assert set(report["parameters"]) == {"physics.friction"}
+    assert set(report["parameters"]) == {"physics.friction"} and report["warnings"] == []
     assert report["profiles"]["relative_l1"] > 0 and 0 < report["pixels"]["differing_fraction"] < 1
     side = np.asarray(Image.open(out / "side-by-side.png"))
-    assert side.shape == (40, 2 * 60 + 8, 3)
+    top = side.shape[0] - 40  # the labels' band above the pictures
+    assert top > 0 and side.shape[1:] == (2 * 60 + 8, 3)
+    stored_a = xr.open_dataset(results.run_path(a), engine="h5netcdf").image.values
+    assert np.array_equal(side[top:, :60], stored_a)
+    assert (side[:top, :60] < 128).any() and (side[:top, 68:] < 128).any()  # text on both
+    for name in ("side-by-side.png", "profiles.png"):
+        label_a, label_b = Image.open(out / name).text["Description"].splitlines()
+        assert label_a == f"A  run {a}; physics.friction = 0.2", name
+        assert label_b == f"B  run {b}; physics.friction = 0.9", name
     assert np.asarray(Image.open(out / "difference.png")).shape == (40, 60, 3)
     assert (out / "profiles.png").stat().st_size > 1000
     same = sandpic(
         "compare", a, a, "-o", tmp_path / "same", "--results", results.root, cwd=tmp_path
     )
     assert same.returncode == 0
+    assert f"sandpic: warning: A and B are the same run ({a})" in same.stderr
     assert json.loads((tmp_path / "same" / "report.json").read_text())["pixels"] == {
         "differing_fraction": 0.0
     }
@@ -283,3 +296,173 @@ def test_commands_that_do_not_simulate_import_no_physics(
     assert not {m for m in loaded if m.split(".")[0] in ("pymunk", "numba")}
     assert not {m for m in loaded for s in SIMULATION if m == s or m.startswith(s + ".")}
     assert {m for m in loaded if m.startswith("sandpic.physics")} <= REGISTRY
+
+
+#: Two palettes (a named one, and one of RGB lists) on two window widths.
+PALETTE_SWEEP = """
+scene = "tiny.toml"
+[grid]
+colours = ["sunset", [[255, 0, 0], [0, 128, 0], [0, 0, 255], [250, 250, 250]]]
+"window.width" = [60, 80]
+"""
+HEX = "#ff0000/#008000/#0000ff/#fafafa"
+
+
+@pytest.fixture
+def palettes(tmp_path: Path) -> Store:
+    """Every run of :data:`PALETTE_SWEEP` stored, and its dataset."""
+    (tmp_path / "tiny.toml").write_text(TINY)
+    (tmp_path / "palettes.toml").write_text(PALETTE_SWEEP)
+    plan = plan_sweep(load_sweep(tmp_path / "palettes.toml"))
+    store = Store(tmp_path / "results" / "palettes")
+    store.write_plan(plan)
+    for run in plan.runs:
+        store.write_run(compute(str(run.scene.source), run.values, run.id))
+    store.write_dataset()
+    return store
+
+
+#: Bad ``--where`` values and what the one line says of each.
+BAD_WHERE = [
+    (
+        "physics.friction=abc",
+        "--where physics.friction=abc: physics.friction is a number, got 'abc'",
+    ),
+    ("physics.friction=0.9..0.2", "--where physics.friction=0.9..0.2: empty range, 0.9 > 0.2"),
+    ("physics.friction=..", "--where physics.friction=..: a range needs at least one end"),
+    ("seed=a..b", "--where seed=a..b: a range needs numbers"),
+    ("physics.friction=0.5", "not a value of physics.friction (values: 0.2, 0.9)"),
+    ("status=Done", "--where status=Done: no run has this value; did you mean 'done'?"),
+    ("status=finished", "not a value of status (values: missing, done, failed, corrupt)"),
+    ("model=HeightField", "did you mean 'heightfield'?"),
+    ("wall_time=fast", "--where wall_time=fast: wall_time is a number"),
+    ("Seed=1", "--where Seed=1: unknown key 'Seed'; did you mean 'seed'?"),
+]
+
+
+def test_bad_where_values_exit_2_with_one_line(results: Store, tmp_path: Path) -> None:
+    """Each bad value: exit 2, one line naming it and the problem, in ``browse`` and in
+    ``catalog`` (which writes nothing)."""
+    for where, message in BAD_WHERE:
+        assert_bad_input(sandpic("browse", results.root, "--where", where, cwd=tmp_path), message)
+    for where, message in BAD_WHERE[:2]:
+        done = sandpic("catalog", results.root, "--where", where, "-o", "cat", cwd=tmp_path)
+        assert_bad_input(done, message)
+    assert not (tmp_path / "cat").exists()
+
+
+def test_good_where_values_that_match_nothing_are_not_errors(
+    results: Store, tmp_path: Path
+) -> None:
+    """``status=corrupt`` (none is) and a range beside every value are fine: no runs."""
+    for where in ("status=corrupt", "physics.friction=0.3..0.4", "wall_time=1000.."):
+        done = sandpic("browse", results.root, "--where", where, cwd=tmp_path)
+        assert done.returncode == 0, done.stderr
+        assert done.stdout.splitlines()[-1] == "0 runs"
+
+
+def test_browse_table_units_error_column_and_sort_column(results: Store, tmp_path: Path) -> None:
+    """Times with units and rounding, counts with separators; the error column only when
+    a run shown has an error; a sort key the table does not show is shown."""
+    done = sandpic("browse", results.root, "--where", "status=done", cwd=tmp_path)
+    header, *lines, count = done.stdout.splitlines()
+    assert header.split() == [
+        "id",
+        "physics.friction",
+        "seed",
+        "status",
+        "model",
+        "wall_time",
+        "grains",
+    ]
+    assert count == "3 runs"
+    for line in lines:
+        assert re.search(r"\s\d+\.\d\d s\s+1,200$", line), line
+    failed = sandpic("browse", results.root, cwd=tmp_path)
+    assert failed.stdout.splitlines()[0].split()[-1] == "error"
+    assert "RuntimeError: boom" in failed.stdout
+    by_steps = sandpic("browse", results.root, "--sort", "peak_memory_mib", cwd=tmp_path)
+    header, *lines, _ = by_steps.stdout.splitlines()
+    assert header.split()[-2:] == ["peak_memory_mib", "error"]
+    memory = [float(m) for m in re.findall(r"\s(\d+) MiB", by_steps.stdout)]
+    assert len(memory) == 3 and memory == sorted(memory)
+    assert_bad_input(
+        sandpic("browse", results.root, "--sort", "Wall_time", cwd=tmp_path),
+        "--sort Wall_time: unknown key; did you mean 'wall_time'?",
+    )
+
+
+def test_palettes_of_rgb_lists_show_by_short_name(palettes: Store, tmp_path: Path) -> None:
+    """``browse``, ``sweep status`` and ``show`` name a palette of RGB lists by its hex
+    colours, ``--where`` finds it by that name and by its case, and the catalog's run
+    page shows its four swatches."""
+    for args in (("browse", palettes.root), ("sweep", "status", palettes.root)):
+        done = sandpic(*args, cwd=tmp_path)
+        assert done.returncode == 0, done.stderr
+        assert HEX in done.stdout and "[[" not in done.stdout and "255, 0, 0" not in done.stdout
+    found = sandpic("browse", palettes.root, "--where", f"colours={HEX}", "--json", cwd=tmp_path)
+    rows = json.loads(found.stdout)
+    assert len(rows) == 2 and all(r["colours"][0] == [255, 0, 0] for r in rows)
+    assert_bad_input(
+        sandpic("browse", palettes.root, "--where", "colours=Sunset", cwd=tmp_path),
+        "--where colours=Sunset: no run has this value; did you mean 'sunset'?",
+    )
+    run_id = rows[0]["id"]
+    shown = sandpic("show", run_id, "-o", "p.png", "--results", palettes.root, cwd=tmp_path)
+    assert f"colours={HEX}" in shown.stdout.splitlines()[0]
+    catalog = sandpic("catalog", palettes.root, "-o", tmp_path / "cat", cwd=tmp_path)
+    assert catalog.returncode == 0, catalog.stderr
+    page = (tmp_path / "cat" / "runs" / f"{run_id}.html").read_text()
+    swatches = re.findall(r'class="swatch"[^>]*background:rgb\((\d+),(\d+),(\d+)\)', page)
+    assert swatches[:4] == [
+        ("255", "0", "0"),
+        ("0", "128", "0"),
+        ("0", "0", "255"),
+        ("250", "250", "250"),
+    ]
+    assert HEX in page and "[[255" not in page
+
+
+def test_compare_warns_about_different_windows(palettes: Store, tmp_path: Path) -> None:
+    """Runs of different windows: a warning on standard error; ``--json`` prints the
+    report (the one it writes), palettes by value in it and by short name in the labels."""
+    rows = {
+        (r["colours"] if isinstance(r["colours"], str) else "rgb", r["window.width"]): r["id"]
+        for r in json.loads(sandpic("browse", palettes.root, "--json", cwd=tmp_path).stdout)
+    }
+    a, b = rows[("sunset", 60)], rows[("rgb", 80)]
+    out = tmp_path / "c"
+    done = sandpic("compare", a, b, "-o", out, "--json", "--results", palettes.root, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    warning = "the runs have different windows (A 60 x 40, B 80 x 40 px)"
+    assert f"sandpic: warning: {warning}" in done.stderr
+    report = json.loads(done.stdout)
+    assert report == json.loads((out / "report.json").read_text())
+    assert report["warnings"][0].startswith(warning)
+    assert report["parameters"]["colours"]["b"][0] == [255, 0, 0]
+    label_b = Image.open(out / "profiles.png").text["Description"].splitlines()[1]
+    # the region's right edge follows the window's width: it differs too
+    assert label_b == f"B  run {b}; colours = {HEX}; regions.0.x1 = 80; window.width = 80"
+    assert Image.open(out / "side-by-side.png").width == 2 * 80 + 8
+
+
+def test_errors_point_to_the_results(sweep_file: Path, results: Store, tmp_path: Path) -> None:
+    """``browse`` of a sweep file says so and where its results are (or how to make
+    them); of a scene file, that it is one; ``show`` with no results folder to look in
+    names ``--results``."""
+    done = sandpic("browse", sweep_file, cwd=tmp_path)  # results/sweep holds its results
+    assert_bad_input(
+        done, "sweep.toml: is a sweep file, not a results folder; its results are in results/sweep"
+    )
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    done = sandpic("browse", sweep_file, cwd=elsewhere)
+    assert_bad_input(done, f"sandpic sweep run {sweep_file} writes its results to results/sweep")
+    assert_bad_input(sandpic("browse", tmp_path / "tiny.toml", cwd=tmp_path), "is a scene file")
+    run_id = ids(results)[0]
+    for command in (("show", run_id, "-o", "p.png"), ("compare", run_id, run_id, "-o", "c")):
+        done = sandpic(*command, cwd=elsewhere)
+        assert_bad_input(
+            done, "no results folder to look in (none under ./results)", "--results DIR"
+        )
+    assert not list(elsewhere.iterdir())
