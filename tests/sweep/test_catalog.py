@@ -37,7 +37,7 @@ def catalog(results: Store, tmp_path: Path) -> Path:
 @pytest.fixture(scope="module")
 def browser() -> Iterator[Any]:
     if CHROMIUM is None or CHROMEDRIVER is None:
-        pytest.fail("needs Debian's chromium and chromium-driver (.ci/run installs them)")
+        pytest.fail("needs Debian's chromium and chromium-driver (./test installs them)")
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
 
