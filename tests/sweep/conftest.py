@@ -69,3 +69,27 @@ def results(sweep_file: Path, tmp_path: Path) -> Store:
     store.write_failure(plan.runs[3].id, "RuntimeError: boom")
     store.write_dataset()
     return store
+
+
+#: Two palettes (a named one, and one of RGB lists) on two window widths.
+PALETTE_SWEEP = """
+scene = "tiny.toml"
+[grid]
+colours = ["sunset", [[255, 0, 0], [0, 128, 0], [0, 0, 255], [250, 250, 250]]]
+"window.width" = [60, 80]
+"""
+HEX = "#ff0000/#008000/#0000ff/#fafafa"
+
+
+@pytest.fixture
+def palettes(tmp_path: Path) -> Store:
+    """Every run of :data:`PALETTE_SWEEP` stored, and its dataset."""
+    (tmp_path / "tiny.toml").write_text(TINY)
+    (tmp_path / "palettes.toml").write_text(PALETTE_SWEEP)
+    plan = plan_sweep(load_sweep(tmp_path / "palettes.toml"))
+    store = Store(tmp_path / "results" / "palettes")
+    store.write_plan(plan)
+    for run in plan.runs:
+        store.write_run(compute(str(run.scene.source), run.values, run.id))
+    store.write_dataset()
+    return store

@@ -3,6 +3,7 @@ headless browser (Debian's chromium through its chromedriver)."""
 
 from __future__ import annotations
 
+import json
 import re
 import shutil
 from collections.abc import Iterator
@@ -15,6 +16,7 @@ import xarray as xr
 from PIL import Image
 
 from benchmarks import bench_plan
+from sandpic.scene import PALETTES
 from sandpic.sweep.browse import records
 from sandpic.sweep.catalog import layout, seamless_tile
 from sandpic.sweep.plan import plan_sweep
@@ -22,6 +24,7 @@ from sandpic.sweep.spec import load_sweep
 from sandpic.sweep.store import Store
 from sandpic.sweep.task import compute
 from tests.helpers import sandpic
+from tests.sweep.conftest import HEX
 
 CHROMIUM, CHROMEDRIVER = shutil.which("chromium"), shutil.which("chromedriver")
 
@@ -336,3 +339,32 @@ def test_a_catalog_of_10000_runs_shows_one_page_of_cards(
     assert severe(driver) == []
     sheet = Image.open(out / "contact-sheet-1-5.png")  # seeds 0-19, the last 20 frictions
     assert sheet.width > 20 * 240 and not (out / "contact-sheet-2-1.png").exists()
+
+
+def test_palettes_are_swatches_on_the_index_cards(
+    browser: Any, palettes: Store, tmp_path: Path
+) -> None:
+    """Each card shows its palette as four swatches of its colours beside its short name,
+    a named palette's and one of RGB lists alike."""
+    from selenium.webdriver.common.by import By
+
+    out = tmp_path / "catalog"
+    done = sandpic("catalog", palettes.root, "-o", out, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    browser.get((out / "index.html").as_uri())
+    assert severe(browser) == []
+    cards = browser.find_elements(By.CSS_SELECTOR, ".run")
+    assert len(cards) == 4
+    expected = {
+        "sunset": [f"rgb({r}, {g}, {b})" for r, g, b in PALETTES["sunset"]],
+        HEX: ["rgb(255, 0, 0)", "rgb(0, 128, 0)", "rgb(0, 0, 255)", "rgb(250, 250, 250)"],
+    }
+    for card in cards:
+        name = json.loads(card.get_attribute("data-values"))["colours"]
+        swatches = card.find_elements(By.CSS_SELECTOR, ".swatch")
+        colours = [
+            browser.execute_script("return getComputedStyle(arguments[0]).backgroundColor", s)
+            for s in swatches
+        ]
+        assert colours == expected[name], (name, colours)
+        assert all(s.size["width"] > 5 for s in swatches) and name in card.text

@@ -21,7 +21,7 @@ from sandpic.sweep.spec import load_sweep
 from sandpic.sweep.store import Store
 from sandpic.sweep.task import compute
 from tests.helpers import assert_bad_input, sandpic
-from tests.sweep.conftest import TINY
+from tests.sweep.conftest import HEX
 
 
 def ids(store: Store) -> list[str]:
@@ -296,30 +296,6 @@ def test_commands_that_do_not_simulate_import_no_physics(
     assert not {m for m in loaded if m.split(".")[0] in ("pymunk", "numba")}
     assert not {m for m in loaded for s in SIMULATION if m == s or m.startswith(s + ".")}
     assert {m for m in loaded if m.startswith("sandpic.physics")} <= REGISTRY
-
-
-#: Two palettes (a named one, and one of RGB lists) on two window widths.
-PALETTE_SWEEP = """
-scene = "tiny.toml"
-[grid]
-colours = ["sunset", [[255, 0, 0], [0, 128, 0], [0, 0, 255], [250, 250, 250]]]
-"window.width" = [60, 80]
-"""
-HEX = "#ff0000/#008000/#0000ff/#fafafa"
-
-
-@pytest.fixture
-def palettes(tmp_path: Path) -> Store:
-    """Every run of :data:`PALETTE_SWEEP` stored, and its dataset."""
-    (tmp_path / "tiny.toml").write_text(TINY)
-    (tmp_path / "palettes.toml").write_text(PALETTE_SWEEP)
-    plan = plan_sweep(load_sweep(tmp_path / "palettes.toml"))
-    store = Store(tmp_path / "results" / "palettes")
-    store.write_plan(plan)
-    for run in plan.runs:
-        store.write_run(compute(str(run.scene.source), run.values, run.id))
-    store.write_dataset()
-    return store
 
 
 #: Bad ``--where`` values and what the one line says of each.
