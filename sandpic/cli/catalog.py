@@ -1,4 +1,5 @@
-"""``sandpic catalog DIR -o OUT``: a contact sheet, an offline HTML catalog, pattern tiles."""
+"""``sandpic catalog DIR -o OUT [--pdf]``: a contact sheet, an offline HTML catalog, pattern
+tiles, formation animations, and a printable pattern book."""
 
 from __future__ import annotations
 
@@ -24,12 +25,17 @@ def add_parser(subparsers: Any) -> None:
         metavar="KEY=VALUE",
         help="only runs with this value, or in this range: key=lo..hi (repeatable)",
     )
+    p.add_argument(
+        "--pdf",
+        action="store_true",
+        help="also write pattern-book.pdf: the contact sheets, then a page per pictured run",
+    )
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from sandpic.sweep.browse import open_results, parse_filter, records, select
-    from sandpic.sweep.catalog import layout, write_catalog
+    from sandpic.sweep.catalog import BOOK, layout, write_catalog
 
     store = open_results(args.results)
     if args.output.exists() and not args.output.is_dir():
@@ -44,14 +50,15 @@ def run(args: argparse.Namespace) -> int:
     axes = {axis["name"]: tuple(axis["keys"]) for axis in store.read_plan()["axes"]}
     grid = layout(rows, axes, row=args.rows, col=args.cols)
     try:
-        made = write_catalog(store, rows, grid, args.output)
+        made = write_catalog(store, rows, grid, args.output, pdf=args.pdf)
     except OSError as exc:
         raise SceneError(f"cannot write output: {exc}") from None
     sheets = "contact-sheet.png" if made["sheets"] == 1 else f"{made['sheets']} contact sheets"
+    book = f", {BOOK} ({made['pages']} pages)" if args.pdf else ""
     print(
         f"{args.output}: index.html, {sheets} ({len(grid.row_labels)} x "
-        f"{len(grid.col_labels)}); {made['pictures']} of {made['runs']} runs pictured, "
-        f"{made['tiles']} pattern tiles",
+        f"{len(grid.col_labels)}){book}; {made['pictures']} of {made['runs']} runs pictured, "
+        f"{made['tiles']} pattern tiles, {made['animations']} animations",
         file=sys.stderr,
     )
     return 0

@@ -11,9 +11,7 @@ from typing import TYPE_CHECKING, Any
 from sandpic.scene import SceneError
 
 if TYPE_CHECKING:
-    import numpy as np
     import xarray as xr
-    from numpy.typing import NDArray
 
 
 def add_parser(subparsers: Any) -> None:
@@ -25,7 +23,8 @@ def add_parser(subparsers: Any) -> None:
         "--animation",
         type=Path,
         metavar="FILE",
-        help="also write the run's frames as an animation (.gif or .webp)",
+        help="also write the run's formation as an animation (.gif or .webp), ending on its "
+        "picture",
     )
     p.add_argument("--frame-ms", type=int, default=100, help="milliseconds a frame (default 100)")
     add_results_option(p)
@@ -62,23 +61,8 @@ def open_run(prefix: str, given: list[Path]) -> xr.Dataset:
         raise SceneError(f"{path}: unreadable run file: {exc}") from None
 
 
-def write_animation(frames: NDArray[np.uint8], path: Path, frame_ms: int) -> None:
-    """Frames as an animated GIF or WebP that loops, written atomically."""
-    from PIL import Image
-
-    from sandpic.files import write_atomic
-
-    images = [Image.fromarray(f) for f in frames]
-    kind = "GIF" if path.suffix.lower() == ".gif" else "WEBP"
-    write_atomic(
-        path,
-        lambda tmp: images[0].save(
-            tmp, format=kind, save_all=True, append_images=images[1:], duration=frame_ms, loop=0
-        ),
-    )
-
-
 def run(args: argparse.Namespace) -> int:
+    from sandpic.frames import HOLD_MS, write_animation
     from sandpic.render import save_png
     from sandpic.sweep.compare import summary
 
@@ -99,7 +83,9 @@ def run(args: argparse.Namespace) -> int:
         save_png(ds.image.values, args.output)
         sidecar.write_text(json.dumps(info, indent=1) + "\n")
         if args.animation is not None:
-            write_animation(ds.frames.values, args.animation, args.frame_ms)
+            shots = write_animation(
+                ds.frames.values, ds.image.values, args.animation, frame_ms=args.frame_ms
+            )
     except OSError as exc:
         raise SceneError(f"cannot write output: {exc}") from None
     g = info["grains"]
@@ -112,4 +98,10 @@ def run(args: argparse.Namespace) -> int:
     wall, peak = m["wall_time"], m["peak_memory_mib"]
     print(f"  wall time {wall:.2f} s, steps {m['steps']:,}, peak memory {peak:.0f} MiB")
     print(f"  {args.output}, {sidecar} (grain summary, metrics, provenance)", file=sys.stderr)
+    if args.animation is not None:
+        print(
+            f"  {args.animation}: animation of {shots} frames, {args.frame_ms} ms each, "
+            f"ending on the picture (held {max(args.frame_ms, HOLD_MS) / 1000:g} s)",
+            file=sys.stderr,
+        )
     return 0

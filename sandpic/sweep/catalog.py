@@ -1,19 +1,23 @@
-"""Pattern catalogs of a sweep: a contact sheet, an offline HTML catalog, seamless tiles.
+"""Pattern catalogs of a sweep: a contact sheet, an offline HTML catalog, seamless tiles,
+formation animations and a printable pattern book.
 
 :func:`layout` puts the chosen runs on a grid: one column per value of the column axis,
 one row per combination of the other axes that vary (the row axis first). The contact
 sheet (:func:`contact_sheet`) draws the pictures on that grid with labelled rows and
 columns, like scikit-image's ``montage`` (equal cells, a padding, a fill colour for
-missing cells). The HTML catalog is plain files with its CSS and script inline: it works
-offline, from ``file://``, with no network, no external script and no font to fetch.
-Runs of regular patterns (the paper's Fig. 18) also get a tile that repeats seamlessly
-along x (:func:`seamless_tile`).
+missing cells). The HTML catalog (:mod:`sandpic.sweep.catalog_html`) lays its cards out on
+the same grid; it is plain files with its CSS and script inline: it works offline, from
+``file://``, with no network, no external script and no font to fetch. Runs of regular
+patterns (the paper's Fig. 18) also get a tile that repeats seamlessly along x
+(:func:`seamless_tile`) and its preview repeated 3 x 2 (:func:`tile_preview`); runs that
+recorded frames get their formation as an animation. The pattern book
+(:mod:`sandpic.sweep.catalog_pdf`) is one PDF: the contact sheets, then a page per run.
 """
 
 from __future__ import annotations
 
-import html
 import json
+import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,10 +30,23 @@ from PIL import Image, ImageDraw, ImageFont
 
 from sandpic.render import save_png
 from sandpic.scene import SceneError
-from sandpic.sweep.compare import flatten, summary
+from sandpic.sweep.compare import summary
 from sandpic.sweep.store import Store
 
-__all__ = ["Grid", "contact_sheet", "layout", "seamless_tile", "sheet_blocks", "write_catalog"]
+__all__ = [
+    "Entry",
+    "Grid",
+    "contact_sheet",
+    "grid_order",
+    "layout",
+    "metric_text",
+    "palette_hex",
+    "seamless_tile",
+    "sheet_blocks",
+    "tile_preview",
+    "without_background",
+    "write_catalog",
+]
 
 #: Width of a contact-sheet cell and of an HTML thumbnail, px.
 THUMB_WIDTH = 240
@@ -94,32 +111,40 @@ def _label(record: dict[str, Any], keys: Sequence[str]) -> str:
 
 
 def _show(v: Any) -> str:
-    return v if isinstance(v, str) else json.dumps(v)
+    """A value as the catalog shows it: a string as it is, a palette as its ``#rrggbb``
+    codes (the pages draw them as swatches), anything else as JSON."""
+    if isinstance(v, str):
+        return v
+    palette = _palette(v)
+    return " ".join(palette) if palette else json.dumps(v)
 
 
 def contact_sheet(
     grid: Grid,
     thumbnail: Callable[[str], NDArray[np.uint8] | None],
     aspect: float,
+    *,
+    cell_width: int = THUMB_WIDTH,
+    font_size: int | None = None,
 ) -> NDArray[np.uint8]:
-    """The grid's runs in equal cells (``THUMB_WIDTH`` wide, ``aspect`` times as high),
-    rows and columns labelled; ``thumbnail(run_id)`` is a run's picture (scaled to fit a
+    """The grid's runs in equal cells (``cell_width`` wide, ``aspect`` times as high),
+    rows and columns labelled (palettes drawn as swatches; Pillow's default font, at
+    ``font_size`` px if given); ``thumbnail(run_id)`` is a run's picture (scaled to fit a
     cell), or None for a grey cell with its status."""
-    cell_w, cell_h = THUMB_WIDTH, max(1, round(THUMB_WIDTH * aspect))
-    font = ImageFont.load_default()
-    line = 14
-    left = max((_text_width(font, t) for t in grid.row_labels), default=0) + 2 * PADDING
+    cell_w, cell_h = cell_width, max(1, round(cell_width * aspect))
+    font = ImageFont.load_default() if font_size is None else ImageFont.load_default(font_size)
+    line = 14 if font_size is None else round(font_size * 1.25)
+    left = max((_label_width(font, t, line) for t in grid.row_labels), default=0) + 2 * PADDING
     top = (line + PADDING) if any(grid.col_labels) else PADDING
     width = left + len(grid.col_labels) * (cell_w + PADDING)
     height = top + len(grid.row_labels) * (cell_h + PADDING)
     sheet = Image.new("RGB", (width, height), SHEET_FILL)
     draw = ImageDraw.Draw(sheet)
     for j, label in enumerate(grid.col_labels):
-        text = _fitted(font, label, cell_w)
-        draw.text((left + j * (cell_w + PADDING), PADDING // 2), text, fill=TEXT, font=font)
+        _draw_label(draw, (left + j * (cell_w + PADDING), PADDING // 2), label, font, line, cell_w)
     for i, label in enumerate(grid.row_labels):
         y = top + i * (cell_h + PADDING)
-        draw.text((PADDING, y + cell_h // 2 - line // 2), label, fill=TEXT, font=font)
+        _draw_label(draw, (PADDING, y + cell_h // 2 - line // 2), label, font, line, left)
         for j, record in enumerate(grid.cells[i]):
             x = left + j * (cell_w + PADDING)
             picture = thumbnail(record["id"]) if record else None
@@ -130,6 +155,50 @@ def contact_sheet(
                 continue
             sheet.paste(_thumbnail(picture, cell_w, cell_h), (x, y))
     return np.asarray(sheet)
+
+
+#: A run of ``#rrggbb`` codes in a label: a palette, drawn as swatches.
+_HEXES = re.compile(r"(#[0-9a-f]{6}(?: #[0-9a-f]{6})*)")
+
+
+def _label_parts(text: str) -> list[str | list[str]]:
+    """A label as text pieces and palettes (lists of ``#rrggbb`` codes)."""
+    return [part.split(" ") if i % 2 else part for i, part in enumerate(_HEXES.split(text)) if part]
+
+
+def _label_width(font: Any, text: str, line: int) -> int:
+    return sum(
+        _text_width(font, p) if isinstance(p, str) else len(p) * line for p in _label_parts(text)
+    )
+
+
+def _draw_label(
+    draw: ImageDraw.ImageDraw,
+    at: tuple[int, int],
+    text: str,
+    font: Any,
+    line: int,
+    width: int,
+) -> None:
+    """Draw a label at ``at``: its text, and each palette in it as squares of its colours
+    (``line - 2`` px); cut short with an ellipsis to fit ``width`` px (labels of zip axes
+    are long; the HTML catalog shows them whole)."""
+    x, y = at
+    end = x + width
+    for part in _label_parts(text):
+        if isinstance(part, str):
+            room = end - x
+            shown = _fitted(font, part, room) if room > 0 else ""
+            draw.text((x, y), shown, fill=TEXT, font=font)
+            x += _text_width(font, shown)
+            if shown != part:
+                return
+            continue
+        for colour in part:
+            if x + line > end:
+                return
+            draw.rectangle([x, y, x + line - 3, y + line - 3], fill=colour, outline=TEXT)
+            x += line
 
 
 def sheet_blocks(grid: Grid) -> list[tuple[str, Grid]]:
@@ -205,13 +274,6 @@ def seamless_tile(picture: NDArray[np.uint8], overlap: int | None = None) -> NDA
     return tile
 
 
-def _without_sky(tile: NDArray[np.uint8]) -> NDArray[np.uint8]:
-    """The tile less the rows above the sand, all of the top-left pixel's colour."""
-    sky = (tile == tile[0, 0]).all(axis=(1, 2))
-    first = int(np.argmin(sky)) if not sky.all() else 0
-    return tile[first:]
-
-
 def _min_cut(error: NDArray[np.float64]) -> NDArray[np.int64]:
     """Per row, the column where a path from top to bottom, moving at most one column a
     row, crosses ``error`` at least total cost (dynamic programming)."""
@@ -236,222 +298,224 @@ def is_pattern(params: dict[str, Any]) -> bool:
     return any(r.get("segmentation", {}).get("method") == "pattern" for r in regions)
 
 
+def without_background(picture: NDArray[np.uint8]) -> NDArray[np.uint8]:
+    """The picture less the rows above the sand that are all of the top-left pixel's
+    colour (the blank background of a pattern scene); the whole picture if every row is.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> picture = np.zeros((4, 2, 3), np.uint8)
+    >>> picture[2:, 1] = 9
+    >>> without_background(picture).shape
+    (2, 2, 3)
+    """
+    blank = (picture == picture[0, 0]).all(axis=(1, 2))
+    first = int(np.argmin(blank)) if not blank.all() else 0
+    return picture[first:]
+
+
+#: Copies of a pattern's tile across and down in its preview (:func:`tile_preview`).
+PREVIEW = (3, 2)
+
+
+def tile_preview(tile: NDArray[np.uint8]) -> NDArray[np.uint8]:
+    """The tile repeated :data:`PREVIEW` times (3 across, 2 down), edge to edge, so that
+    the seams between copies can be judged."""
+    across, down = PREVIEW
+    return np.tile(tile, (down, across, 1))
+
+
+def palette_hex(colours: Sequence[Sequence[int]]) -> list[str]:
+    """Colours as ``#rrggbb``.
+
+    Examples
+    --------
+    >>> palette_hex([[28, 40, 80], [255, 255, 255]])
+    ['#1c2850', '#ffffff']
+    """
+    return ["#{:02x}{:02x}{:02x}".format(*(int(v) for v in c[:3])) for c in colours]
+
+
+def _palette(v: Any) -> list[str] | None:
+    """A value that is a palette (a list of [r, g, b] lists) as ``#rrggbb`` codes."""
+    if not isinstance(v, list) or not v:
+        return None
+    if all(
+        isinstance(c, list)
+        and len(c) == 3
+        and all(isinstance(x, int) and not isinstance(x, bool) and 0 <= x <= 255 for x in c)
+        for c in v
+    ):
+        return palette_hex(v)
+    return None
+
+
+#: Label and unit of each stored metric (:data:`sandpic.sweep.store.METRICS`).
+METRIC_UNITS: dict[str, tuple[str, str]] = {
+    "wall_time": ("wall time", "s"),
+    "deposit_time": ("deposit time", "s"),
+    "steps": ("steps", ""),
+    "body_steps": ("body steps", ""),
+    "grains": ("grains", ""),
+    "peak_memory_mib": ("peak memory", "MiB"),
+}
+
+
+def metric_text(name: str, value: float | None) -> str:
+    """A metric's value with its unit, rounded as a reader wants it.
+
+    Examples
+    --------
+    >>> metric_text("wall_time", 2.4137), metric_text("grains", 350000)
+    ('2.41 s', '350,000')
+    >>> metric_text("peak_memory_mib", 412.6), metric_text("steps", None)
+    ('413 MiB', '-')
+    """
+    if value is None or (isinstance(value, float) and not np.isfinite(value)):
+        return "-"
+    unit = METRIC_UNITS.get(name, ("", ""))[1]
+    if unit == "s":
+        return (
+            f"{value:.2f} s"
+            if value < 10
+            else f"{value:.1f} s"
+            if value < 100
+            else f"{value:,.0f} s"
+        )
+    if unit == "MiB":
+        return f"{value:,.0f} MiB"
+    return f"{value:,.0f}" if float(value).is_integer() else f"{value:,.3g}"
+
+
+#: Milliseconds a frame of the catalog's formation animations.
+FRAME_MS = 100
+#: The pattern book's file in the catalog folder (``catalog --pdf``).
+BOOK = "pattern-book.pdf"
+
+
+@dataclass(frozen=True)
+class Entry:
+    """A pictured run as the catalog's pages show it: its record, summary
+    (:func:`~sandpic.sweep.compare.summary`), palette (``#rrggbb``), picture size, and
+    which of tile and animation it has."""
+
+    record: dict[str, Any]
+    info: dict[str, Any]
+    palette: list[str]
+    shape: tuple[int, int]
+    tile: tuple[int, int] | None
+    animated: bool
+
+    @property
+    def id(self) -> str:
+        return str(self.record["id"])
+
+
+def grid_order(grid: Grid, rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The records as the grid reads, row by row (then any the grid has no cell for)."""
+    ordered = [c for row in grid.cells for c in row if c is not None]
+    placed = {r["id"] for r in ordered}
+    return ordered + [r for r in rows if r["id"] not in placed]
+
+
 def write_catalog(
-    store: Store, rows: list[dict[str, Any]], grid: Grid, out: Path
+    store: Store, rows: list[dict[str, Any]], grid: Grid, out: Path, *, pdf: bool = False
 ) -> dict[str, Any]:
-    """Write the contact sheets, the HTML catalog and the pattern tiles into ``out``.
-    Runs are read one at a time; the sheets are drawn from the thumbnails written (a
-    sheet other than the first with no stored run in it is left out)."""
-    pictured: dict[str, tuple[int, int]] = {}
-    tiles = 0
-    for record in rows:
+    """Write the contact sheets, the HTML catalog, the pattern tiles and the formation
+    animations into ``out``, and with ``pdf`` the pattern book :data:`BOOK`.
+
+    Runs are read one at a time, in grid order (rows of the grid, then its columns);
+    each run page links the pictured runs before and after it in that order. The
+    thumbnails of pattern scenes leave out the blank background above the sand; the
+    sheets are drawn from the thumbnails written (a sheet other than the first with no
+    stored run in it is left out).
+    """
+    from sandpic.frames import write_animation
+    from sandpic.sweep import catalog_html
+
+    doc = store.read_plan()
+    axes = [key for axis in doc["axes"] for key in axis["keys"]]
+    ordered = grid_order(grid, rows)
+    done = [r["id"] for r in ordered if r["status"] == "done"]
+    around = {
+        run_id: (done[i - 1] if i else None, done[i + 1] if i + 1 < len(done) else None)
+        for i, run_id in enumerate(done)
+    }
+    shown: dict[str, tuple[int, int]] = {}
+    entries: list[Entry] = []
+    for record in ordered:
         if record["status"] != "done":
             continue
-        with xr.open_dataset(store.run_path(record["id"]), engine="h5netcdf") as ds:
+        run_id = record["id"]
+        with xr.open_dataset(store.run_path(run_id), engine="h5netcdf") as ds:
             ds.load()
         picture = ds.image.values
-        pictured[record["id"]] = picture.shape[:2]
         info = summary(ds)
         params = info["provenance"]["params"]
-        save_png(picture, out / "pictures" / f"{record['id']}.png")
+        pattern = is_pattern(params)
+        save_png(picture, out / "pictures" / f"{run_id}.png")
+        face = without_background(picture) if pattern else picture
+        shown[run_id] = face.shape[:2]
         thumb = _thumbnail(
-            picture, THUMB_WIDTH, max(1, round(THUMB_WIDTH * picture.shape[0] / picture.shape[1]))
+            face, THUMB_WIDTH, max(1, round(THUMB_WIDTH * face.shape[0] / face.shape[1]))
         )
-        save_png(np.asarray(thumb), out / "thumbs" / f"{record['id']}.png")
-        tile = None
-        if is_pattern(params) and picture.shape[1] >= 16:
-            tile = f"tiles/{record['id']}.png"
-            save_png(_without_sky(seamless_tile(picture)), out / tile)
-            tiles += 1
-        _write_run_page(out / "runs" / f"{record['id']}.html", record, info, tile)
-    aspect = max((h / w for h, w in pictured.values()), default=1.0)
+        save_png(np.asarray(thumb), out / "thumbs" / f"{run_id}.png")
+        tile_shape = None
+        if pattern and picture.shape[1] >= 16:
+            tile = without_background(seamless_tile(picture))
+            save_png(tile, out / "tiles" / f"{run_id}.png")
+            save_png(tile_preview(tile), out / "tiles" / f"{run_id}-3x2.png")
+            tile_shape = (tile.shape[0], tile.shape[1])
+        animated = "frames" in ds
+        if animated:
+            write_animation(
+                ds.frames.values, picture, out / "animations" / f"{run_id}.gif", frame_ms=FRAME_MS
+            )
+        entry = Entry(
+            record,
+            info,
+            palette_hex(params.get("colours", [])),
+            (picture.shape[0], picture.shape[1]),
+            tile_shape,
+            animated,
+        )
+        catalog_html.write_run_page(
+            out / "runs" / f"{run_id}.html",
+            entry,
+            axes,
+            around[run_id],
+            len(done),
+            done.index(run_id),
+        )
+        entries.append(entry)
+    aspect = max((h / w for h, w in shown.values()), default=1.0)
 
     def thumbnail(run_id: str) -> NDArray[np.uint8] | None:
-        if run_id not in pictured:
+        if run_id not in shown:
             return None
         with Image.open(out / "thumbs" / f"{run_id}.png") as image:
             return np.asarray(image.convert("RGB"))
 
     sheets: list[str] = []
     for name, part in sheet_blocks(grid):
-        if sheets and not any(c and c["id"] in pictured for row in part.cells for c in row):
+        if sheets and not any(c and c["id"] in shown for row in part.cells for c in row):
             continue  # no picture in it: the index and the first sheet show the statuses
         save_png(contact_sheet(part, thumbnail, aspect), out / name)
         sheets.append(name)
-    axes = [key for axis in store.read_plan()["axes"] for key in axis["keys"]]
-    _write_index(out / "index.html", store, axes, rows, set(pictured), sheets)
-    return {"runs": len(rows), "pictures": len(pictured), "tiles": tiles, "sheets": len(sheets)}
-
-
-_STYLE = """
-body { font-family: sans-serif; margin: 1.5em; color: #222; background: #fafafa; }
-h1 { font-size: 1.4em; } table { border-collapse: collapse; }
-td, th { border: 1px solid #ccc; padding: 2px 6px; text-align: left; font-size: 0.9em; }
-#filters label { margin-right: 1em; } #filters input { width: 6em; }
-#pager { margin-top: 0.8em; }
-#runs { display: flex; flex-wrap: wrap; gap: 12px; margin-top: 1em; }
-.run { background: #fff; border: 1px solid #ddd; padding: 6px; width: 240px; font-size: 0.8em; }
-.run img { display: block; width: 240px; }
-.missing { width: 240px; height: 120px; background: #ccc; }
-"""
-
-#: The index page's script: filters the runs (the JSON in ``#data``) and shows one page
-#: of cards at a time, so the page holds ``PAGE`` cards however many runs there are.
-_SCRIPT = """
-const runs = JSON.parse(document.getElementById('data').textContent);
-const PAGE = Number(document.getElementById('runs').dataset.page);
-const inputs = document.querySelectorAll('#filters select, #filters input');
-let kept = runs, page = 0;
-function card(run) {
-  const div = document.createElement('div');
-  div.className = 'run';
-  div.dataset.id = run.id;
-  div.dataset.values = JSON.stringify(run.values);
-  if (run.pictured) {
-    const a = document.createElement('a');
-    a.href = 'runs/' + run.id + '.html';
-    const img = document.createElement('img');
-    img.src = 'thumbs/' + run.id + '.png';
-    img.alt = 'run ' + run.id;
-    img.loading = 'lazy';
-    a.appendChild(img);
-    div.appendChild(a);
-  } else {
-    const missing = document.createElement('div');
-    missing.className = 'missing';
-    missing.textContent = run.status;
-    div.appendChild(missing);
-  }
-  const caption = document.createElement('div');
-  Object.entries(run.values).forEach(([k, v], i) => {
-    if (i) caption.appendChild(document.createElement('br'));
-    caption.appendChild(document.createTextNode(k + ' = ' + v));
-  });
-  div.appendChild(caption);
-  const id = document.createElement('div');
-  id.textContent = run.id + ' \u00b7 ' + run.status;
-  div.appendChild(id);
-  return div;
-}
-function show() {
-  const pages = Math.max(1, Math.ceil(kept.length / PAGE));
-  page = Math.min(Math.max(page, 0), pages - 1);
-  const cards = kept.slice(page * PAGE, (page + 1) * PAGE).map(card);
-  document.getElementById('runs').replaceChildren(...cards);
-  document.getElementById('count').textContent = kept.length + ' runs shown';
-  document.getElementById('page').textContent = 'page ' + (page + 1) + ' of ' + pages;
-  document.getElementById('prev').disabled = page === 0;
-  document.getElementById('next').disabled = page >= pages - 1;
-}
-function keeps(run, input) {
-  const v = run.values[input.dataset.key];
-  if (input.tagName === 'SELECT') return input.value === '*' || v === input.value;
-  if (input.value === '') return true;
-  if (input.dataset.bound === 'text') return v.includes(input.value);
-  const x = Number(v), bound = Number(input.value);
-  return input.dataset.bound === 'min' ? x >= bound : x <= bound;
-}
-function apply() {
-  kept = runs.filter(run => Array.from(inputs).every(input => keeps(run, input)));
-  page = 0;
-  show();
-}
-inputs.forEach(input => {
-  input.addEventListener(input.tagName === 'SELECT' ? 'change' : 'input', apply);
-});
-document.getElementById('prev').addEventListener('click', () => { page -= 1; show(); });
-document.getElementById('next').addEventListener('click', () => { page += 1; show(); });
-apply();
-"""
-
-
-def _filter(key: str, options: list[str]) -> str:
-    """The filter of one axis key: a list of its values, or for a key with more than
-    :data:`SELECT_LIMIT` of them a range (numbers) or a text to look for."""
-    name = html.escape(key)
-    if len(options) <= SELECT_LIMIT:
-        choices = "".join(f"<option>{html.escape(o)}</option>" for o in options)
-        return (
-            f'<label>{name} <select data-key="{name}">'
-            f'<option value="*">all</option>{choices}</select></label>'
-        )
-    try:
-        [float(o) for o in options]
-    except ValueError:
-        return f'<label>{name} <input type="text" data-key="{name}" data-bound="text"></label>'
-    return (
-        f'<label>{name} <input type="number" step="any" data-key="{name}" data-bound="min" '
-        f'placeholder="from"> .. <input type="number" step="any" data-key="{name}" '
-        f'data-bound="max" placeholder="to"></label>'
+    catalog_html.write_index(
+        out / "index.html", doc, axes, grid, ordered, entries, sheets, BOOK if pdf else None
     )
+    pages = 0
+    if pdf:
+        from sandpic.sweep import catalog_pdf
 
-
-def _write_index(
-    path: Path,
-    store: Store,
-    axes: list[str],
-    rows: list[dict[str, Any]],
-    pictured: set[str],
-    sheets: list[str],
-) -> None:
-    doc = store.read_plan()
-    filters = [_filter(key, list(dict.fromkeys(_show(r.get(key)) for r in rows))) for key in axes]
-    data = [
-        {
-            "id": record["id"],
-            "values": {k: _show(record.get(k)) for k in axes},
-            "status": record["status"],
-            "pictured": record["id"] in pictured,
-        }
-        for record in rows
-    ]
-    text = json.dumps(data, separators=(",", ":")).replace("</", "<\\/")
-    links = " ".join(
-        f'<a href="{name}">{"contact sheet" if i == 0 else name[len("contact-sheet-") : -4]}</a>'
-        for i, name in enumerate(sheets)
-    )
-    title = html.escape(Path(doc["sweep"]).stem)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(
-        f'<!doctype html>\n<html lang="en"><head><meta charset="utf-8">'
-        f"<title>{title}: sandpic catalog</title><style>{_STYLE}</style></head><body>"
-        f"<h1>{title}</h1><p>{html.escape(doc.get('description', ''))}</p>"
-        f'<p>{links} · <span id="count"></span></p>'
-        f'<div id="filters">{"".join(filters)}</div>'
-        f'<div id="pager"><button id="prev">previous</button> <span id="page"></span> '
-        f'<button id="next">next</button></div><div id="runs" data-page="{PAGE}"></div>'
-        f"<noscript>The run cards need JavaScript; the contact sheets do not.</noscript>"
-        f'<script type="application/json" id="data">{text}</script>'
-        f"<script>{_SCRIPT}</script></body></html>\n",
-        encoding="utf-8",
-    )
-
-
-def _write_run_page(
-    path: Path, record: dict[str, Any], info: dict[str, Any], tile: str | None
-) -> None:
-    def table(items: dict[str, Any]) -> str:
-        rows = "".join(
-            f"<tr><th>{html.escape(str(k))}</th><td>{html.escape(_show(v))}</td></tr>"
-            for k, v in items.items()
-        )
-        return f"<table>{rows}</table>"
-
-    provenance = {k: v for k, v in info["provenance"].items() if k != "params"}
-    tile_html = (
-        f'<h2>Seamless tile</h2><p>Repeats along x.</p><img src="../{tile}" alt="tile">'
-        if tile
-        else ""
-    )
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(
-        f'<!doctype html>\n<html lang="en"><head><meta charset="utf-8">'
-        f"<title>run {record['id']}</title><style>{_STYLE}</style></head><body>"
-        f'<p><a href="../index.html">catalog</a></p><h1>run {record["id"]}</h1>'
-        f'<img src="../pictures/{record["id"]}.png" alt="picture of run {record["id"]}">'
-        f"{tile_html}<h2>Values</h2>{table(info['values'])}"
-        f"<h2>Metrics</h2>{table(info['metrics'])}<h2>Grains</h2>{table(info['grains'])}"
-        f"<h2>Parameters</h2>{table(flatten(info['provenance']['params']))}"
-        f"<h2>Provenance</h2>{table(provenance)}</body></html>\n",
-        encoding="utf-8",
-    )
+        pages = catalog_pdf.write_book(out / BOOK, doc, axes, grid, entries, out)
+    return {
+        "pages": pages,
+        "runs": len(rows),
+        "pictures": len(shown),
+        "tiles": sum(e.tile is not None for e in entries),
+        "animations": sum(e.animated for e in entries),
+        "sheets": len(sheets),
+    }
