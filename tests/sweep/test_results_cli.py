@@ -131,7 +131,9 @@ def test_show_animation_writes_every_frame(
     store.write_plan(plan)
     run = plan.runs[0]
     store.write_run(compute(str(run.scene.source), run.values, run.id))
-    frames = xr.open_dataset(store.run_path(run.id), engine="h5netcdf").frames.values
+    with xr.open_dataset(store.run_path(run.id), engine="h5netcdf") as ds:
+        frames, picture = ds.frames.values, ds.image.values
+    assert not np.array_equal(frames[-1], picture)  # the picture fills the pile's holes
     for name in ("a.gif", "a.webp"):
         done = sandpic(
             "show",
@@ -145,9 +147,18 @@ def test_show_animation_writes_every_frame(
             cwd=tmp_path,
         )
         assert done.returncode == 0, done.stderr
+        shots = frames.shape[0] + 1  # the recorded frames, then the picture
+        assert (
+            f"  {name}: animation of {shots} frames, 100 ms each, ending on the picture "
+            "(held 2 s)\n" in done.stderr
+        )
         with Image.open(tmp_path / name) as animation:
-            assert animation.n_frames == frames.shape[0] >= 3
+            assert animation.n_frames == shots >= 4
             assert animation.size == (60, 40)
+            animation.seek(0)
+            assert np.array_equal(np.asarray(animation.convert("RGB")), frames[0])
+            animation.seek(shots - 1)  # every colour kept, GIF and WebP alike
+            assert np.array_equal(np.asarray(animation.convert("RGB")), picture)
     plain = sandpic(
         "show",
         ids(results)[0],
