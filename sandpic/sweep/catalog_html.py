@@ -109,9 +109,9 @@ function number(v, unit) {
   if (v === null || v === undefined) return '-';
   if (unit === 's') {
     return (v < 10 ? v.toFixed(2) : v < 100 ? v.toFixed(1) : Math.round(v).toLocaleString('en'))
-      + ' s';
+      + '\u00a0s';
   }
-  if (unit === 'MiB') return Math.round(v).toLocaleString('en') + ' MiB';
+  if (unit === 'MiB') return Math.round(v).toLocaleString('en') + '\u00a0MiB';
   return Number.isInteger(v) ? v.toLocaleString('en') : v.toPrecision(3);
 }
 function card(run, withValues) {
@@ -143,8 +143,8 @@ function card(run, withValues) {
   if (run.metrics.some(v => v !== null)) {
     const metrics = document.createElement('div');
     metrics.className = 'metrics';
-    metrics.textContent = data.card.map(i => number(run.metrics[i], METRICS[i][2]) + ' '
-      + METRICS[i][1]).join(' \u00b7 ');
+    metrics.textContent = data.card.map(i => number(run.metrics[i], METRICS[i][2]) + '\u00a0'
+      + METRICS[i][1].replace(' ', '\u00a0')).join(' \u00b7 ');
     div.appendChild(metrics);
   }
   const id = document.createElement('div');
@@ -211,13 +211,13 @@ function showGrid([rows, cols]) {
   cols.forEach(c => {
     const head = document.createElement('div');
     head.className = 'head';
-    lines(head, data.cols[c]);
+    lines(head, data.cols[c] || []);
     cells.push(head);
   });
   rows.forEach(r => {
     const head = document.createElement('div');
     head.className = 'rowhead';
-    lines(head, data.rows[r]);
+    lines(head, data.rows[r] || []);
     cells.push(head);
     cols.forEach(c => {
       const run = at.get(r + ',' + c);

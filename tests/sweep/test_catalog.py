@@ -17,7 +17,7 @@ from PIL import Image
 
 from benchmarks import bench_plan
 from sandpic.sweep.browse import records
-from sandpic.sweep.catalog import layout, seamless_tile
+from sandpic.sweep.catalog import contact_sheet, layout, seamless_tile
 from sandpic.sweep.plan import plan_sweep
 from sandpic.sweep.spec import load_sweep
 from sandpic.sweep.store import Store
@@ -86,6 +86,23 @@ def test_contact_sheet_holds_every_picture(results: Store, catalog: Path) -> Non
             and (sheet[y : y + t.shape[0], x : x + t.shape[1]] == t).all()
             for y, x in zip(ys.tolist(), xs.tolist(), strict=True)
         ), thumb.name
+
+
+def test_palettes_are_swatches_on_the_contact_sheet() -> None:
+    """A palette given as RGB lists labels its row or column as ``#rrggbb`` codes, drawn
+    on the contact sheet as squares of its colours, not as lists of numbers."""
+    palettes = [[[28, 40, 80], [200, 60, 50], [240, 200, 90], [245, 240, 225]], "sunset"]
+    rows = [
+        {"id": f"{k:016x}", "colours": c, "seed": s, "status": "failed"}
+        for k, (c, s) in enumerate((c, s) for s in (1, 2) for c in palettes)
+    ]
+    grid = layout(rows, {"seed": ("seed",), "colours": ("colours",)}, row=None, col=None)
+    assert grid.col_labels == ["colours=#1c2850 #c83c32 #f0c85a #f5f0e1", "colours=sunset"]
+    sheet = contact_sheet(grid, lambda run_id: None, 0.5)
+    head = sheet[:20, :240]  # the first column's label
+    for colour in ([28, 40, 80], [200, 60, 50], [240, 200, 90], [245, 240, 225]):
+        assert (head == colour).all(axis=2).sum() >= 60, colour  # a square of it
+    assert not (sheet[:20, 248:] == [28, 40, 80]).all(axis=2).any()  # "sunset": text
 
 
 def test_seamless_tile_continues_itself() -> None:
@@ -441,6 +458,15 @@ def test_a_pattern_runs_page_shows_its_tile_and_formation(
         == 240
     )
     assert "recorded every 2 cycles of release" in browser.page_source
+    # the scene's palette, as swatches: on the run page and on every card of the index
+    hexes = "#1c2850 #c83c32 #f0c85a #f5f0e1"
+    colours = browser.find_elements(By.CSS_SELECTOR, ".colours .colour")
+    assert [c.text.split()[1] for c in colours] == hexes.split()
+    assert "[[" not in browser.find_element(By.TAG_NAME, "h1").text
+    browser.get((out / "index.html").as_uri())
+    strips = browser.find_elements(By.CSS_SELECTOR, ".run .palette")
+    assert len(strips) == 4 and {s.get_attribute("title") for s in strips} == {hexes}
+    assert strips[0].size["height"] == 6 and strips[0].size["width"] > 50
 
 
 def blocks(a: np.ndarray, n: int) -> np.ndarray:
