@@ -4,9 +4,9 @@ Pages are A4 landscape, drawn at :data:`DPI` dots per inch. First the contact sh
 page each, the grid of :func:`~sandpic.sweep.catalog.layout`, drawn from the full pictures
 at the page's resolution), then a page per pictured run in grid order: its picture as
 large as the page allows (whole multiples of its pixels when it is enlarged, so grains stay
-sharp), the seamless tile of a pattern repeated 3 x 2 under it, and beside it the run's
-values, its palette as swatches with their ``#rrggbb`` and RGB codes, and its metrics with
-their units.
+sharp; a pattern's without the blank background above it, as on the sheets), the seamless
+tile of a pattern repeated 3 x 2 under it, and beside it the run's values, its palette as
+swatches with their ``#rrggbb`` and RGB codes, and its metrics with their units.
 
 Pillow writes the PDF (each page an image, JPEG at quality :data:`QUALITY`, no chroma
 subsampling). The pages are drawn one at a time as the writer asks for them
