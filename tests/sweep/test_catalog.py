@@ -25,7 +25,6 @@ from sandpic.sweep.spec import load_sweep
 from sandpic.sweep.store import Store
 from sandpic.sweep.task import compute
 from tests.helpers import sandpic
-from tests.sweep.conftest import HEX
 
 CHROMIUM, CHROMEDRIVER = shutil.which("chromium"), shutil.which("chromedriver")
 
@@ -688,8 +687,8 @@ def test_a_catalog_of_10000_runs_shows_one_page_of_cards(
 def test_palettes_are_swatches_on_the_index_cards(
     browser: Any, palettes: Store, tmp_path: Path
 ) -> None:
-    """Each card shows its palette as four swatches of its colours beside its short name,
-    a named palette's and one of RGB lists alike."""
+    """Each card shows its run's palette as a strip of its colours, a named palette's and
+    one of RGB lists alike."""
     from selenium.webdriver.common.by import By
 
     out = tmp_path / "catalog"
@@ -700,15 +699,15 @@ def test_palettes_are_swatches_on_the_index_cards(
     cards = browser.find_elements(By.CSS_SELECTOR, ".run")
     assert len(cards) == 4
     expected = {
-        "sunset": [f"rgb({r}, {g}, {b})" for r, g, b in PALETTES["sunset"]],
-        HEX: ["rgb(255, 0, 0)", "rgb(0, 128, 0)", "rgb(0, 0, 255)", "rgb(250, 250, 250)"],
+        "sunset": " ".join("#{:02x}{:02x}{:02x}".format(*c) for c in PALETTES["sunset"]),
+        "rgb": "#ff0000 #008000 #0000ff #fafafa",
     }
+    seen = set()
     for card in cards:
-        name = json.loads(card.get_attribute("data-values"))["colours"]
-        swatches = card.find_elements(By.CSS_SELECTOR, ".swatch")
-        colours = [
-            browser.execute_script("return getComputedStyle(arguments[0]).backgroundColor", s)
-            for s in swatches
-        ]
-        assert colours == expected[name], (name, colours)
-        assert all(s.size["width"] > 5 for s in swatches) and name in card.text
+        value = json.loads(card.get_attribute("data-values"))["colours"]
+        kind = "sunset" if value == "sunset" else "rgb"
+        strip = card.find_element(By.CSS_SELECTOR, ".palette")
+        assert strip.get_attribute("title") == expected[kind], (value, strip.get_attribute("title"))
+        assert strip.size["width"] > 20
+        seen.add(kind)
+    assert seen == {"sunset", "rgb"}
