@@ -382,7 +382,7 @@ def test_browse_table_units_error_column_and_sort_column(results: Store, tmp_pat
 def test_palettes_of_rgb_lists_show_by_short_name(palettes: Store, tmp_path: Path) -> None:
     """``browse``, ``sweep status`` and ``show`` name a palette of RGB lists by its hex
     colours, ``--where`` finds it by that name and by its case, and the catalog's run
-    page shows its four swatches."""
+    page shows it as a swatch of its colours."""
     for args in (("browse", palettes.root), ("sweep", "status", palettes.root)):
         done = sandpic(*args, cwd=tmp_path)
         assert done.returncode == 0, done.stderr
@@ -400,14 +400,8 @@ def test_palettes_of_rgb_lists_show_by_short_name(palettes: Store, tmp_path: Pat
     catalog = sandpic("catalog", palettes.root, "-o", tmp_path / "cat", cwd=tmp_path)
     assert catalog.returncode == 0, catalog.stderr
     page = (tmp_path / "cat" / "runs" / f"{run_id}.html").read_text()
-    swatches = re.findall(r'class="swatch"[^>]*background:rgb\((\d+),(\d+),(\d+)\)', page)
-    assert swatches[:4] == [
-        ("255", "0", "0"),
-        ("0", "128", "0"),
-        ("0", "0", "255"),
-        ("250", "250", "250"),
-    ]
-    assert HEX in page and "[[255" not in page
+    assert 'class="swatch" title="#ff0000 #008000 #0000ff #fafafa"' in page
+    assert "[[255" not in page
 
 
 def test_compare_warns_about_different_windows(palettes: Store, tmp_path: Path) -> None:
