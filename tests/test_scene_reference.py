@@ -1,5 +1,6 @@
-"""README's scene-file reference against the schema: every key of every table is listed,
-with its default, and nothing else is (the schema is :data:`sandpic.scene.SECTIONS`)."""
+"""The scene-file reference (docs/scene-files.md) against the schema: every key of every
+table is listed, with its default, and nothing else is (the schema is
+:data:`sandpic.scene.SECTIONS`)."""
 
 from __future__ import annotations
 
@@ -13,19 +14,18 @@ import pytest
 
 from sandpic.scene import MODEL_DEFAULT, PAPER_DEFAULTS, SECTIONS, Scene
 
-README = Path(__file__).parents[1] / "README.md"
+REFERENCE = Path(__file__).parents[1] / "docs" / "scene-files.md"
 
 
 def reference() -> str:
-    """The TOML block of README's "Scene files" section."""
-    text = README.read_text(encoding="utf-8")
-    section = text[text.index("## Scene files") :]
-    start = section.index("```toml\n") + len("```toml\n")
-    return section[start : section.index("\n```", start)]
+    """The first TOML block of docs/scene-files.md."""
+    text = REFERENCE.read_text(encoding="utf-8")
+    start = text.index("```toml\n") + len("```toml\n")
+    return text[start : text.index("\n```", start)]
 
 
 def listed(table: str) -> tuple[dict[str, Any], set[str]]:
-    """The keys README gives for ``table``, with their values, and those it only names
+    """The keys the reference gives for ``table``, with their values, and those it only names
     in a comment (``# key = ...``: no default)."""
     block = reference()
     tree = tomllib.loads(block)
@@ -58,7 +58,7 @@ def test_the_reference_lists_every_key_of_the_schema(table: str) -> None:
 
 @pytest.mark.parametrize("table", sorted(SECTIONS))
 def test_the_reference_gives_every_default(table: str) -> None:
-    """Keys given a value in README have that default (file paths are examples)."""
+    """Keys given a value in the reference have that default (file paths are examples)."""
     cls, keys = SECTIONS[table]
     values, _ = listed(table)
     defaults = {f.name: f.default for f in fields(cls) if f.default is not MISSING}
