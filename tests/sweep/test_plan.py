@@ -90,7 +90,7 @@ def test_ids_hash_input_file_contents_not_names(tmp_path: Path) -> None:
 
 
 def test_run_id_is_the_documented_hash(tmp_path: Path) -> None:
-    """The README's recipe, followed here with hashlib: the first 16 lowercase hex digits
+    """The recipe of docs/sweeps.md, followed here with hashlib: the first 16 lowercase hex digits
     of the SHA-256 of the resolved scene (defaults filled in, the seed included) as sorted
     compact JSON, with each input file replaced by the SHA-256 of its bytes."""
     image = tmp_path / "sky.png"
