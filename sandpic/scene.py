@@ -388,7 +388,7 @@ _RENDERING = {
     "mirror": _Key("bool"),
     "frame_cycles": _Key("int", (_at_least(0),)),
 }
-#: Each table of a scene file: its dataclass and its keys (the schema; README's scene-file
+#: Each table of a scene file: its dataclass and its keys (the schema; docs/scene-files.md's
 #: reference is tested against it).
 SECTIONS: dict[str, tuple[type, dict[str, _Key]]] = {
     "window": (Window, _WINDOW),

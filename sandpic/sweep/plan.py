@@ -36,7 +36,7 @@ __all__ = [
 #: Hex digits of a run id.
 ID_LENGTH = 16
 
-#: Initialization, segmentation, order and rendering, per grain (README: 350,000 in ~1.5 s).
+#: Initialization, segmentation, order and rendering, per grain (350,000 in ~1.5 s).
 SECONDS_PER_GRAIN_OTHER = 4e-6
 #: Start-up of a run in a worker (imports are warm; reading inputs, writing the result).
 SECONDS_PER_RUN = 0.3
