@@ -162,14 +162,18 @@ def main() -> None:
     parser.add_argument(
         "--rebuild", action="store_true", help="also time sweep consolidate of the 100,000"
     )
-    parser.add_argument("--work", type=Path, help="folder for the runs (default: a temporary one)")
+    parser.add_argument(
+        "--work", type=Path, help="folder for the runs, kept (default: a temporary one, removed)"
+    )
     parser.add_argument("--output", type=Path, default=RESULTS / "store.json")
     args = parser.parse_args()
     work = args.work or Path(tempfile.mkdtemp(prefix="bench_store."))
+    work.mkdir(parents=True, exist_ok=True)
     try:
         measured = measure(work, args.seeds, args.frictions, args.rebuild)
     finally:
-        shutil.rmtree(work, ignore_errors=True)
+        if args.work is None:  # a folder given is the user's: left as it is
+            shutil.rmtree(work, ignore_errors=True)
     measured["measured_at"] = datetime.now(UTC).isoformat(timespec="seconds")
     measured["command"] = "PYTHONPATH=. python " + shlex.join(sys.argv)
     measured["machine"] = {"cpus": os.cpu_count(), "python": platform.python_version()}
