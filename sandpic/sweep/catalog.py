@@ -31,7 +31,8 @@ from PIL import Image, ImageDraw, ImageFont
 from sandpic.render import save_png
 from sandpic.scene import SceneError
 from sandpic.sweep.compare import summary
-from sandpic.sweep.store import Store
+from sandpic.sweep.spec import palette_hex, rgb_colours
+from sandpic.sweep.store import VARIABLES, Store, metric_text
 
 __all__ = [
     "Entry",
@@ -326,66 +327,25 @@ def tile_preview(tile: NDArray[np.uint8]) -> NDArray[np.uint8]:
     return np.tile(tile, (down, across, 1))
 
 
-def palette_hex(colours: Sequence[Sequence[int]]) -> list[str]:
-    """Colours as ``#rrggbb``.
-
-    Examples
-    --------
-    >>> palette_hex([[28, 40, 80], [255, 255, 255]])
-    ['#1c2850', '#ffffff']
-    """
-    return ["#{:02x}{:02x}{:02x}".format(*(int(v) for v in c[:3])) for c in colours]
-
-
 def _palette(v: Any) -> list[str] | None:
     """A value that is a palette (a list of [r, g, b] lists) as ``#rrggbb`` codes."""
-    if not isinstance(v, list) or not v:
-        return None
-    if all(
-        isinstance(c, list)
-        and len(c) == 3
-        and all(isinstance(x, int) and not isinstance(x, bool) and 0 <= x <= 255 for x in c)
-        for c in v
-    ):
-        return palette_hex(v)
-    return None
+    colours = rgb_colours(v)
+    return palette_hex(colours) if colours else None
 
 
-#: Label and unit of each stored metric (:data:`sandpic.sweep.store.METRICS`).
+#: Label and unit of each stored metric (:data:`sandpic.sweep.store.METRICS`; the units
+#: are the run files' own, :data:`sandpic.sweep.store.VARIABLES`, a count's "1" shown as none).
 METRIC_UNITS: dict[str, tuple[str, str]] = {
-    "wall_time": ("wall time", "s"),
-    "deposit_time": ("deposit time", "s"),
-    "steps": ("steps", ""),
-    "body_steps": ("body steps", ""),
-    "grains": ("grains", ""),
-    "peak_memory_mib": ("peak memory", "MiB"),
+    name: (label, "" if VARIABLES[name]["units"] == "1" else VARIABLES[name]["units"])
+    for name, label in {
+        "wall_time": "wall time",
+        "deposit_time": "deposit time",
+        "steps": "steps",
+        "body_steps": "body steps",
+        "grains": "grains",
+        "peak_memory_mib": "peak memory",
+    }.items()
 }
-
-
-def metric_text(name: str, value: float | None) -> str:
-    """A metric's value with its unit, rounded as a reader wants it.
-
-    Examples
-    --------
-    >>> metric_text("wall_time", 2.4137), metric_text("grains", 350000)
-    ('2.41 s', '350,000')
-    >>> metric_text("peak_memory_mib", 412.6), metric_text("steps", None)
-    ('413 MiB', '-')
-    """
-    if value is None or (isinstance(value, float) and not np.isfinite(value)):
-        return "-"
-    unit = METRIC_UNITS.get(name, ("", ""))[1]
-    if unit == "s":
-        return (
-            f"{value:.2f} s"
-            if value < 10
-            else f"{value:.1f} s"
-            if value < 100
-            else f"{value:,.0f} s"
-        )
-    if unit == "MiB":
-        return f"{value:,.0f} MiB"
-    return f"{value:,.0f}" if float(value).is_integer() else f"{value:,.3g}"
 
 
 #: Milliseconds a frame of the catalog's formation animations.

@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -57,7 +58,9 @@ __all__ = [
     "Sweep",
     "label_of",
     "load_sweep",
+    "palette_hex",
     "palette_name",
+    "rgb_colours",
     "sample_points",
     "value_text",
 ]
@@ -121,6 +124,38 @@ def label_of(value: Any) -> str:
     return json.dumps(value, sort_keys=True, separators=(",", ":"))
 
 
+def rgb_colours(value: Any) -> list[tuple[int, int, int]] | None:
+    """``value`` as colours if it is a non-empty list of ``[r, g, b]`` lists of integers
+    0-255 (a palette as a scene file writes it), else None.
+
+    >>> rgb_colours([[28, 40, 80], [255, 255, 255]])
+    [(28, 40, 80), (255, 255, 255)]
+    >>> rgb_colours([0.45, 0.65]) is None
+    True
+    """
+    if not (isinstance(value, list | tuple) and value):
+        return None
+    colours = []
+    for c in value:
+        if not (
+            isinstance(c, list | tuple)
+            and len(c) == 3
+            and all(isinstance(x, int) and not isinstance(x, bool) and 0 <= x <= 255 for x in c)
+        ):
+            return None
+        colours.append((c[0], c[1], c[2]))
+    return colours
+
+
+def palette_hex(colours: Sequence[Sequence[int]]) -> list[str]:
+    """Colours as ``#rrggbb``.
+
+    >>> palette_hex([[28, 40, 80], [255, 255, 255]])
+    ['#1c2850', '#ffffff']
+    """
+    return ["#{:02x}{:02x}{:02x}".format(*(int(v) for v in c[:3])) for c in colours]
+
+
 def palette_name(value: Any) -> str | None:
     """The short name of a palette given as four RGB lists: its name if it is one of
     :data:`~sandpic.scene.PALETTES`, else its colours in hex; None if ``value`` is not
@@ -133,21 +168,13 @@ def palette_name(value: Any) -> str | None:
     >>> palette_name("sunset") is None
     True
     """
-    if not (isinstance(value, list | tuple) and len(value) == 4):
+    colours = rgb_colours(value)
+    if colours is None or len(colours) != 4:
         return None
-    colours = []
-    for c in value:
-        if not (
-            isinstance(c, list | tuple)
-            and len(c) == 3
-            and all(isinstance(x, int) and not isinstance(x, bool) and 0 <= x <= 255 for x in c)
-        ):
-            return None
-        colours.append(tuple(c))
     for name, palette in PALETTES.items():
         if tuple(colours) == palette:
             return name
-    return "/".join("#{:02x}{:02x}{:02x}".format(*c) for c in colours)
+    return "/".join(palette_hex(colours))
 
 
 def value_text(value: Any) -> str:

@@ -175,6 +175,21 @@ def describe(ds: xr.Dataset) -> xr.Dataset:
     return ds
 
 
+def metric_text(name: str, v: float | None) -> str:
+    """A metric of :data:`METRICS` with its units (:data:`VARIABLES`), rounded as a reader
+    wants it: ``metric_text("wall_time", 0.0683) == "0.07 s"``, ``"1,200"`` grains,
+    ``"212 MiB"``, ``"-"`` for none."""
+    if v is None or not math.isfinite(v):
+        return "-"
+    units = VARIABLES[name]["units"]
+    if units == "1":
+        return f"{round(v):,}"
+    if units == "s":
+        digits = 2 if abs(v) < 10 else 1 if abs(v) < 100 else 0
+        return f"{v:,.{digits}f} s"
+    return f"{v:,.{1 if abs(v) < 10 else 0}f} {units}"
+
+
 _ID = re.compile(r"[0-9a-f]{16}")
 _COMPRESSED = {"zlib": True, "complevel": 1}
 
