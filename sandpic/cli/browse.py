@@ -38,15 +38,15 @@ def add_parser(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     store = open_results(args.results)
-    rows = records(store)
+    every = records(store)
     axes = [k for axis in store.read_plan()["axes"] for k in axis["keys"]]
     # the same keys in every record
-    known = list(rows[0]) if rows else ["id", *axes, *COLUMNS, "error", *METRICS]
-    filters = [parse_filter(text, known, rows=rows, axes=axes) for text in args.where]
+    known = every.keys() if every else ["id", *axes, *COLUMNS, "error", *METRICS]
+    filters = [parse_filter(text, known, rows=every, axes=axes) for text in args.where]
     if args.sort is not None and args.sort not in known:
         hint = case_hint(args.sort, known)
         raise SceneError(f"--sort {args.sort}: unknown key{hint} (known: {', '.join(known)})")
-    rows = select(rows, filters, args.sort, reverse=args.reverse)
+    rows = select(every, filters, args.sort, reverse=args.reverse)
     if args.json:
         print(json.dumps(rows, indent=1))
         return 0

@@ -42,12 +42,12 @@ def run(args: argparse.Namespace) -> int:
         raise SceneError(f"{args.output}: -o: is not a folder")
     if args.output.resolve().is_relative_to(store.root.resolve()):
         raise SceneError(f"{args.output}: -o: must be outside the results folder {store.root}")
-    rows = records(store)
-    known = list(dict.fromkeys(k for row in rows for k in row))
+    every = records(store)
+    known = every.keys()
     axes = {axis["name"]: tuple(axis["keys"]) for axis in store.read_plan()["axes"]}
     keys = [k for names in axes.values() for k in names]
-    filters = [parse_filter(text, known, rows=rows, axes=keys) for text in args.where]
-    rows = select(rows, filters)
+    filters = [parse_filter(text, known, rows=every, axes=keys) for text in args.where]
+    rows = select(every, filters)
     if not rows:
         raise SceneError(f"{args.results}: no run matches {' '.join(args.where)}")
     grid = layout(rows, axes, row=args.rows, col=args.cols)

@@ -15,16 +15,17 @@ import tomllib
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, overload
 
 import numpy as np
 
 from sandpic.scene import SceneError
 from sandpic.sweep.spec import label_of, palette_name, value_text
-from sandpic.sweep.store import METRICS, STATES, Store
+from sandpic.sweep.store import METRICS, STATES, Store, Table
 
 __all__ = [
     "Filter",
+    "Records",
     "case_hint",
     "find_run",
     "open_results",
@@ -73,7 +74,7 @@ def _not_results(path: Path) -> str:
     )
 
 
-def records(store: Store) -> list[dict[str, Any]]:
+def records(store: Store) -> Records:
     """Every planned run of ``store`` as a record (module docstring), in plan order.
 
     Read from the dataset's index and one listing of the runs folder: only the run
@@ -81,27 +82,116 @@ def records(store: Store) -> list[dict[str, Any]]:
     (:meth:`~sandpic.sweep.store.Store.table`), so a dataset kept up to date makes this
     one file read however many runs there are.
     """
-    runs = store.read_plan()["runs"]
-    table = store.table([run["id"] for run in runs])
-    columns = []  # each metric for every run, as a record has it
-    for k, name in enumerate(METRICS):
-        column = table.metrics[:, k]
-        missing = np.isnan(column)
-        whole = np.where(missing, 0, column).astype(np.int64) if name in COUNTS else column
-        shown: list[Any] = whole.tolist()
-        for i in np.flatnonzero(missing).tolist():
-            shown[i] = None
-        columns.append(shown)
-    states = [STATES[s] for s in table.state.tolist()]
-    out = []
-    for i, (run, *metrics) in enumerate(zip(runs, *columns, strict=True)):
+    plan = store.read_plan()
+    return Records(plan, store.table([run["id"] for run in plan["runs"]]))
+
+
+class Records(Sequence[dict[str, Any]]):
+    """The records of a sweep's planned runs, in plan order, each made when it is first
+    asked for. :func:`select` tests a filter on a column (:meth:`keeps`) rather than on
+    every record: an axis's key through each run's place on the axes (the plan's
+    ``index``), a metric as an array. So a filtered browse of a large sweep makes only
+    the records it keeps."""
+
+    def __init__(self, plan: dict[str, Any], table: Table) -> None:
+        self._runs: list[dict[str, Any]] = plan["runs"]
+        self._table = table
+        #: by axis key: the axis's place, the key's place in its points, and the points
+        self._axes = {
+            key: (k, j, axis["values"])
+            for k, axis in enumerate(plan["axes"])
+            for j, key in enumerate(axis["keys"])
+        }
+        self._states = [STATES[s] for s in table.state.tolist()]
+        self._metrics: list[list[Any]] | None = None
+        self._place: np.ndarray | None = None
+        self._made: dict[int, dict[str, Any]] = {}
+
+    def __len__(self) -> int:
+        return len(self._runs)
+
+    @overload
+    def __getitem__(self, i: int) -> dict[str, Any]: ...
+
+    @overload
+    def __getitem__(self, i: slice) -> list[dict[str, Any]]: ...
+
+    def __getitem__(self, i: int | slice) -> dict[str, Any] | list[dict[str, Any]]:
+        if isinstance(i, slice):
+            return [self[k] for k in range(*i.indices(len(self)))]
+        if not -len(self) <= i < len(self):
+            raise IndexError(i)
+        i %= len(self)
+        record = self._made.get(i)
+        if record is None:
+            record = self._made[i] = self._record(i)
+        return record
+
+    def _record(self, i: int) -> dict[str, Any]:
+        run, status, table = self._runs[i], self._states[i], self._table
         values = run["values"]
-        record: dict[str, Any] = {"id": run["id"], **values, "status": states[i]}
-        record["error"] = table.message(i) if states[i] == "corrupt" else table.error[i]
+        record: dict[str, Any] = {"id": run["id"], **values, "status": status}
+        record["error"] = table.message(i) if status == "corrupt" else table.error[i]
         record["model"] = table.model[i] or values.get("physics.model", "")
-        record.update(zip(METRICS, metrics, strict=True))
-        out.append(record)
-    return out
+        record.update(zip(METRICS, (column[i] for column in self._metric_columns()), strict=True))
+        return record
+
+    def _metric_columns(self) -> list[list[Any]]:
+        """Each metric of every run, as a record has it (None where not stored)."""
+        if self._metrics is None:
+            self._metrics = []
+            for k, name in enumerate(METRICS):
+                column = self._table.metrics[:, k]
+                missing = np.isnan(column)
+                whole = np.where(missing, 0, column).astype(np.int64)
+                shown: list[Any] = (whole if name in COUNTS else column).tolist()
+                for i in np.flatnonzero(missing).tolist():
+                    shown[i] = None
+                self._metrics.append(shown)
+        return self._metrics
+
+    def _places(self, k: int) -> np.ndarray:
+        """The place of every run on axis ``k`` (the plan's index, read as one array)."""
+        if self._place is None:
+            self._place = np.array([run["index"] for run in self._runs], dtype=np.int64)
+        return self._place[:, k]
+
+    def taken(self, key: str) -> list[Any]:
+        """The values that ``key`` takes in the records, each once (None included where
+        a record has none)."""
+        if key in self._axes:
+            _, j, points = self._axes[key]
+            return [point[j] for point in points]
+        column = self._column(key)
+        try:
+            return list(dict.fromkeys(column))
+        except TypeError:  # lists (palettes): one of each by their canonical text
+            return list({label_of(v): v for v in column}.values())
+
+    def keys(self) -> list[str]:
+        """The keys of a record, as every record has them."""
+        return list(self[0]) if self else []
+
+    def _column(self, key: str) -> list[Any]:
+        if key in METRICS:
+            return self._metric_columns()[METRICS.index(key)]
+        if key == "id":
+            return [run["id"] for run in self._runs]
+        if key == "status":
+            return self._states
+        if key in ("error", "model"):
+            return [self[i][key] for i in range(len(self))]
+        return [run["values"].get(key) for run in self._runs]
+
+    def keeps(self, f: Filter) -> np.ndarray:
+        """Whether ``f`` keeps each record (booleans, in plan order)."""
+        if f.key in self._axes:  # each point tested once
+            k, j, points = self._axes[f.key]
+            kept = np.array([f.keeps_value(point[j]) for point in points], dtype=bool)
+            return kept[self._places(k)] if len(self) else np.zeros(0, dtype=bool)
+        if f.key in METRICS and f.numeric():
+            return f.keeps_numbers(self._table.metrics[:, METRICS.index(f.key)])
+        return np.fromiter(map(f.keeps_value, self._column(f.key)), dtype=bool, count=len(self))
 
 
 @dataclass(frozen=True)
@@ -114,7 +204,10 @@ class Filter:
     high: float | None = None
 
     def keeps(self, record: dict[str, Any]) -> bool:
-        v = record.get(self.key)
+        return self.keeps_value(record.get(self.key))
+
+    def keeps_value(self, v: Any) -> bool:
+        """Whether a record whose value of the key is ``v`` is kept."""
         if self.low is not None or self.high is not None:
             if not isinstance(v, int | float) or isinstance(v, bool):
                 return False
@@ -124,6 +217,22 @@ class Filter:
         if isinstance(self.value, str) and not isinstance(v, str) and v is not None:
             return palette_name(v) == self.value  # a palette by its short name
         return label_of(v) == label_of(self.value)
+
+    def numeric(self) -> bool:
+        """Whether this filter is a range or a number (:meth:`keeps_numbers` applies)."""
+        return self.low is not None or self.high is not None or isinstance(self.value, int | float)
+
+    def keeps_numbers(self, column: np.ndarray) -> np.ndarray:
+        """:meth:`keeps_value` of each number of ``column`` (NaN: no value, not kept),
+        for a :meth:`numeric` filter."""
+        present = ~np.isnan(column)
+        if self.low is not None or self.high is not None:
+            low = -np.inf if self.low is None else self.low
+            high = np.inf if self.high is None else self.high
+            return present & (column >= low) & (column <= high)
+        value = float(self.value)  # math.isclose(v, value, rel_tol=1e-12, abs_tol=0)
+        near = np.abs(column - value) <= 1e-12 * np.maximum(np.abs(column), abs(value))
+        return present & ((column == value) | near)
 
 
 def parse_filter(
@@ -149,7 +258,8 @@ def parse_filter(
     if key not in known:
         hint = case_hint(key, known)
         raise SceneError(f"--where {text}: unknown key {key!r}{hint} (known: {', '.join(known)})")
-    present = [] if rows is None else [r[key] for r in rows if r.get(key) is not None]
+    taken = _taken(rows, key)
+    present = [v for v in taken if v is not None]
     numbers = bool(present) and all(_is_number(v) for v in present)
     if ".." in raw:
         lo, _, hi = raw.partition("..")
@@ -176,17 +286,26 @@ def parse_filter(
     except tomllib.TOMLDecodeError:
         value = raw.strip()
     found = Filter(key, value)
-    if rows is None or any(found.keeps(r) for r in rows):
+    if rows is None or any(map(found.keeps_value, taken)):
         return found
     if numbers and not _is_number(value):
         raise SceneError(f"--where {text}: {key} is a number, got {raw.strip()!r}")
-    taken = list(STATES) if key == "status" else present
-    hint = case_hint(value_text(value), [value_text(v) for v in taken])
+    values = list(STATES) if key == "status" else present
+    hint = case_hint(value_text(value), [value_text(v) for v in values])
     if hint:
         raise SceneError(f"--where {text}: no run has this value{hint}")
     if (key == "status" and value not in STATES) or key in set(axes):
-        raise SceneError(f"--where {text}: not a value of {key} (values: {_listed(taken)})")
+        raise SceneError(f"--where {text}: not a value of {key} (values: {_listed(values)})")
     return found
+
+
+def _taken(rows: Sequence[dict[str, Any]] | None, key: str) -> list[Any]:
+    """The values of ``key`` in ``rows`` (each once from :class:`Records`)."""
+    if rows is None:
+        return []
+    if isinstance(rows, Records):
+        return rows.taken(key)
+    return [r.get(key) for r in rows]
 
 
 def _is_number(v: Any) -> bool:
@@ -209,7 +328,7 @@ def _listed(values: Sequence[Any], most: int = 12) -> str:
 
 
 def select(
-    rows: list[dict[str, Any]],
+    rows: Sequence[dict[str, Any]],
     filters: Sequence[Filter],
     sort: str | None = None,
     *,
@@ -217,7 +336,13 @@ def select(
 ) -> list[dict[str, Any]]:
     """The records every filter keeps, sorted by the key ``sort`` (runs without a value
     for it last, whichever the direction)."""
-    kept = [r for r in rows if all(f.keeps(r) for f in filters)]
+    if isinstance(rows, Records):  # by column
+        mask = np.ones(len(rows), dtype=bool)
+        for f in filters:
+            mask &= rows.keeps(f)
+        kept = [rows[i] for i in np.flatnonzero(mask).tolist()]
+    else:
+        kept = [r for r in rows if all(f.keeps(r) for f in filters)]
     if sort is None:
         return kept
     present = [r for r in kept if r.get(sort) is not None]

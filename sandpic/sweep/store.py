@@ -52,6 +52,7 @@ from __future__ import annotations
 
 import json
 import math
+import operator
 import os
 import re
 import shutil
@@ -191,6 +192,10 @@ def metric_text(name: str, v: float | None) -> str:
 
 
 _ID = re.compile(r"[0-9a-f]{16}")
+#: The name of a run file or failure record in the runs folder: its run id, its kind.
+#: Run ids, one a line.
+_IDS = re.compile(r"(?:[0-9a-f]{16}\n)*[0-9a-f]{16}")
+_LISTED = re.compile(r"([0-9a-f]{16})(\.h5|\.error\.json)")
 _COMPRESSED = {"zlib": True, "complevel": 1}
 
 
@@ -389,9 +394,11 @@ class Store:
         problem = _plan_problem(doc)
         if problem is not None:
             raise SceneError(f"{self.plan_file}: unreadable: not a sweep plan: {problem}")
-        for run in doc["runs"]:  # every id must be one
-            if not _ID.fullmatch(run["id"]):
-                self.run_path(run["id"])  # names it
+        ids = [run["id"] for run in doc["runs"]]
+        joined = "\n".join(ids)
+        if len(joined) != 17 * len(ids) - 1 or not _IDS.fullmatch(joined):  # all ids
+            for run_id in ids:
+                self.run_path(run_id)  # names the first that is not
         self._plan = (key, doc)
         return doc
 
@@ -444,23 +451,13 @@ class Store:
             images={},
             root=self.runs,
         )
-        none = (_NONE, 0, 0, 0)
-        runs, errors = listing.runs, listing.errors
-        keys = [
-            (_RUN_FILE, *runs[i])
-            if i in runs
-            else (_ERROR_FILE, *errors[i])
-            if i in errors
-            else none
-            for i in ids
-        ]
-        table.key[:] = np.array(keys, dtype=np.int64).reshape(n, 4)
+        table.key[:] = listing.keys(ids)
         if old is not None and old.position:  # the dataset's entry is of the same file: reused
             at = np.array([old.position.get(i, -1) for i in ids], dtype=np.int64)
             same = (at >= 0) & (old.key[np.maximum(at, 0)] == table.key).all(axis=1)
             table.reused[same] = at[same]
         for i in np.flatnonzero(table.reused < 0).tolist():
-            run_id, key = ids[i], keys[i]
+            run_id, key = ids[i], tuple(table.key[i].tolist())
             if key[0] == _RUN_FILE:
                 report = known.get(run_id)
                 if report is not None and report.key == key[1:]:
@@ -704,46 +701,45 @@ class Table:
 
 @dataclass(frozen=True)
 class _Listing:
-    """One listing of a runs folder: ``(inode, size, mtime_ns)`` of each run file and
-    failure record, by run id."""
+    """One listing of a runs folder: what decides each run's status, by run id: its run
+    file if there is one, else its failure record; as a row of :attr:`Table.key` (kind,
+    with that file's inode, size and modification time)."""
 
-    runs: dict[str, tuple[int, int, int]]
-    errors: dict[str, tuple[int, int, int]]
+    position: dict[str, int]
+    key: np.ndarray
 
     @classmethod
     def of(cls, folder: Path) -> _Listing:
-        runs: dict[str, tuple[int, int, int]] = {}
-        errors: dict[str, tuple[int, int, int]] = {}
+        ids: list[str] = []
+        rows: list[tuple[int, int, int, int]] = []
+        match = _LISTED.fullmatch
         try:
             entries = os.scandir(folder)
         except (FileNotFoundError, NotADirectoryError):
-            return cls(runs, errors)
-        with entries:
-            for entry in entries:
-                name = entry.name
-                if len(name) == 19 and name.endswith(".h5"):
-                    into = runs
-                elif len(name) == 27 and name.endswith(".error.json"):
-                    into = errors
-                else:
-                    continue
-                if not _ID.fullmatch(name[:16]):
-                    continue
-                try:
-                    st = entry.stat()
-                except FileNotFoundError:
-                    continue
-                into[name[:16]] = (st.st_ino, st.st_size, st.st_mtime_ns)
-        return cls(runs, errors)
+            entries = None
+        if entries is not None:
+            with entries:
+                for entry in entries:
+                    found = match(entry.name)
+                    if found is None:
+                        continue
+                    try:
+                        st = entry.stat()
+                    except FileNotFoundError:
+                        continue
+                    kind = _RUN_FILE if found[2] == ".h5" else _ERROR_FILE
+                    ids.append(found[1])
+                    rows.append((kind, st.st_ino, st.st_size, st.st_mtime_ns))
+        rows.append((_NONE, 0, 0, 0))  # the last row: no file
+        key = np.array(rows, dtype=np.int64).reshape(-1, 4)
+        # a run file decides over a failure record of the same run: its row comes last
+        order = np.argsort(key[:-1, 0] == _RUN_FILE, kind="stable").tolist()
+        return cls({ids[i]: i for i in order}, key)
 
-    def key(self, run_id: str) -> tuple[int, int, int, int]:
-        """What decides the run's status: its run file if there is one, else its
-        failure record, else nothing; with the file's inode, size and mtime."""
-        if run_id in self.runs:
-            return (_RUN_FILE, *self.runs[run_id])
-        if run_id in self.errors:
-            return (_ERROR_FILE, *self.errors[run_id])
-        return (_NONE, 0, 0, 0)
+    def keys(self, run_ids: list[str]) -> np.ndarray:
+        """The :attr:`Table.key` rows of ``run_ids``."""
+        get, none = self.position.get, len(self.key) - 1
+        return self.key[np.array([get(i, none) for i in run_ids], dtype=np.int64)]
 
 
 #: The group of ``sweep.h5`` holding its index (not a netCDF group: xarray ignores it).
@@ -797,7 +793,7 @@ class _Index:
                 g = f[INDEX]
                 ids = g["id"][()]
                 index = cls(
-                    position={run_id.decode(): i for i, run_id in enumerate(ids.tolist())},
+                    position=dict(zip(ids.astype("U16").tolist(), range(len(ids)), strict=True)),
                     grid=g["grid"][()],
                     state=g["state"][()],
                     error=list(g["error"].asstr()[()]),
@@ -892,6 +888,8 @@ def _plan_problem(doc: Any) -> str | None:
         if not isinstance(doc.get(key), kind):
             return f"{key}: must be {_JSON_NAMES[kind]}"
     for name, fields in (("axes", _AXIS), ("runs", _RUN)):
+        if _all_of(doc[name], fields):
+            continue
         for i, item in enumerate(doc[name]):
             for key, kind in fields.items():
                 if not isinstance(item, dict) or not isinstance(item.get(key), kind):
@@ -906,6 +904,21 @@ def _plan_problem(doc: Any) -> str | None:
         ):
             return f"runs[{i}].index: must be a place on the axes, got {index}"
     return None
+
+
+def _all_of(items: list[Any], fields: dict[str, type]) -> bool:
+    """Whether every item is an object whose ``fields`` are of their types, checked by
+    the distinct combinations of types found (:func:`_plan_problem` names the first item
+    that is not)."""
+    get = operator.itemgetter(*fields, *fields)  # a tuple, whatever the number of fields
+    try:
+        found = {(type(item), *map(type, get(item))) for item in items}
+    except (KeyError, TypeError):  # a field missing, or an item that is no object
+        return False
+    kinds = [dict, *fields.values(), *fields.values()]
+    return all(
+        all(issubclass(t, kind) for t, kind in zip(types, kinds, strict=True)) for types in found
+    )
 
 
 def _indices_fit(runs: list[dict[str, Any]], sizes: list[int]) -> bool:

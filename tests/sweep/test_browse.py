@@ -49,3 +49,39 @@ def test_find_run_by_prefix(results: Store) -> None:
     with pytest.raises(SceneError, match=f"ambiguous prefix: {min(full, twin)}, {max(full, twin)}"):
         find_run(full[:15], [results.root])
     assert find_run(full, [results.root])[1] == full  # a whole id is never ambiguous
+
+
+@pytest.mark.parametrize(
+    "where",
+    [
+        "physics.friction=0.5..",
+        "physics.friction=0.9",
+        "physics.friction=..0.5",
+        "seed=1",
+        "status=failed",
+        "status=done",
+        "wall_time=0..",
+        "grains=1200",
+        "grains=1100..1300",
+        "model=heightfield",
+    ],
+)
+def test_columns_filter_as_records_do(results: Store, where: str) -> None:
+    """The records' column filters (axes through the plan's index, metrics as arrays)
+    keep exactly the records that testing each record keeps."""
+    every = records(results)
+    made = list(every)  # plain records: each one tested
+    f = parse_filter(where, every.keys(), rows=every)
+    assert f == parse_filter(where, every.keys(), rows=made)
+    by_column = select(every, [f], "wall_time")
+    assert by_column == select(made, [f], "wall_time")
+    assert by_column  # every one of these keeps a run
+
+
+def test_records_index_and_slice_as_a_list_does(results: Store) -> None:
+    every = records(results)
+    made = list(every)
+    assert len(every) == len(made) == 4
+    assert every[-1] == made[-1] and every[1:3] == made[1:3]
+    with pytest.raises(IndexError):
+        every[4]
