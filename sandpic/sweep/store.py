@@ -280,7 +280,7 @@ class Store:
         run_id = str(ds.attrs["run_id"])
         path = self.run_path(run_id)
         encoding = {name: _COMPRESSED for name in ds.data_vars if ds[name].ndim}
-        write_atomic(path, lambda tmp: ds.to_netcdf(tmp, engine="h5netcdf", encoding=encoding))
+        write_atomic(path, lambda tmp: _to_netcdf(ds, tmp, encoding=encoding))
         self.error_path(run_id).unlink(missing_ok=True)
         return path
 
@@ -585,7 +585,7 @@ class Store:
                 dataset[axis["name"]].attrs.update(
                     long_name=f"point of the zipped axis {axis['name']}", units="1"
                 )
-        dataset.to_netcdf(path, engine="h5netcdf")
+        _to_netcdf(dataset, path)
         chunk = (1,) * len(shape) + (height, width, 3)
         with h5netcdf.File(path, "a") as f:
             f.dimensions["y"], f.dimensions["x"] = height, width
@@ -823,6 +823,21 @@ class _Index:
         for name, attrs in _INDEX_ATTRS.items():
             g[name].attrs.update(attrs)
         g["state"].attrs["flag_values"] = np.arange(len(STATES), dtype=table.state.dtype)
+
+
+def _to_netcdf(ds: xr.Dataset, path: Path, **kwargs: Any) -> None:
+    """Write ``ds`` to ``path`` (h5netcdf) under xarray's lock of this process.
+
+    Where a Dask client is active (a worker, or the process running a sweep), xarray
+    would take a ``distributed.Lock`` named after the file: a round trip to the scheduler
+    for every write, and a semaphore the scheduler keeps for every file ever written.
+    Every file here has one writer (a temporary name, then renamed), so HDF5's lock of
+    this process, which xarray takes in any case, is all a write needs.
+    """
+    import dask
+
+    with dask.config.set(scheduler="synchronous"):  # xarray's lock: a threading one
+        ds.to_netcdf(path, engine="h5netcdf", **kwargs)
 
 
 def _portable_files(

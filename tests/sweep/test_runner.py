@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import xarray as xr
@@ -152,3 +153,37 @@ def test_runs_are_handed_over_in_bounded_batches(
     assert all(store.read_run(r.id) is not None for r in plan.runs)
     outcome = run_plan(plan, Store(tmp_path / "again"), scheduler=scheduler, window=3)
     assert (outcome.done, outcome.failed) == (4, 0)
+
+
+def test_run_files_are_written_without_a_lock_on_the_scheduler(
+    sweep_file: Path, scheduler: str, tmp_path: Path
+) -> None:
+    """Each file has one writer, so writing it takes no ``distributed.Lock``: no round
+    trip to the scheduler for each variable of each run file (xarray's default under a
+    Dask client). The scheduler's lock requests are counted while the sweep runs."""
+
+    def count_locks(dask_scheduler: Any) -> None:
+        take = dask_scheduler.handlers["semaphore_acquire"]
+        dask_scheduler.sandpic_locks = 0
+
+        async def counted(**kwargs: Any) -> Any:
+            dask_scheduler.sandpic_locks += 1
+            return await take(**kwargs)
+
+        counted.original = take  # type: ignore[attr-defined]
+        dask_scheduler.handlers["semaphore_acquire"] = counted
+
+    def locks_taken(dask_scheduler: Any) -> int:
+        counted = dask_scheduler.handlers["semaphore_acquire"]
+        dask_scheduler.handlers["semaphore_acquire"] = counted.original
+        return int(dask_scheduler.sandpic_locks)
+
+    with Client(scheduler) as client:
+        client.run_on_scheduler(count_locks)
+        try:
+            plan = plan_sweep(load_sweep(sweep_file))
+            outcome = run_plan(plan, Store(tmp_path / "o"), scheduler=scheduler)
+        finally:
+            taken = client.run_on_scheduler(locks_taken)
+    assert outcome.done == 4
+    assert taken == 0
