@@ -192,10 +192,8 @@ def metric_text(name: str, v: float | None) -> str:
 
 
 _ID = re.compile(r"[0-9a-f]{16}")
-#: The name of a run file or failure record in the runs folder: its run id, its kind.
 #: Run ids, one a line.
 _IDS = re.compile(r"(?:[0-9a-f]{16}\n)*[0-9a-f]{16}")
-_LISTED = re.compile(r"([0-9a-f]{16})(\.h5|\.error\.json)")
 _COMPRESSED = {"zlib": True, "complevel": 1}
 
 
@@ -712,24 +710,31 @@ class _Listing:
     def of(cls, folder: Path) -> _Listing:
         ids: list[str] = []
         rows: list[tuple[int, int, int, int]] = []
-        match = _LISTED.fullmatch
         try:
-            entries = os.scandir(folder)
+            fd = os.open(folder, os.O_RDONLY | os.O_DIRECTORY)
         except (FileNotFoundError, NotADirectoryError):
-            entries = None
-        if entries is not None:
-            with entries:
-                for entry in entries:
-                    found = match(entry.name)
-                    if found is None:
+            fd = -1
+        if fd >= 0:
+            try:
+                stat = os.stat
+                for name in os.listdir(fd):
+                    if len(name) == 19 and name.endswith(".h5"):
+                        kind = _RUN_FILE
+                    elif len(name) == 27 and name.endswith(".error.json"):
+                        kind = _ERROR_FILE
+                    else:
                         continue
                     try:
-                        st = entry.stat()
+                        st = stat(name, dir_fd=fd)
                     except FileNotFoundError:
                         continue
-                    kind = _RUN_FILE if found[2] == ".h5" else _ERROR_FILE
-                    ids.append(found[1])
+                    ids.append(name[:16])
                     rows.append((kind, st.st_ino, st.st_size, st.st_mtime_ns))
+            finally:
+                os.close(fd)
+        if ids and not _IDS.fullmatch("\n".join(ids)):  # names that only look like ours
+            keep = [i for i, run_id in enumerate(ids) if _ID.fullmatch(run_id)]
+            ids, rows = [ids[i] for i in keep], [rows[i] for i in keep]
         rows.append((_NONE, 0, 0, 0))  # the last row: no file
         key = np.array(rows, dtype=np.int64).reshape(-1, 4)
         # a run file decides over a failure record of the same run: its row comes last
