@@ -52,7 +52,6 @@ from __future__ import annotations
 
 import json
 import math
-import operator
 import os
 import re
 import shutil
@@ -192,8 +191,15 @@ def metric_text(name: str, v: float | None) -> str:
 
 
 _ID = re.compile(r"[0-9a-f]{16}")
-#: Run ids, one a line.
 _IDS = re.compile(r"(?:[0-9a-f]{16}\n)*[0-9a-f]{16}")
+
+
+def _all_ids(texts: list[str]) -> bool:
+    """Whether every text is a run id (:data:`_ID`), checked as one string."""
+    joined = "\n".join(texts)
+    return not texts or (len(joined) == 17 * len(texts) - 1 and bool(_IDS.fullmatch(joined)))
+
+
 _COMPRESSED = {"zlib": True, "complevel": 1}
 
 
@@ -393,8 +399,7 @@ class Store:
         if problem is not None:
             raise SceneError(f"{self.plan_file}: unreadable: not a sweep plan: {problem}")
         ids = [run["id"] for run in doc["runs"]]
-        joined = "\n".join(ids)
-        if len(joined) != 17 * len(ids) - 1 or not _IDS.fullmatch(joined):  # all ids
+        if not _all_ids(ids):
             for run_id in ids:
                 self.run_path(run_id)  # names the first that is not
         self._plan = (key, doc)
@@ -732,7 +737,7 @@ class _Listing:
                     rows.append((kind, st.st_ino, st.st_size, st.st_mtime_ns))
             finally:
                 os.close(fd)
-        if ids and not _IDS.fullmatch("\n".join(ids)):  # names that only look like ours
+        if not _all_ids(ids):  # names that only look like ours
             keep = [i for i, run_id in enumerate(ids) if _ID.fullmatch(run_id)]
             ids, rows = [ids[i] for i in keep], [rows[i] for i in keep]
         rows.append((_NONE, 0, 0, 0))  # the last row: no file
@@ -908,8 +913,6 @@ def _plan_problem(doc: Any) -> str | None:
         if not isinstance(doc.get(key), kind):
             return f"{key}: must be {_JSON_NAMES[kind]}"
     for name, fields in (("axes", _AXIS), ("runs", _RUN)):
-        if _all_of(doc[name], fields):
-            continue
         for i, item in enumerate(doc[name]):
             for key, kind in fields.items():
                 if not isinstance(item, dict) or not isinstance(item.get(key), kind):
@@ -924,21 +927,6 @@ def _plan_problem(doc: Any) -> str | None:
         ):
             return f"runs[{i}].index: must be a place on the axes, got {index}"
     return None
-
-
-def _all_of(items: list[Any], fields: dict[str, type]) -> bool:
-    """Whether every item is an object whose ``fields`` are of their types, checked by
-    the distinct combinations of types found (:func:`_plan_problem` names the first item
-    that is not)."""
-    get = operator.itemgetter(*fields, *fields)  # a tuple, whatever the number of fields
-    try:
-        found = {(type(item), *map(type, get(item))) for item in items}
-    except (KeyError, TypeError):  # a field missing, or an item that is no object
-        return False
-    kinds = [dict, *fields.values(), *fields.values()]
-    return all(
-        all(issubclass(t, kind) for t, kind in zip(types, kinds, strict=True)) for types in found
-    )
 
 
 def _indices_fit(runs: list[dict[str, Any]], sizes: list[int]) -> bool:
