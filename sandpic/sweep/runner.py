@@ -45,6 +45,8 @@ __all__ = ["Outcome", "run_plan"]
 CONNECT_TIMEOUT = 10
 #: Runs in flight at most (handed to the scheduler and not yet ended).
 WINDOW = 1000
+#: Seconds between fetches of the results of the runs that ended meanwhile.
+GATHER_EVERY = 0.25
 #: ``report(line, final)``: progress and messages for the user.
 Report = Callable[[str, bool], None]
 
@@ -139,7 +141,7 @@ class _Submitter:
         self.retries, self.timeout, self.memory_mib = retries, timeout, memory_mib
         self.next = 0
         self.in_flight: dict[Future, Run] = {}
-        self.ended = as_completed(with_results=True, raise_errors=False)
+        self.ended = as_completed()
 
     def top_up(self) -> None:
         """Submit the next batches while no more than a batch is in flight."""
@@ -164,11 +166,21 @@ class _Submitter:
                 self.ended.add(future)
 
     def __iter__(self) -> Iterator[tuple[Future, Run, Any]]:
-        """Each run as it ends, with its result or exception (topping up as they do),
-        until every run has ended."""
+        """Each run as it ends, with its result (or, for a failed run, ``None``), topping
+        up as they end, until every run has ended. The results of the runs that ended
+        since the last time are fetched in one call, at most every ``GATHER_EVERY``
+        seconds: one request to the scheduler per run took as much CPU on a 2-core
+        machine as a short run's writing of its file."""
         self.top_up()
-        for future, result in self.ended:
-            yield future, self.in_flight.pop(future), result
+        last = -math.inf
+        while self.in_flight:
+            time.sleep(max(0.0, last + GATHER_EVERY - time.monotonic()))
+            ended = self.ended.next_batch(block=True)
+            last = time.monotonic()
+            finished = [f for f in ended if f.status == "finished"]
+            results = dict(zip(finished, self.client.gather(finished), strict=True))
+            for future in ended:
+                yield future, self.in_flight.pop(future), results.get(future)
             self.top_up()
 
 
