@@ -14,6 +14,10 @@ Every measure is 0 for identical runs and grows as they part:
   its gradient over ``SLOPE_SPAN`` px.
 - ``picture``: the fraction of pixels whose colour differs.
 
+One measure describes a picture alone: :func:`segregation`, how much neighbouring grains
+share their colour beyond chance (1: every neighbour the same colour, 0: colours placed at
+random), which falls as repeated flips mix the colours (:mod:`sandpic.flip`).
+
 Runs are the datasets of run files (:mod:`sandpic.sweep.store`). Grain physics is
 chaotic, so a reference is an ensemble of runs over seeds: :func:`spread` is the error
 between the ensemble's own members, against which a model's :func:`errors` are read.
@@ -29,7 +33,16 @@ import numpy as np
 import xarray as xr
 from numpy.typing import NDArray
 
-__all__ = ["BLOCK", "MEASURES", "SLOPE_SPAN", "STRATA_BINS", "errors", "slope_angle", "spread"]
+__all__ = [
+    "BLOCK",
+    "MEASURES",
+    "SLOPE_SPAN",
+    "STRATA_BINS",
+    "errors",
+    "segregation",
+    "slope_angle",
+    "spread",
+]
 
 #: The error measures, in report order.
 MEASURES = ("profile", "composition", "strata", "slope", "picture")
@@ -70,6 +83,33 @@ def slope_angle(surface: NDArray[np.float64]) -> float:
         return 0.0
     rise = surface[SLOPE_SPAN:] - surface[:-SLOPE_SPAN]
     return float(np.degrees(np.arctan(np.abs(rise) / SLOPE_SPAN)).mean())
+
+
+def segregation(picture: NDArray[np.uint8], background: Sequence[int]) -> float:
+    """Colour segregation of a picture: the share of side-by-side and stacked pairs of
+    grain pixels (not ``background``) of one colour, as Cohen's kappa against the share
+    that the picture's colour fractions give at random, ``(agree - chance) / (1 - chance)``.
+
+    Examples
+    --------
+    >>> stripes = np.zeros((4, 4, 3), np.uint8); stripes[:2] = 200
+    >>> round(segregation(stripes, (255, 255, 255)), 3)  # 20 of 24 pairs agree, chance 1/2
+    0.667
+    """
+    rgb = picture.astype(np.int64)
+    key = (rgb[..., 0] << 16) | (rgb[..., 1] << 8) | rgb[..., 2]
+    empty = (int(background[0]) << 16) | (int(background[1]) << 8) | int(background[2])
+    agree = pairs = 0
+    for a, b in ((key[1:], key[:-1]), (key[:, 1:], key[:, :-1])):
+        both = (a != empty) & (b != empty)
+        agree += int((a[both] == b[both]).sum())
+        pairs += int(both.sum())
+    _, counts = np.unique(key[key != empty], return_counts=True)
+    if pairs == 0 or counts.size < 2:
+        return 1.0
+    fraction = counts / counts.sum()
+    chance = float((fraction**2).sum())
+    return (agree / pairs - chance) / (1.0 - chance)
 
 
 def _composition(run: xr.Dataset, reference: xr.Dataset) -> float:

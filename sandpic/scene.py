@@ -254,8 +254,14 @@ class Scene:
     regions: tuple[Region, ...] = ()
     physics: Physics = Physics()
     rendering: Rendering = Rendering()
+    flips: int | None = None  # None: one flip (``flips`` left out, or 1); see flip_count
     source: Path | None = None
     params: dict[str, Any] = field(default_factory=dict, compare=False)
+
+    @property
+    def flip_count(self) -> int:
+        """How many times the frame is turned over (:mod:`sandpic.flip`): 1 or more."""
+        return self.flips or 1
 
     def diameter_px(self) -> tuple[float, float, float, float]:
         """Grain diameters S1..S4 in window pixels."""
@@ -401,6 +407,7 @@ SECTIONS: dict[str, tuple[type, dict[str, _Key]]] = {
 }
 _TOP_LEVEL = {
     "seed",
+    "flips",
     "window",
     "grains",
     "colours",
@@ -561,6 +568,9 @@ def parse_part(
     r = _Reader(label, base)
     if name == "seed":
         return r.value(raw.get("seed", 0), _Key("int", (_at_least(0),)), "seed")
+    if name == "flips":
+        flips = r.value(raw.get("flips", 1), _Key("int", (_at_least(1),)), "flips")
+        return None if flips == 1 else flips
     if name == "window":
         w: Window = r.section(Window, _WINDOW, raw.get("window"), "window")
         if w.init_height >= w.height:
@@ -608,6 +618,7 @@ PARTS: dict[str, tuple[str, ...]] = {
     "physics": ("physics",),
     "rendering": ("rendering",),
     "colours": ("colours",),
+    "flips": ("flips",),
 }
 
 
@@ -693,8 +704,13 @@ def _check_sketch(r: _Reader, key: str, path: Path) -> None:
 
 def scene_tree(scene: Scene, *, path: Callable[[Path], Any] = str) -> dict[str, Any]:
     """The resolved scene as plain TOML-able values (the canonical form); each file
-    path becomes ``path(p)`` (run ids hash file contents there, not names)."""
-    return {name: part_tree(getattr(scene, name), path=path) for name in _TREE_ORDER}
+    path becomes ``path(p)`` (run ids hash file contents there, not names). A part that
+    is None (``flips`` of one flip) is left out, as its key may be."""
+    return {
+        name: part_tree(getattr(scene, name), path=path)
+        for name in _TREE_ORDER
+        if getattr(scene, name) is not None
+    }
 
 
 #: The parts in the order of :class:`Scene`'s fields.

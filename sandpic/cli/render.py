@@ -1,4 +1,6 @@
-"""``sandpic render SCENE.toml -o PICTURE.png``: one scene, one picture."""
+"""``sandpic render SCENE.toml -o PICTURE.png``: one scene, one picture; with ``flips`` > 1
+(or ``--flips N``), also every flip's picture as ``PICTURE-1.png`` ... ``PICTURE-N.png``, the
+last of them as ``PICTURE.png`` too."""
 
 from __future__ import annotations
 
@@ -18,6 +20,9 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument("-o", "--output", type=Path, required=True, help="picture to write (PNG)")
     p.add_argument("--model", help="deposit model (overrides physics.model)")
     p.add_argument("--seed", type=int, help="random seed (overrides seed)")
+    p.add_argument(
+        "--flips", type=int, help="turn the frame over N times, a picture each (overrides flips)"
+    )
     p.add_argument(
         "--set",
         dest="overrides",
@@ -43,6 +48,8 @@ def run(args: argparse.Namespace) -> int:
         overrides.append(f"physics.model={args.model}")
     if args.seed is not None:
         overrides.append(f"seed={args.seed}")
+    if args.flips is not None:
+        overrides.append(f"flips={args.flips}")
     scene = load_scene(args.scene, overrides)
     if args.output.suffix.lower() != ".png":
         raise SceneError(f"{args.output}: output must be a .png file")
@@ -53,14 +60,24 @@ def run(args: argparse.Namespace) -> int:
         raise SceneError(f"{args.scene}: {exc}") from None
     try:
         save_png(result.picture, args.output)
+        if len(result.flips) > 1:
+            for k, flip in enumerate(result.flips, start=1):
+                save_png(flip.picture, flip_path(args.output, k))
         if args.debug_dir is not None:
             write_debug_pictures(scene, result.grains, result.cells, args.debug_dir)
     except OSError as exc:
         raise SceneError(f"cannot write output: {exc}") from None
     d = result.deposit
     if not args.quiet:
+        flips = f", {len(result.flips)} flips" if len(result.flips) > 1 else ""
+        seconds = sum(f.deposit.wall_time for f in result.flips)
         print(
-            f"{args.output}: {len(d):,} grains, model {d.model}, {d.wall_time:.2f} s deposit",
+            f"{args.output}: {len(d):,} grains, model {d.model}{flips}, {seconds:.2f} s deposit",
             file=sys.stderr,
         )
     return 0
+
+
+def flip_path(output: Path, flip: int) -> Path:
+    """The picture of flip ``flip`` (from 1) beside ``output``: ``out.png`` -> ``out-2.png``."""
+    return output.with_name(f"{output.stem}-{flip}{output.suffix}")

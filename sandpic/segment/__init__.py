@@ -13,6 +13,11 @@ a cell of its own region (:mod:`sandpic.segment.assign`). Cells that got no
 grain are kept: the physics handles empty cells. The outlet of a cell is the
 centre of its bottom line: ``x = cx`` clipped to the window, ``y`` the cell's
 lowest point, clipped to ``[0, region.y1]``.
+
+A pile turned over (:mod:`sandpic.flip`) is segmented by :func:`segment_pile`: the random
+ellipse cover of the rows its grains fill, whatever the regions' methods (a sketch or a
+pattern shapes the first pour, which the artist controls; a turned pile breaks up as it
+will), with the first region's ``semi_major`` and ``eccentricity``.
 """
 
 from __future__ import annotations
@@ -22,14 +27,14 @@ from pathlib import Path
 import numpy as np
 
 from sandpic.grains import Cells, GrainField, ShapeKind
-from sandpic.scene import Scene
+from sandpic.scene import Scene, Segmentation
 from sandpic.segment.assign import assign_grains
 from sandpic.segment.ellipses import cover_ellipses
 from sandpic.segment.geometry import Shapes, lowest_point
 from sandpic.segment.pattern import pattern_shapes
 from sandpic.segment.sketch import Sketch, load_sketch, sketch_ellipses
 
-__all__ = ["METHODS", "region_shapes", "segment", "sketch_of", "sketch_path"]
+__all__ = ["METHODS", "region_shapes", "segment", "segment_pile", "sketch_of", "sketch_path"]
 
 #: Segmentation methods a region may name.
 METHODS = ("ellipses", "sketch", "pattern")
@@ -135,4 +140,56 @@ def segment(scene: Scene, grains: GrainField, *, rng: np.random.Generator) -> Ce
         outlet_x=np.clip(s.cx, 0.0, float(scene.window.width)),
         outlet_y=np.clip(lowest, 0.0, np.array(region_bottom)),
         grain_cell=grain_cell,
+    )
+
+
+def segment_pile(scene: Scene, grains: GrainField, *, rng: np.random.Generator) -> Cells:
+    """Cells of a turned-over pile (module docstring): a random ellipse cover of the band
+    of rows between its highest and lowest grain, across the window, every grain assigned
+    by the rule of :mod:`sandpic.segment.assign`. A cell's outlet is the centre of its bottom
+    line, but no lower than its lowest grain: the pile's underside is uneven, and a cell
+    opens where its grains end.
+
+    Examples
+    --------
+    >>> from sandpic.scene import Window
+    >>> scene = Scene(window=Window(40, 40, 10))
+    >>> x = np.tile(np.arange(40) + 0.5, 6)
+    >>> y = np.repeat(np.arange(6) + 0.5, 40) + (x > 20)  # a step in the underside
+    >>> pile = GrainField(x, y, *(np.zeros(240, t) for t in (np.uint8, np.uint8, np.int16)))
+    >>> cells = segment_pile(scene, pile, rng=np.random.default_rng(0))
+    >>> lowest = np.zeros(len(cells)); np.maximum.at(lowest, cells.grain_cell, y)
+    >>> used = np.unique(cells.grain_cell)
+    >>> bool((cells.outlet_y[used] <= lowest[used] + 0.5).all())
+    True
+    """
+    if len(grains) == 0:
+        raise ValueError("a turned pile needs grains")
+    seg = scene.regions[0].segmentation if scene.regions else Segmentation()
+    top = int(np.floor(grains.y.min()))
+    bottom = int(np.ceil(grains.y.max()))
+    shapes = cover_ellipses(
+        0,
+        scene.window.width,
+        top,
+        max(bottom, top + 1),
+        semi_major=seg.semi_major,
+        eccentricity=seg.eccentricity,
+        rng=rng,
+    )
+    cell = assign_grains(grains.x, grains.y, shapes)
+    lowest_grain = np.full(len(shapes), -np.inf)
+    np.maximum.at(lowest_grain, cell, grains.y + 0.5)
+    lowest_grain[np.isinf(lowest_grain)] = bottom  # a cell without grains: the band's bottom
+    lowest = lowest_point(shapes.cy, shapes.a, shapes.b, shapes.angle)
+    return Cells(
+        kind=shapes.kind,
+        cx=shapes.cx,
+        cy=shapes.cy,
+        a=shapes.a,
+        b=shapes.b,
+        angle=shapes.angle,
+        outlet_x=np.clip(shapes.cx, 0.0, float(scene.window.width)),
+        outlet_y=np.clip(lowest, 0.0, lowest_grain),
+        grain_cell=cell,
     )

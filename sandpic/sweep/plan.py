@@ -80,11 +80,12 @@ class Plan:
 
 def estimate_seconds(scene: Scene) -> float:
     """Seconds one run of ``scene`` should take on one core: its model's deposit cost
-    (``Model.cost`` on its engine, fitted to the benchmark) and the other stages' rates."""
+    (``Model.cost`` on its engine, fitted to the benchmark) and the other stages' rates,
+    once per flip."""
     grains = scene.window.width * scene.window.init_height
     a, b = MODELS[scene.physics.model].cost_on(scene.physics.engine)
     deposit = a * (grains / 1e5) * (scene.window.width / 1000) ** b
-    return SECONDS_PER_RUN + deposit + grains * SECONDS_PER_GRAIN_OTHER
+    return SECONDS_PER_RUN + scene.flip_count * (deposit + grains * SECONDS_PER_GRAIN_OTHER)
 
 
 def plan_sweep(sweep: Sweep) -> Plan:
@@ -165,11 +166,12 @@ class _Parts:
                 part = (value, part_tree(value), text)
                 self.cache[name][key] = part
             found[name] = part
-        text = "{" + ",".join(f'"{n}":{found[n][2]}' for n in self.sorted_names) + "}"
+        held = [n for n in self.sorted_names if found[n][0] is not None]  # as scene_tree
+        text = "{" + ",".join(f'"{n}":{found[n][2]}' for n in held) + "}"
         scene = Scene(
             **{name: part[0] for name, part in found.items()},
             source=self.sweep.scene,
-            params={name: found[name][1] for name in _TREE_ORDER},
+            params={name: found[name][1] for name in _TREE_ORDER if found[name][0] is not None},
         )
         return Run(_id_of(text), index, values, scene)
 
@@ -178,8 +180,8 @@ class _Parts:
         return ", ".join(_where(a, i) for a, i in zip(self.sweep.axes, index, strict=True))
 
 
-#: The parts in the order :func:`~sandpic.scene.scene_tree` has them.
-_TREE_ORDER = tuple(scene_tree(Scene()))
+#: The parts in the order :func:`~sandpic.scene.scene_tree` has them (every part set).
+_TREE_ORDER = tuple(scene_tree(Scene(flips=2)))
 
 
 def _where(axis: Axis, i: int) -> str:

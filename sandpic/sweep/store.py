@@ -18,10 +18,13 @@ cannot name a path outside the folder.
 A run file holds the picture ``image (y, x, rgb)``; the pile height profile
 ``surface (column)``; the grain states ``grain_x``, ``grain_y``, ``grain_class``,
 ``grain_colour``, ``grain_layer``, ``release_index`` along ``grain``; ``frames (frame, y,
-x, rgb)`` of its formation when the scene records them (``rendering.frame_cycles``); the
-metrics ``wall_time``, ``deposit_time``, ``steps``, ``body_steps``, ``grains``,
-``peak_memory_mib``; and its provenance as attributes (``run_id``, ``values``,
-``params``, ``seed``, ``model``, ``keep``, versions, commit, host, start and end times).
+x, rgb)`` of its formation when the scene records them (``rendering.frame_cycles``, the
+last flip's); with ``flips`` > 1, every flip's picture and surface, ``flip_image (flip, y,
+x, rgb)`` and ``flip_surface (flip, column)`` (``image``, ``surface`` and the grain states
+are the last flip's, the times and steps summed over the flips); the metrics
+``wall_time``, ``deposit_time``, ``steps``, ``body_steps``, ``grains``, ``peak_memory_mib``;
+and its provenance as attributes (``run_id``, ``values``, ``params``, ``seed``, ``model``,
+``keep``, versions, commit, host, start and end times).
 A sweep's ``keep`` leaves out the grain states (``surface``) or the surface too
 (``image``). Input files are recorded in ``params`` by their path relative to the base
 scene file and their content's hash.
@@ -97,6 +100,12 @@ METRICS = ("wall_time", "deposit_time", "steps", "body_steps", "grains", "peak_m
 VARIABLES: dict[str, dict[str, Any]] = {
     "image": {"long_name": "picture of the window, 8-bit red, green, blue", "units": "1"},
     "frames": {"long_name": "the window during the pile's formation, 8-bit RGB", "units": "1"},
+    "flip": {"long_name": "pour of the run, 1 the first (the frame turned over between)"},
+    "flip_image": {"long_name": "picture of the window after each flip, 8-bit RGB", "units": "1"},
+    "flip_surface": {
+        "long_name": "pile surface height per window column after each flip, above the floor",
+        "units": "px",
+    },
     "y": {"long_name": "window row, down from the top edge", "units": "px"},
     "x": {"long_name": "window column, right from the left edge", "units": "px"},
     "rgb": {"long_name": "colour channel: red, green, blue"},
@@ -638,14 +647,16 @@ DATASET_RUN_BYTES = 8 * len(METRICS) + 200
 def disk_bytes(runs: Sequence[Run], keep: str) -> tuple[int, int]:
     """Upper bounds of the disk that ``runs`` take, kept as ``keep`` says: their run
     files, and the dataset (pictures padded to the largest). Arrays count uncompressed
-    (zlib usually stores pictures and grain classes in less); frames are not counted."""
+    (zlib usually stores pictures and grain classes in less); frames are not counted, every
+    flip's picture and surface are."""
     files = dataset_pixels = 0
     height = width = 0
     for run in runs:
         w, h = run.scene.window.width, run.scene.window.height
-        size = RUN_FILE_BYTES + 3 * h * w
+        flips = run.scene.flip_count
+        size = RUN_FILE_BYTES + 3 * h * w * (1 + flips if flips > 1 else 1)
         if keep != "image":
-            size += 8 * w
+            size += 8 * w * (1 + flips if flips > 1 else 1)
         if keep == "grains":
             size += GRAIN_BYTES * run.grains
         files += size

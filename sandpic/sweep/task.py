@@ -119,6 +119,7 @@ def compute(
         wall = time.perf_counter() - t0
     end = datetime.now(UTC)
     d, g = result.deposit, result.grains
+    flips = result.flips
     height, width = result.picture.shape[:2]
     ds = xr.Dataset(
         {
@@ -131,9 +132,9 @@ def compute(
             "release_index": ("grain", d.release_index.astype(np.int32)),
             "surface": ("column", d.surface),
             "wall_time": ((), wall),
-            "deposit_time": ((), d.wall_time),
-            "steps": ((), np.int64(d.steps)),
-            "body_steps": ((), np.int64(d.body_steps)),
+            "deposit_time": ((), sum(f.deposit.wall_time for f in flips)),
+            "steps": ((), np.int64(sum(f.deposit.steps for f in flips))),
+            "body_steps": ((), np.int64(sum(f.deposit.body_steps for f in flips))),
             "grains": ((), np.int64(len(g))),
             "peak_memory_mib": ((), memory.peak / 2**20),
         },
@@ -153,12 +154,16 @@ def compute(
     )
     if d.frames is not None:
         ds["frames"] = (("frame", "y", "x", "rgb"), d.frames)
+    if len(flips) > 1:
+        ds["flip_image"] = (("flip", "y", "x", "rgb"), np.stack([f.picture for f in flips]))
+        ds["flip_surface"] = (("flip", "column"), np.stack([f.deposit.surface for f in flips]))
+        ds = ds.assign_coords(flip=np.arange(1, len(flips) + 1))
     ds.attrs["keep"] = keep
     describe(ds)
     if keep != "grains":
         ds = ds.drop_vars(GRAIN_VARIABLES)
     if keep == "image":
-        ds = ds.drop_vars("surface")
+        ds = ds.drop_vars([v for v in ("surface", "flip_surface") if v in ds])
     return ds
 
 
