@@ -14,10 +14,12 @@ generator, flip after flip.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from sandpic.grains import Deposit, GrainField
 from sandpic.scene import Scene
 
-__all__ = ["turn_over"]
+__all__ = ["flip_path", "turn_over"]
 
 
 def turn_over(scene: Scene, grains: GrainField, deposit: Deposit) -> GrainField:
@@ -44,3 +46,9 @@ def turn_over(scene: Scene, grains: GrainField, deposit: Deposit) -> GrainField:
         colour=grains.colour,
         region=grains.region,
     )
+
+
+def flip_path(output: Path, flip: int) -> Path:
+    """Where a command writes flip ``flip``'s picture (from 1) beside ``output``, the last
+    flip's: ``out.png`` -> ``out-2.png``."""
+    return output.with_name(f"{output.stem}-{flip}{output.suffix}")

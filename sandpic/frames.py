@@ -15,6 +15,7 @@ picture itself, holes filled and mirroring applied, held for :data:`HOLD_MS`.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +26,15 @@ from sandpic.grains import GrainField
 from sandpic.render import background
 from sandpic.scene import Scene
 
-__all__ = ["HOLD_MS", "Film", "formation", "snapshot", "stack", "write_animation"]
+__all__ = [
+    "HOLD_MS",
+    "Film",
+    "formation",
+    "snapshot",
+    "stack",
+    "write_animation",
+    "write_sequence",
+]
 
 #: Milliseconds an animation shows the final picture before it starts again.
 HOLD_MS = 2000
@@ -102,11 +111,23 @@ def write_animation(
     enough for the four sand colours and a plain background) or lossless WebP (any
     other suffix), atomically: ``frame_ms`` a frame, the final picture held for
     :data:`HOLD_MS` (or ``frame_ms`` if longer). Returns the number of frames written."""
+    return write_sequence([(frames, picture)], path, frame_ms=frame_ms)
+
+
+def write_sequence(
+    parts: Sequence[tuple[NDArray[np.uint8], NDArray[np.uint8]]], path: Path, *, frame_ms: int
+) -> int:
+    """Write one animation of several formations in turn, as :func:`write_animation`
+    writes one: each part's ``(frames, picture)`` (the flips of a run, ``frames`` possibly
+    none), every picture held for :data:`HOLD_MS`. Returns the number of frames written."""
     from PIL import Image
 
-    shots = formation(frames, picture)
-    images = [Image.fromarray(f) for f in shots]
-    durations = [frame_ms] * (len(images) - 1) + [max(frame_ms, HOLD_MS)]
+    images: list[Image.Image] = []
+    durations: list[int] = []
+    for frames, picture in parts:
+        shots = formation(frames, picture)
+        images += [Image.fromarray(f) for f in shots]
+        durations += [frame_ms] * (len(shots) - 1) + [max(frame_ms, HOLD_MS)]
     kind = "GIF" if path.suffix.lower() == ".gif" else "WEBP"
     write_atomic(
         path,

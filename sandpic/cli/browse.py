@@ -56,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
     if "error" not in columns and any(row.get("error") for row in rows):
         columns.append("error")
     print_table(columns, [[_cell(k, row.get(k)) for k in columns] for row in rows])
-    print(f"{len(rows)} runs")
+    print(f"{len(rows)} run{'' if len(rows) == 1 else 's'}")
     return 0
 
 

@@ -40,6 +40,7 @@ def run(args: argparse.Namespace) -> int:
     """Validate everything first, then compute, then write: bad input writes nothing."""
     from sandpic.cli.progress import ProgressPrinter
     from sandpic.debug import write_debug_pictures
+    from sandpic.flip import flip_path
     from sandpic.pipeline import run_scene
     from sandpic.render import save_png
 
@@ -76,8 +77,3 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     return 0
-
-
-def flip_path(output: Path, flip: int) -> Path:
-    """The picture of flip ``flip`` (from 1) beside ``output``: ``out.png`` -> ``out-2.png``."""
-    return output.with_name(f"{output.stem}-{flip}{output.suffix}")

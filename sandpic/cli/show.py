@@ -1,4 +1,6 @@
-"""``sandpic show RUN -o PICTURE.png``: one stored run's picture, grain summary, provenance."""
+"""``sandpic show RUN -o PICTURE.png``: one stored run's picture, grain summary, provenance;
+a run of several flips also every flip's picture (``PICTURE-1.png`` ...), and its animation
+goes through the flips."""
 
 from __future__ import annotations
 
@@ -62,7 +64,8 @@ def open_run(prefix: str, given: list[Path]) -> xr.Dataset:
 
 
 def run(args: argparse.Namespace) -> int:
-    from sandpic.frames import HOLD_MS, write_animation
+    from sandpic.flip import flip_path
+    from sandpic.frames import HOLD_MS, write_animation, write_sequence
     from sandpic.render import save_png
     from sandpic.sweep.compare import summary
     from sandpic.sweep.spec import value_text
@@ -74,7 +77,8 @@ def run(args: argparse.Namespace) -> int:
     if args.frame_ms < 1:
         raise SceneError(f"--frame-ms: must be >= 1, got {args.frame_ms}")
     ds = open_run(args.run_id, args.results)
-    if args.animation is not None and "frames" not in ds:
+    flips = ds.sizes.get("flip", 0)
+    if args.animation is not None and "frames" not in ds and not flips:
         raise SceneError(
             f"run {ds.attrs['run_id']}: no frames recorded (set rendering.frame_cycles, e.g. 5)"
         )
@@ -82,8 +86,12 @@ def run(args: argparse.Namespace) -> int:
     sidecar = args.output.with_suffix(".json")
     try:
         save_png(ds.image.values, args.output)
+        for k in range(flips):
+            save_png(ds.flip_image.values[k], flip_path(args.output, k + 1))
         sidecar.write_text(json.dumps(info, indent=1) + "\n")
-        if args.animation is not None:
+        if args.animation is not None and flips:
+            shots = write_sequence(_flip_parts(ds), args.animation, frame_ms=args.frame_ms)
+        elif args.animation is not None:
             shots = write_animation(
                 ds.frames.values, ds.image.values, args.animation, frame_ms=args.frame_ms
             )
@@ -100,10 +108,31 @@ def run(args: argparse.Namespace) -> int:
     wall, peak = m["wall_time"], m["peak_memory_mib"]
     print(f"  wall time {wall:.2f} s, steps {m['steps']:,}, peak memory {peak:.0f} MiB")
     print(f"  {args.output}, {sidecar} (grain summary, metrics, provenance)", file=sys.stderr)
-    if args.animation is not None:
+    if flips:
         print(
-            f"  {args.animation}: animation of {shots} frames, {args.frame_ms} ms each, "
-            f"ending on the picture (held {max(args.frame_ms, HOLD_MS) / 1000:g} s)",
+            f"  {flips} flips: {flip_path(args.output, 1)} ... {flip_path(args.output, flips)}",
+            file=sys.stderr,
+        )
+    if args.animation is not None:
+        ends = (
+            f"each flip's picture held {max(args.frame_ms, HOLD_MS) / 1000:g} s"
+            if flips
+            else (f"ending on the picture (held {max(args.frame_ms, HOLD_MS) / 1000:g} s)")
+        )
+        print(
+            f"  {args.animation}: animation of {shots} frames, {args.frame_ms} ms each, {ends}",
             file=sys.stderr,
         )
     return 0
+
+
+def _flip_parts(ds: xr.Dataset) -> list[tuple[Any, Any]]:
+    """Each flip's recorded frames (none when the run recorded none) and picture."""
+    import numpy as np
+
+    pictures = ds.flip_image.values
+    empty = np.zeros((0, *pictures.shape[1:]), np.uint8)
+    if "frames" not in ds:
+        return [(empty, p) for p in pictures]
+    owner = ds.frame_flip.values
+    return [(ds.frames.values[owner == k + 1], p) for k, p in enumerate(pictures)]

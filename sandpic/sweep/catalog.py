@@ -366,6 +366,7 @@ class Entry:
     shape: tuple[int, int]
     tile: tuple[int, int] | None
     animated: bool
+    flips: int = 0  # pictures of its flips (pictures/<id>-flip-<k>.png), 0 for one flip
 
     @property
     def id(self) -> str:
@@ -391,7 +392,7 @@ def write_catalog(
     sheets are drawn from the thumbnails written (a sheet other than the first with no
     stored run in it is left out).
     """
-    from sandpic.frames import write_animation
+    from sandpic.frames import write_animation, write_sequence
     from sandpic.sweep import catalog_html
 
     doc = store.read_plan()
@@ -427,8 +428,17 @@ def write_catalog(
             save_png(tile, out / "tiles" / f"{run_id}.png")
             save_png(tile_preview(tile), out / "tiles" / f"{run_id}-3x2.png")
             tile_shape = (tile.shape[0], tile.shape[1])
+        flips = ds.sizes.get("flip", 0)
+        for k in range(flips):
+            save_png(ds.flip_image.values[k], out / "pictures" / f"{run_id}-flip-{k + 1}.png")
         animated = "frames" in ds
-        if animated:
+        if animated and flips:
+            owner = ds.frame_flip.values
+            parts = [
+                (ds.frames.values[owner == k + 1], ds.flip_image.values[k]) for k in range(flips)
+            ]
+            write_sequence(parts, out / "animations" / f"{run_id}.gif", frame_ms=FRAME_MS)
+        elif animated:
             write_animation(
                 ds.frames.values, picture, out / "animations" / f"{run_id}.gif", frame_ms=FRAME_MS
             )
@@ -439,6 +449,7 @@ def write_catalog(
             (picture.shape[0], picture.shape[1]),
             tile_shape,
             animated,
+            flips,
         )
         catalog_html.write_run_page(
             out / "runs" / f"{run_id}.html",

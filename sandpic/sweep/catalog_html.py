@@ -12,8 +12,9 @@ thumbnail, palette and metrics with their units.
 A run page shows the picture scaled to the window (a click shows it at 1:1, one image pixel
 a screen pixel, where it was clicked; another click fits it again), links to the runs
 before and after it in grid order (also the left and right arrow keys), its palette, its
-metrics, the seamless tile of a pattern repeated 3 x 2, the formation animation of a run
-that recorded frames, and every value, parameter and provenance entry.
+metrics, the seamless tile of a pattern repeated 3 x 2, a run of several flips its flips'
+pictures in a row, the formation animation of a run that recorded frames (through every
+flip), and every value, parameter and provenance entry.
 
 Everything is inline or relative: the pages work from ``file://`` with no network.
 """
@@ -75,6 +76,9 @@ td, th { border: 1px solid #ccc; padding: 2px 6px; text-align: left; font-size: 
 nav { margin-bottom: 0.5em; } nav a, nav span { margin-right: 1em; }
 .hint { color: #666; font-size: 0.85em; }
 .colours { display: flex; flex-wrap: wrap; gap: 1em; font-size: 0.85em; }
+.flips { display: flex; gap: 0.6em; overflow-x: auto; padding-bottom: 0.4em; }
+.flips figure { margin: 0; flex: none; text-align: center; font-size: 0.85em; }
+.flips img { height: 9em; width: auto; image-rendering: pixelated; border: 1px solid #ccc; }
 .colour span { display: block; width: 7em; height: 3.5em; border: 1px solid #888; }
 """
 
@@ -552,6 +556,19 @@ def write_run_page(
                 (down * th, across * tw),
                 "tile",
             ),
+        ]
+    if entry.flips:
+        pictures = "".join(
+            f'<figure><a href="../pictures/{run_id}-flip-{k}.png"><img '
+            f'src="../pictures/{run_id}-flip-{k}.png" alt="flip {k} of run {run_id}" '
+            f'width="{entry.shape[1]}" height="{entry.shape[0]}"></a>'
+            f"<figcaption>flip {k}</figcaption></figure>"
+            for k in range(1, entry.flips + 1)
+        )
+        parts += [
+            f"<h2>Flips</h2><p>The frame turned over {entry.flips} times: each picture poured "
+            "from the pile of the one before it, the last of them the picture above.</p>",
+            f'<div class="flips">{pictures}</div>',
         ]
     if entry.animated:
         parts += [

@@ -18,10 +18,11 @@ cannot name a path outside the folder.
 A run file holds the picture ``image (y, x, rgb)``; the pile height profile
 ``surface (column)``; the grain states ``grain_x``, ``grain_y``, ``grain_class``,
 ``grain_colour``, ``grain_layer``, ``release_index`` along ``grain``; ``frames (frame, y,
-x, rgb)`` of its formation when the scene records them (``rendering.frame_cycles``, the
-last flip's); with ``flips`` > 1, every flip's picture and surface, ``flip_image (flip, y,
-x, rgb)`` and ``flip_surface (flip, column)`` (``image``, ``surface`` and the grain states
-are the last flip's, the times and steps summed over the flips); the metrics
+x, rgb)`` of its formation when the scene records them (``rendering.frame_cycles``; of
+every flip in turn, ``frame_flip (frame)`` saying whose); with ``flips`` > 1, every
+flip's picture and surface, ``flip_image (flip, y, x, rgb)`` and ``flip_surface (flip,
+column)`` (``image``, ``surface`` and the grain states are the last flip's, the times and
+steps summed over the flips); the metrics
 ``wall_time``, ``deposit_time``, ``steps``, ``body_steps``, ``grains``, ``peak_memory_mib``;
 and its provenance as attributes (``run_id``, ``values``, ``params``, ``seed``, ``model``,
 ``keep``, versions, commit, host, start and end times).
@@ -101,6 +102,7 @@ VARIABLES: dict[str, dict[str, Any]] = {
     "image": {"long_name": "picture of the window, 8-bit red, green, blue", "units": "1"},
     "frames": {"long_name": "the window during the pile's formation, 8-bit RGB", "units": "1"},
     "flip": {"long_name": "pour of the run, 1 the first (the frame turned over between)"},
+    "frame_flip": {"long_name": "flip a frame of the formation belongs to", "units": "1"},
     "flip_image": {"long_name": "picture of the window after each flip, 8-bit RGB", "units": "1"},
     "flip_surface": {
         "long_name": "pile surface height per window column after each flip, above the floor",

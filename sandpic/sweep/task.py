@@ -152,8 +152,14 @@ def compute(
             **provenance(),
         },
     )
-    if d.frames is not None:
-        ds["frames"] = (("frame", "y", "x", "rgb"), d.frames)
+    films = [f.deposit.frames for f in flips if f.deposit.frames is not None]
+    if films:  # every flip's, in turn
+        ds["frames"] = (("frame", "y", "x", "rgb"), np.concatenate(films))
+    if films and len(flips) > 1:
+        ds["frame_flip"] = (
+            ("frame",),
+            np.repeat(np.arange(1, len(flips) + 1), [len(film) for film in films]),
+        )
     if len(flips) > 1:
         ds["flip_image"] = (("flip", "y", "x", "rgb"), np.stack([f.picture for f in flips]))
         ds["flip_surface"] = (("flip", "column"), np.stack([f.deposit.surface for f in flips]))
