@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from sandpic.physics import ENGINES, MODELS
+from sandpic.physics.settling import SETTLING
 
 __all__ = [
     "MODEL_DEFAULT",
@@ -178,6 +179,11 @@ class Physics:
     most steps spent settling after the last landing, and ``rest_fraction``, the share of
     the grains that may still move when the run ends (a few always jitter).
 
+    ``settling`` (:mod:`sandpic.physics.settling`): ``"uniform"`` (None, the default: every
+    class sinks at one terminal speed) or ``"water"`` (each class at its own, through a
+    fluid of density ``fluid_density`` and viscosity ``fluid_viscosity``, water at 20 C when
+    left out), in every model.
+
     ``static_speed`` and ``iterations`` left out (in a scene file, or here) take the
     model's own defaults on its engine (``Model.defaults_on``), else
     :data:`PAPER_DEFAULTS`: the paper's 3e-5 m/s and 10 iterations, but 1e-4 m/s for
@@ -210,6 +216,9 @@ class Physics:
     static_thickness_mm: float = 2.0
     settle_steps: int = 4000
     rest_fraction: float = 1e-4
+    settling: str | None = None  # None: "uniform" (left out, or named)
+    fluid_density: float | None = None  # "water": g/cm^3, None for water at 20 C
+    fluid_viscosity: float | None = None  # "water": dynamic, mPa s, None for water at 20 C
 
     def __post_init__(self) -> None:
         own = MODELS[self.model].defaults_on(self.engine) if self.model in MODELS else {}
@@ -385,6 +394,9 @@ _PHYSICS = {
     "static_thickness_mm": _Key("float", (_above(0.0),)),
     "settle_steps": _Key("int", (_at_least(0),)),
     "rest_fraction": _Key("float", _UNIT),
+    "settling": _Key("str", (_known("settling law", list(SETTLING)),), optional=True),
+    "fluid_density": _Key("float", (_above(0.0),), optional=True),
+    "fluid_viscosity": _Key("float", (_above(0.0),), optional=True),
 }
 _RENDERING = {
     "background": _Key("rgb"),
@@ -587,6 +599,11 @@ def parse_part(
         return _read_regions(r, raw, window)
     if name == "physics":
         physics: Physics = r.section(Physics, _PHYSICS, raw.get("physics"), "physics")
+        if physics.settling == "uniform":  # the default: the same scene, the same run id
+            physics = replace(physics, settling=None)
+        for key in ("fluid_density", "fluid_viscosity"):
+            if getattr(physics, key) is not None and physics.settling != "water":
+                raise r.fail(f"physics.{key}", 'only with physics.settling = "water"')
         model = MODELS[physics.model]
         checks = [model.check, ENGINES[physics.engine].check if model.engine else None]
         for check in checks:

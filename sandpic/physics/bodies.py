@@ -33,7 +33,7 @@ from sandpic.grains import Cells, Deposit, GrainField, Layer, Progress, Recorder
 from sandpic.physics.engines import Engine, make_engine
 from sandpic.physics.layers import column_of, raise_to
 from sandpic.physics.pile import Pile
-from sandpic.physics.release import Flights, launch_velocity
+from sandpic.physics.release import Flights, class_fall, launch_velocity
 from sandpic.physics.units import stepping
 from sandpic.scene import Scene
 
@@ -94,15 +94,15 @@ def run(
     steps = stepping(scene)
     radius = np.asarray(scene.diameter_px())[grains.cls] / 2.0
     mass = np.asarray(scene.grains.density)[grains.cls] * np.pi * radius**2
-    engine = make_engine(scene, steps, radius, mass)
+    terminal, gravity = class_fall(scene, steps, grains.cls)
+    fall = None if isinstance(terminal, float) else (terminal, np.asarray(gravity))
+    engine = make_engine(scene, steps, radius, mass, fall=fall)
     pile = Pile(engine, grains, radius, steps.static_speed, width=W, height=H)
     model = rules(scene, pile)
     vx = launch_velocity(scene, grains, cells, steps)
     n, order = len(grains), schedule.grain_order
     settled_top = np.zeros(W)  # column tops of the grains that left the solver
-    flights = (
-        Flights(steps.gravity, steps.terminal, W, p.restitution, radius) if model.flies else None
-    )
+    flights = Flights(gravity, terminal, W, p.restitution, radius) if model.flies else None
     released = t = last_landing = 0
     still_moving = int(p.rest_fraction * n)  # grains that may still move at the end
     every = scene.rendering.frame_cycles if record is not None else 0
@@ -118,7 +118,7 @@ def run(
                 flights.launch(batch, grains.x[batch], grains.y[batch], vx[batch], t)
             last_landing = t
         if flights is not None and len(flights) and t % LANDING_EVERY == 0:
-            if _land(engine, flights, t, settled_top, radius, steps.terminal, W, H):
+            if _land(engine, flights, t, settled_top, radius, terminal, W, H):
                 last_landing = t
         engine.step()
         t += 1
@@ -195,7 +195,7 @@ def _land(
     t: int,
     settled_top: NDArray[np.float64],
     radius: NDArray[np.float64],
-    terminal: float,
+    terminal: float | NDArray[np.float64],
     W: int,
     H: float,
 ) -> bool:
@@ -211,7 +211,7 @@ def _land(
     handed over, so that a cell's whole stream entered the solver in mid-air (Fig. 17:
     29,000 bodies falling at the terminal speed 200 steps after the first landing)."""
     g, x, y, _, vy = engine.state()
-    slowed = vy < LANDED * terminal
+    slowed = vy < LANDED * (terminal[g] if isinstance(terminal, np.ndarray) else terminal)
     top = settled_top.copy()
     raise_to(top, x[slowed], H - y[slowed] + radius[g[slowed]])
     r = radius[flights.grain]

@@ -53,6 +53,8 @@ from sandpic.grains import (
     Schedule,
     ShapeKind,
 )
+from sandpic.physics.settling import arrival_order
+from sandpic.physics.units import stepping
 
 if TYPE_CHECKING:
     from sandpic.scene import Physics, Scene
@@ -276,7 +278,7 @@ def simulate(
     h = np.zeros(width, dtype=np.float64)
     x = np.empty(n, dtype=np.float64)
     y = np.empty(n, dtype=np.float64)
-    order = schedule.grain_order
+    order = arrival_order(scene, stepping(scene), grains, cells, schedule)
     cell_of = cells.grain_cell[order]
     # Runs of consecutive grains of one cell: [bounds[i], bounds[i + 1]).
     bounds = np.flatnonzero(np.diff(cell_of, prepend=-1, append=-1))

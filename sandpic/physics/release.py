@@ -20,12 +20,11 @@ held at the wall, a stream thrown at it would fall in one line of grains inside 
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numpy.typing import NDArray
 
 from sandpic.grains import Cells, GrainField
+from sandpic.physics.settling import sinking
 from sandpic.physics.units import Stepping
 from sandpic.scene import Scene
 
@@ -57,14 +56,30 @@ def launch_velocity(
     ox, oy = cells.outlet_x[cell], cells.outlet_y[cell]
     dx = np.clip(grains.x, ox - half, ox + half) - grains.x  # towards the outlet
     dy = np.maximum(oy - grains.y, 0.5)
-    c = steps.terminal
-    return np.clip(dx / fall_time(dy, gravity=steps.gravity, terminal=c), -c, c)
+    c, g = class_fall(scene, steps, grains.cls)
+    return np.clip(dx / fall_time(dy, gravity=g, terminal=c), -c, c)
+
+
+def class_fall(
+    scene: Scene, steps: Stepping, cls: NDArray[np.uint8]
+) -> tuple[float | NDArray[np.float64], float | NDArray[np.float64]]:
+    """Terminal speed and gravity a step of grains of classes ``cls``: the scene's own
+    under ``physics.settling = "uniform"``, each class's under ``"water"``
+    (:mod:`sandpic.physics.settling`)."""
+    sink = sinking(scene, steps)
+    if sink is None:
+        return steps.terminal, steps.gravity
+    return sink.terminal[cls], sink.gravity[cls]
 
 
 def fall_time(
-    depth: NDArray[np.float64], *, gravity: float, terminal: float
+    depth: NDArray[np.float64],
+    *,
+    gravity: float | NDArray[np.float64],
+    terminal: float | NDArray[np.float64],
 ) -> NDArray[np.float64]:
-    """Steps a grain needs to fall ``depth`` px from rest, ``v_n = min(G n, c)``.
+    """Steps a grain needs to fall ``depth`` px from rest, ``v_n = min(G n, c)`` (``G`` and
+    ``c`` one for all, or one per grain).
 
     Examples
     --------
@@ -72,7 +87,7 @@ def fall_time(
     >>> fall_time(np.array([0.75, 5.5]), gravity=0.25, terminal=1.0)  # knee after 4 steps
     array([2., 7.])
     """
-    knee = math.floor(terminal / gravity)  # last step still accelerating
+    knee = np.floor(np.divide(terminal, gravity))  # last step still accelerating
     knee_depth = gravity * knee * (knee + 1) / 2.0
     accelerating = (np.sqrt(1.0 + 8.0 * depth / gravity) - 1.0) / 2.0
     return np.where(depth <= knee_depth, accelerating, knee + (depth - knee_depth) / terminal)
@@ -83,7 +98,8 @@ class Flights:
 
     After ``n`` steps a grain released at ``(x0, y0)`` with velocity ``(vx, 0)`` is at
     ``x0 + n vx``, ``y0 + sum(min(G k, c) for k in 1..n)`` with vertical velocity
-    ``min(G n, c)`` (the solver's semi-implicit Euler under gravity and terminal speed).
+    ``min(G n, c)`` (the solver's semi-implicit Euler under gravity and terminal speed;
+    ``gravity`` and ``terminal`` one for all, or per grain, indexed by grain as ``radius``).
     Past a side wall (grain ``i`` touches them at ``radius[i]`` and ``width - radius[i]``;
     ``radius`` is indexed by grain, as ``grain`` is) the grain is reflected back by
     ``restitution`` of the distance and moves away at ``-restitution * vx``; a grain that
@@ -101,8 +117,8 @@ class Flights:
 
     def __init__(
         self,
-        gravity: float,
-        terminal: float,
+        gravity: float | NDArray[np.float64],
+        terminal: float | NDArray[np.float64],
         width: int,
         restitution: float,
         radius: NDArray[np.float64],
@@ -138,8 +154,8 @@ class Flights:
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """Position and velocity ``(x, y, vy, vx)`` of every flying grain at ``step``."""
         n = (step - self.t0).astype(np.float64)
-        g, c = self.gravity, self.terminal
-        knee = math.floor(c / g)
+        g, c = self._own(self.gravity), self._own(self.terminal)
+        knee = np.floor(np.divide(c, g))
         k = np.minimum(n, knee)
         fallen = g * k * (k + 1) / 2 + c * (n - k)
         r = self.grain_radius[self.grain]
@@ -150,6 +166,10 @@ class Flights:
         x = np.clip(free - (1.0 + e) * past, left, right)
         vx = np.where(past != 0.0, -e * self.vx, self.vx)
         return x, self.y0 + fallen, np.minimum(g * n, c), vx
+
+    def _own(self, value: float | NDArray[np.float64]) -> float | NDArray[np.float64]:
+        """A per-grain ``value`` for the flying grains, or the one for all."""
+        return value[self.grain] if isinstance(value, np.ndarray) else value
 
     def land(self, mask: NDArray[np.bool_]) -> NDArray[np.int64]:
         """Remove the grains selected by ``mask`` from flight; returns their indices."""

@@ -89,7 +89,8 @@ from sandpic.physics.heightfield import (
     replay,
 )
 from sandpic.physics.layers import raise_to
-from sandpic.physics.release import fall_time, launch_velocity
+from sandpic.physics.release import class_fall, fall_time, launch_velocity
+from sandpic.physics.settling import arrival_order
 from sandpic.physics.units import stepping
 
 if TYPE_CHECKING:
@@ -218,11 +219,12 @@ def simulate(
     key = int(rng.integers(0, 2**63 - 1))
     jitter = rng.random(n)
 
-    order = schedule.grain_order
     steps = stepping(scene)
+    order = arrival_order(scene, steps, grains, cells, schedule)
     vx = launch_velocity(scene, grains, cells, steps)[order]
     depth = np.maximum(cells.outlet_y[cells.grain_cell] - grains.y, 0.5)[order]
-    t_out = fall_time(depth, gravity=steps.gravity, terminal=steps.terminal)
+    c, g = class_fall(scene, steps, grains.cls[order])
+    t_out = fall_time(depth, gravity=g, terminal=c)
     x_out = np.clip(grains.x[order] + vx * t_out, 0.0, np.nextafter(width, 0.0))
     z_out = height - cells.outlet_y[cells.grain_cell[order]]
 

@@ -269,7 +269,12 @@ def test_show_refuses_another_runs_file_under_this_id(results: Store, tmp_path: 
 #: What only a simulation needs: commands that read results must not import it.
 SIMULATION = ("pymunk", "numba", "sandpic.pipeline", "sandpic.initialize", "sandpic.segment")
 #: The physics registry (model and engine descriptors) is all that reading a scene loads.
-REGISTRY = {"sandpic.physics", "sandpic.physics.engines", "sandpic.physics.model"}
+REGISTRY = {
+    "sandpic.physics",
+    "sandpic.physics.engines",
+    "sandpic.physics.model",
+    "sandpic.physics.settling",
+}
 
 
 @pytest.mark.parametrize(

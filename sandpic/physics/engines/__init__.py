@@ -6,9 +6,9 @@ the engine of a scene, a key of :data:`ENGINES`. Every engine provides the
 :class:`Engine` interface and keeps the units of :mod:`sandpic.physics.units`.
 
 Adding an engine: a module of this package with a class that provides :class:`Engine`
-(constructed as ``cls(scene, steps, radius, mass)``), and one :class:`EngineSpec` in
-:data:`ENGINES`. Its module is imported only when a run uses it, so planning a sweep
-loads no engine.
+(constructed as ``cls(scene, steps, radius, mass, fall=fall)``, :data:`Fall`), and one
+:class:`EngineSpec` in :data:`ENGINES`. Its module is imported only when a run uses it,
+so planning a sweep loads no engine.
 """
 
 from __future__ import annotations
@@ -25,8 +25,13 @@ if TYPE_CHECKING:
     from sandpic.physics.units import Stepping
     from sandpic.scene import Physics, Scene
 
-__all__ = ["ENGINES", "Engine", "EngineSpec", "State", "make_engine", "min_iterations"]
+__all__ = ["ENGINES", "Engine", "EngineSpec", "Fall", "State", "make_engine", "min_iterations"]
 
+#: Each grain's own terminal speed ``c`` and gravity ``G`` a step (indexed by grain), when
+#: the classes sink at their own speeds (``physics.settling = "water"``,
+#: :mod:`sandpic.physics.settling`); None: every grain ``steps.terminal`` and
+#: ``steps.gravity``.
+Fall = tuple[NDArray[np.float64], NDArray[np.float64]]
 #: ``(grain, x, y, vx, vy)`` of every grain in the solver, sorted by grain index.
 State = tuple[
     NDArray[np.int64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64],
@@ -41,7 +46,8 @@ class Engine(Protocol):
     velocities are px per step; grains are named by their index in the
     :class:`~sandpic.grains.GrainField`. Before every step an engine holds each velocity
     component within the terminal speed ``c`` (vertically ``c - G``), moves the grains, then
-    lets gravity and the contacts act (:mod:`sandpic.physics.units`): contacts may leave a
+    lets gravity and the contacts act (:mod:`sandpic.physics.units`; ``c`` and ``G`` each
+    grain's own with a ``fall``): contacts may leave a
     component above ``c`` until the next step's hold.
     Grains are non-rotating discs of the radius and mass given at construction; contacts
     have the scene's ``physics.friction`` and ``physics.restitution``. Same inputs, same
@@ -108,12 +114,15 @@ class EngineSpec:
         steps: Stepping,
         radius: NDArray[np.float64],
         mass: NDArray[np.float64],
+        *,
+        fall: Fall | None = None,
     ) -> Engine:
         """A new engine for ``scene``'s window with grains of ``radius`` and ``mass``
-        (indexed by grain) and nothing in the solver."""
+        (indexed by grain), falling as ``fall`` says (:data:`Fall`), and nothing in the
+        solver."""
         module, _, name = self.target.partition(":")
         cls = getattr(importlib.import_module(module), name)
-        engine: Engine = cls(scene, steps, radius, mass)
+        engine: Engine = cls(scene, steps, radius, mass, fall=fall)
         return engine
 
 
@@ -165,7 +174,12 @@ ENGINES: dict[str, EngineSpec] = {
 
 
 def make_engine(
-    scene: Scene, steps: Stepping, radius: NDArray[np.float64], mass: NDArray[np.float64]
+    scene: Scene,
+    steps: Stepping,
+    radius: NDArray[np.float64],
+    mass: NDArray[np.float64],
+    *,
+    fall: Fall | None = None,
 ) -> Engine:
     """The engine ``scene.physics.engine`` names (:meth:`EngineSpec.make`)."""
-    return ENGINES[scene.physics.engine].make(scene, steps, radius, mass)
+    return ENGINES[scene.physics.engine].make(scene, steps, radius, mass, fall=fall)

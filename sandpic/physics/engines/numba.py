@@ -37,7 +37,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from sandpic.physics.engines import State
+from sandpic.physics.engines import Fall, State
 from sandpic.physics.units import Stepping
 from sandpic.scene import Scene
 
@@ -68,12 +68,19 @@ class NumbaEngine:
     """The grains in the solver as arrays stepped by numba kernels (module docstring)."""
 
     def __init__(
-        self, scene: Scene, steps: Stepping, radius: NDArray[np.float64], mass: NDArray[np.float64]
+        self,
+        scene: Scene,
+        steps: Stepping,
+        radius: NDArray[np.float64],
+        mass: NDArray[np.float64],
+        *,
+        fall: Fall | None = None,
     ) -> None:
         p, w = scene.physics, scene.window
         self._radius, self._inv_mass = radius, 1.0 / mass
         self._width, self._height = float(w.width), float(w.height)
         self._terminal, self._gravity = steps.terminal, steps.gravity
+        self._fall = fall  # each grain's own (c, G), or None: the one for all
         self._iterations = p.iterations
         self._friction, self._restitution = p.friction, p.restitution
         self._slop = 0.05 * min(scene.diameter_px())
@@ -180,8 +187,14 @@ class NumbaEngine:
             self.body_steps += self._grain.shape[0]
 
     def _step(self) -> None:
-        c = self._terminal
-        _hold_and_move(self._x, self._y, self._vx, self._vy, self._bx, self._by, c, self._gravity)
+        if self._fall is None:
+            c, g = self._terminal, self._gravity
+            _hold_and_move(self._x, self._y, self._vx, self._vy, self._bx, self._by, c, g)
+        else:
+            c_of, g_of = self._fall
+            _hold_and_move_each(
+                self._x, self._y, self._vx, self._vy, self._bx, self._by, c_of, g_of, self._grain
+            )
         if not self._grain.size:
             return
         sorted_slots = self._sorted()
@@ -206,7 +219,7 @@ class NumbaEngine:
             self._inv_mass, self._grain, self._slop, OVERLAP_FIX, self._restitution,
             new.mass[m], new.bias[m], new.bounce[m], new.jn[m], new.jt[m], new.jb[m],
         )  # fmt: skip
-        self._vy += self._gravity
+        self._vy += self._gravity if self._fall is None else self._fall[1][self._grain]
         _warm_start(
             new.key[m], new.jn[m], new.jt[m], new.owner[m], new.other[m], new.nx[m],
             new.ny[m], self._vx, self._vy, self._inv_mass, self._grain, self._partners,
@@ -303,6 +316,19 @@ def _hold_and_move(x, y, vx, vy, bx, by, c, gravity):
     for i in range(x.shape[0]):
         vx[i] = min(max(vx[i], -c), c)
         vy[i] = min(max(vy[i], -c), top)
+        x[i] += vx[i] + bx[i]
+        y[i] += vy[i] + by[i]
+        bx[i] = 0.0
+        by[i] = 0.0
+
+
+@_jit
+def _hold_and_move_each(x, y, vx, vy, bx, by, c_of, g_of, grain):
+    """:func:`_hold_and_move` with each grain's own terminal speed and gravity."""
+    for i in range(x.shape[0]):
+        c = c_of[grain[i]]
+        vx[i] = min(max(vx[i], -c), c)
+        vy[i] = min(max(vy[i], -c), c - g_of[grain[i]])
         x[i] += vx[i] + bx[i]
         y[i] += vy[i] + by[i]
         bx[i] = 0.0

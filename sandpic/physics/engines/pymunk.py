@@ -29,7 +29,7 @@ import pymunk
 import pymunk.batch
 from numpy.typing import NDArray
 
-from sandpic.physics.engines import State
+from sandpic.physics.engines import Fall, State
 from sandpic.physics.units import Stepping
 from sandpic.scene import Scene
 
@@ -58,11 +58,18 @@ class PymunkEngine:
     """
 
     def __init__(
-        self, scene: Scene, steps: Stepping, radius: NDArray[np.float64], mass: NDArray[np.float64]
+        self,
+        scene: Scene,
+        steps: Stepping,
+        radius: NDArray[np.float64],
+        mass: NDArray[np.float64],
+        *,
+        fall: Fall | None = None,
     ) -> None:
         p, w = scene.physics, scene.window
         self._width, self._height = float(w.width), float(w.height)
         self._terminal, self._gravity = steps.terminal, steps.gravity
+        self._fall = fall  # each grain's own (c, G), or None: the one for all
         self.radius, self.mass = radius, mass
         self.space = pymunk.Space(threaded=False)
         self.space.iterations = p.iterations
@@ -232,6 +239,9 @@ class PymunkEngine:
         """Clip every body's velocity components in one batch read and write."""
         if not self._bodies:
             return
+        if self._fall is not None:
+            self._hold_each()
+            return
         self._buffer.clear()
         pymunk.batch.get_space_bodies(self.space, pymunk.batch.BodyFields.VELOCITY, self._buffer)
         v = np.frombuffer(self._buffer.float_buf(), dtype=np.float64).reshape(-1, 2) * DT
@@ -241,6 +251,28 @@ class PymunkEngine:
         held = np.empty_like(v)
         held[:, 0] = np.clip(v[:, 0], -c, c)
         held[:, 1] = np.clip(v[:, 1], -c, top)
+        self._clipped.set_float_buf((held / DT).ravel())
+        pymunk.batch.set_space_bodies(self.space, pymunk.batch.BodyFields.VELOCITY, self._clipped)
+
+    def _hold_each(self) -> None:
+        """With a ``fall``: the space pulls every body with the largest gravity ``G``, so
+        each body's vertical velocity is first lowered by ``G - G_k`` (its own ``G_k``
+        acts over the step), then held within its own ``c_k`` (vertically ``c_k - G``,
+        which the space's gravity tops up to ``c_k``)."""
+        self._buffer.clear()
+        fields = pymunk.batch.BodyFields.BODY_ID | pymunk.batch.BodyFields.VELOCITY
+        pymunk.batch.get_space_bodies(self.space, fields, self._buffer)
+        ids = np.frombuffer(self._buffer.int_buf(), dtype=np.uintp)
+        v = np.frombuffer(self._buffer.float_buf(), dtype=np.float64).reshape(-1, 2) * DT
+        at = np.minimum(np.searchsorted(self._ids, ids), self._ids.shape[0] - 1)
+        ours = self._ids[at] == ids  # the static body (walls, pile polyline) is listed too
+        grain = self._grain_of_id[at]
+        c_of, g_of = self._fall  # type: ignore[misc]
+        c = np.where(ours, c_of[grain], np.inf)
+        lower = np.where(ours, self._gravity - g_of[grain], 0.0)
+        held = np.empty_like(v)
+        held[:, 0] = np.clip(v[:, 0], -c, c)
+        held[:, 1] = np.clip(v[:, 1] - lower, -c, c - self._gravity)
         self._clipped.set_float_buf((held / DT).ravel())
         pymunk.batch.set_space_bodies(self.space, pymunk.batch.BodyFields.VELOCITY, self._clipped)
 
