@@ -40,6 +40,10 @@ ID_LENGTH = 16
 SECONDS_PER_GRAIN_OTHER = 4e-6
 #: Start-up of a run in a worker (imports are warm; reading inputs, writing the result).
 SECONDS_PER_RUN = 0.3
+#: A body model's cost under ``physics.settling = "water"`` over its cost under one speed:
+#: the solver's steps, measured 2.0 times for full and three_layer
+#: (``benchmarks/results/settling_profile.md``).
+WATER_COST = 2.0
 
 
 @dataclass(frozen=True)
@@ -80,11 +84,14 @@ class Plan:
 
 def estimate_seconds(scene: Scene) -> float:
     """Seconds one run of ``scene`` should take on one core: its model's deposit cost
-    (``Model.cost`` on its engine, fitted to the benchmark) and the other stages' rates,
-    once per flip."""
+    (``Model.cost`` on its engine, fitted to the benchmark, :data:`WATER_COST` times it for a
+    body model under water) and the other stages' rates, once per flip."""
     grains = scene.window.width * scene.window.init_height
-    a, b = MODELS[scene.physics.model].cost_on(scene.physics.engine)
+    model = MODELS[scene.physics.model]
+    a, b = model.cost_on(scene.physics.engine)
     deposit = a * (grains / 1e5) * (scene.window.width / 1000) ** b
+    if model.engine and scene.physics.settling == "water":
+        deposit *= WATER_COST
     return SECONDS_PER_RUN + scene.flip_count * (deposit + grains * SECONDS_PER_GRAIN_OTHER)
 
 

@@ -159,3 +159,16 @@ def test_fine_grains_cap_the_layer_in_water_and_not_otherwise(model: str, engine
     assert water[4] - water[0] > (uniform[4] - uniform[0]) + 0.4, (water, uniform)
     if model not in ("heightfield", "surface_flow"):  # the fines take longer to fall
         assert water_steps > 1.3 * uniform_steps
+
+
+def test_the_plan_counts_the_longer_fall_of_the_body_models() -> None:
+    from sandpic.physics import MODELS
+    from sandpic.sweep.plan import WATER_COST, estimate_seconds
+
+    a, b = MODELS["full"].cost_on("numba")
+    deposit = a * (60 * 20 / 1e5) * (60 / 1000) ** b
+    uniform = estimate_seconds(_scene(model="full"))
+    water = estimate_seconds(_scene(model="full", settling="water"))
+    assert water - uniform == pytest.approx((WATER_COST - 1) * deposit)
+    flat = _scene(model="heightfield")
+    assert estimate_seconds(flat) == estimate_seconds(_scene(model="heightfield", settling="water"))
