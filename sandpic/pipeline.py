@@ -114,5 +114,6 @@ def run_scene(scene: Scene, *, progress: Progress | None = None) -> Result:
 
 
 def _of_flip(progress: Progress, flip: int, count: int) -> Progress:
-    """``progress`` with each stage named with its flip (``physics 2/5``)."""
-    return lambda stage, done, total: progress(f"{stage} {flip}/{count}", done, total)
+    """``progress`` with each stage named with its flip first (``flip 2/5 simulate: ...``),
+    so that a progress printer takes each flip's stage as a stage of its own."""
+    return lambda stage, done, total: progress(f"flip {flip}/{count} {stage}", done, total)
