@@ -1,6 +1,7 @@
 """``sandpic compare A B -o DIR``: two stored runs side by side, and what differs: a table
 of the parameters that differ and the metrics (or ``--json``, the report), warnings on
-standard error when A and B are one run or of different windows."""
+standard error when A and B are one run or of different windows. Runs of several flips
+compare their last flips' pictures and surfaces, or with ``--flip K`` their K-th."""
 
 from __future__ import annotations
 
@@ -22,13 +23,16 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument("b", metavar="B", help="run id or prefix")
     p.add_argument("-o", "--output", type=Path, required=True, help="folder to write into")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.add_argument(
+        "--flip", type=int, metavar="K", help="compare flip K of each run (default: the last)"
+    )
     add_results_option(p)
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from sandpic.sweep.browse import results_folders
-    from sandpic.sweep.compare import compare
+    from sandpic.sweep.compare import at_flip, compare
     from sandpic.sweep.spec import value_text
 
     if args.output.exists() and not args.output.is_dir():
@@ -37,6 +41,15 @@ def run(args: argparse.Namespace) -> int:
         if args.output.resolve().is_relative_to(root.resolve()):
             raise SceneError(f"{args.output}: -o: must be outside the results folder {root}")
     a, b = open_run(args.a, args.results), open_run(args.b, args.results)
+    if args.flip is not None:
+        for ds in (a, b):
+            count = ds.sizes.get("flip", 1)
+            if not 1 <= args.flip <= count:
+                raise SceneError(
+                    f"--flip {args.flip}: run {ds.attrs['run_id']} has "
+                    f"{count} flip{'s' if count > 1 else ''}"
+                )
+        a, b = at_flip(a, args.flip), at_flip(b, args.flip)
     try:
         report = compare(a, b, args.output)
     except OSError as exc:

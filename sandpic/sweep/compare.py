@@ -21,7 +21,7 @@ from sandpic.render import save_png
 from sandpic.sweep.spec import value_text
 from sandpic.sweep.store import METRICS
 
-__all__ = ["compare", "flatten", "summary"]
+__all__ = ["at_flip", "compare", "flatten", "summary"]
 
 #: Gap between the two pictures of ``side-by-side.png``, px.
 GAP = 8
@@ -69,6 +69,19 @@ def _summary(ds: xr.Dataset, attrs: dict[str, Any], grains: dict[str, Any]) -> d
     }
 
 
+def at_flip(ds: xr.Dataset, flip: int) -> xr.Dataset:
+    """A run as it stood after flip ``flip`` (from 1): that flip's picture and surface as
+    ``image`` and ``surface`` (a run of one flip is its own flip 1). The grain states and
+    metrics stay the run's."""
+    if "flip" not in ds.dims:
+        return ds
+    view = ds.assign(image=ds.flip_image.sel(flip=flip, drop=True))
+    if "flip_surface" in ds:
+        view = view.assign(surface=ds.flip_surface.sel(flip=flip, drop=True))
+    view.attrs = {**ds.attrs, "flip": flip}
+    return view
+
+
 def compare(a: xr.Dataset, b: xr.Dataset, out: Path) -> dict[str, Any]:
     """Write ``side-by-side.png``, ``difference.png``, ``profiles.png`` and
     ``report.json`` into ``out``; returns the report.
@@ -88,7 +101,7 @@ def compare(a: xr.Dataset, b: xr.Dataset, out: Path) -> dict[str, Any]:
         if pa_params.get(key) != pb_params.get(key)
     }
     labels = {
-        side: [f"{side.upper()}  run {ds.attrs['run_id']}"]
+        side: [f"{side.upper()}  run {ds.attrs['run_id']}" + _flip_label(ds)]
         + [f"{key} = {value_text(pair[side])}" for key, pair in parameters.items()]
         for side, ds in (("a", a), ("b", b))
     }
@@ -154,6 +167,10 @@ def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
         else:
             out[name] = value
     return out
+
+
+def _flip_label(ds: xr.Dataset) -> str:
+    return f", flip {ds.attrs['flip']}" if "flip" in ds.attrs else ""
 
 
 def _padded(a: NDArray[np.uint8], b: NDArray[np.uint8]) -> tuple[NDArray[np.uint8], ...]:

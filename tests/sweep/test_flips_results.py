@@ -3,6 +3,7 @@ through the flips) and the catalog (a row of flips on the run page)."""
 
 from __future__ import annotations
 
+import json
 import re
 from pathlib import Path
 
@@ -139,3 +140,52 @@ def test_the_catalog_shows_a_row_of_flips(framed: tuple[Store, Plan], tmp_path: 
         assert np.array_equal(np.asarray(written), pictures[k])
     assert "<h2>Flips</h2>" not in (out / "runs" / f"{one.id}.html").read_text()
     assert not list((out / "pictures").glob(f"{one.id}-flip-*"))
+
+
+def test_compare_takes_a_flip_of_each_run(framed: tuple[Store, Plan], tmp_path: Path) -> None:
+    store, plan = framed
+    one, three = plan.runs
+    done = sandpic(
+        "compare",
+        one.id,
+        three.id,
+        "-o",
+        "c",
+        "--flip",
+        "1",
+        "--json",
+        "--results",
+        store.root,
+        cwd=tmp_path,
+    )
+    assert done.returncode == 0, done.stderr
+    report = json.loads(done.stdout)
+    assert report["labels"]["b"].startswith(f"B  run {three.id}, flip 1")
+    with xr.open_dataset(store.run_path(three.id), engine="h5netcdf") as ds:
+        first, last = ds.flip_image.values[0], ds.image.values
+    with xr.open_dataset(store.run_path(one.id), engine="h5netcdf") as ds:
+        alone = ds.image.values
+    # flip 1 of the three-flip run is the one-flip run: the same seed, the same first pour
+    assert np.array_equal(first, alone) and report["pixels"]["differing_fraction"] == 0.0
+    default = sandpic(
+        "compare", one.id, three.id, "-o", "d", "--json", "--results", store.root, cwd=tmp_path
+    )
+    assert default.returncode == 0, default.stderr
+    assert json.loads(default.stdout)["pixels"]["differing_fraction"] > 0.0
+    assert not np.array_equal(first, last)
+    bad = sandpic(
+        "compare",
+        one.id,
+        three.id,
+        "-o",
+        "e",
+        "--flip",
+        "2",
+        "--results",
+        store.root,
+        cwd=tmp_path,
+    )
+    assert (
+        bad.returncode == 2 and bad.stderr == f"sandpic: error: --flip 2: run {one.id} has 1 flip\n"
+    )
+    assert not (tmp_path / "e").exists()
