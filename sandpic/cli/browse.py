@@ -39,7 +39,7 @@ def add_parser(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     store = open_results(args.results)
     every = records(store)
-    axes = [k for axis in store.read_plan()["axes"] for k in axis["keys"]]
+    axes = every.axis_keys
     # the same keys in every record
     known = every.keys() if every else ["id", *axes, *COLUMNS, "error", *METRICS]
     filters = [parse_filter(text, known, rows=every, axes=axes) for text in args.where]

@@ -21,7 +21,7 @@ import numpy as np
 
 from sandpic.scene import SceneError
 from sandpic.sweep.spec import label_of, palette_name, value_text
-from sandpic.sweep.store import METRICS, STATES, Store, Table
+from sandpic.sweep.store import METRICS, STATES, PlanRuns, Store, Table
 
 __all__ = [
     "Filter",
@@ -50,7 +50,7 @@ def open_results(path: str | Path) -> Store:
     if path.is_file():
         path = path.parent
     store = Store(path)
-    store.read_plan()  # one clear line if it is not a results folder
+    store.plan_runs()  # one clear line if it is not a results folder
     return store
 
 
@@ -82,8 +82,8 @@ def records(store: Store) -> Records:
     (:meth:`~sandpic.sweep.store.Store.table`), so a dataset kept up to date makes this
     one file read however many runs there are.
     """
-    plan = store.read_plan()
-    return Records(plan, store.table([run["id"] for run in plan["runs"]]))
+    plan = store.plan_runs()
+    return Records(plan, store.table(plan.ids))
 
 
 class Records(Sequence[dict[str, Any]]):
@@ -93,22 +93,21 @@ class Records(Sequence[dict[str, Any]]):
     ``index``), a metric as an array. So a filtered browse of a large sweep makes only
     the records it keeps."""
 
-    def __init__(self, plan: dict[str, Any], table: Table) -> None:
-        self._runs: list[dict[str, Any]] = plan["runs"]
+    def __init__(self, plan: PlanRuns, table: Table) -> None:
+        self._plan = plan
         self._table = table
         #: by axis key: the axis's place, the key's place in its points, and the points
         self._axes = {
             key: (k, j, axis["values"])
-            for k, axis in enumerate(plan["axes"])
+            for k, axis in enumerate(plan.axes)
             for j, key in enumerate(axis["keys"])
         }
         self._states = [STATES[s] for s in table.state.tolist()]
         self._metrics: list[list[Any]] | None = None
-        self._place: np.ndarray | None = None
         self._made: dict[int, dict[str, Any]] = {}
 
     def __len__(self) -> int:
-        return len(self._runs)
+        return len(self._plan.ids)
 
     @overload
     def __getitem__(self, i: int) -> dict[str, Any]: ...
@@ -128,9 +127,9 @@ class Records(Sequence[dict[str, Any]]):
         return record
 
     def _record(self, i: int) -> dict[str, Any]:
-        run, status, table = self._runs[i], self._states[i], self._table
-        values = run["values"]
-        record: dict[str, Any] = {"id": run["id"], **values, "status": status}
+        status, table = self._states[i], self._table
+        values = self._plan.values(i)
+        record: dict[str, Any] = {"id": self._plan.ids[i], **values, "status": status}
         record["error"] = table.message(i) if status == "corrupt" else table.error[i]
         record["model"] = table.model[i] or values.get("physics.model", "")
         record.update(zip(METRICS, (column[i] for column in self._metric_columns()), strict=True))
@@ -151,10 +150,8 @@ class Records(Sequence[dict[str, Any]]):
         return self._metrics
 
     def _places(self, k: int) -> np.ndarray:
-        """The place of every run on axis ``k`` (the plan's index, read as one array)."""
-        if self._place is None:
-            self._place = np.array([run["index"] for run in self._runs], dtype=np.int64)
-        return self._place[:, k]
+        """The place of every run on axis ``k``."""
+        return self._plan.places[:, k]
 
     def taken(self, key: str) -> list[Any]:
         """The values that ``key`` takes in the records, each once (None included where
@@ -168,6 +165,11 @@ class Records(Sequence[dict[str, Any]]):
         except TypeError:  # lists (palettes): one of each by their canonical text
             return list({label_of(v): v for v in column}.values())
 
+    @property
+    def axis_keys(self) -> list[str]:
+        """The keys of the sweep's axes, in the plan's order."""
+        return list(self._axes)
+
     def keys(self) -> list[str]:
         """The keys of a record, as every record has them."""
         return list(self[0]) if self else []
@@ -176,12 +178,12 @@ class Records(Sequence[dict[str, Any]]):
         if key in METRICS:
             return self._metric_columns()[METRICS.index(key)]
         if key == "id":
-            return [run["id"] for run in self._runs]
+            return list(self._plan.ids)
         if key == "status":
             return self._states
         if key in ("error", "model"):
             return [self[i][key] for i in range(len(self))]
-        return [run["values"].get(key) for run in self._runs]
+        return [self._plan.values(i).get(key) for i in range(len(self))]
 
     def keeps(self, f: Filter) -> np.ndarray:
         """Whether ``f`` keeps each record (booleans, in plan order)."""

@@ -42,7 +42,10 @@ file or failure record, by inode, size and modification time). Bringing the data
 to date (:meth:`Store.write_dataset`) and reading the runs' states (:meth:`Store.table`:
 ``browse``, ``status``, resuming) list the runs folder once and read only the files that
 are not the ones the index records; the rest comes from the index, and the pictures are
-copied as their compressed chunks.
+copied as their compressed chunks. The index also records the plan it was made from
+(plan.json's inode, size and modification time, the axes and the ``set`` values, in its
+``plan`` attribute): while plan.json is that file, browsing takes the plan from there and
+does not parse plan.json (:meth:`Store.plan_runs`).
 
 Both kinds of file follow the CF conventions that other tools read (``ncdump -h``,
 ``h5ls -r``): every variable has a ``long_name``, every quantity its ``units`` and every
@@ -60,7 +63,7 @@ import os
 import re
 import shutil
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -243,6 +246,52 @@ class Stored:
 SHIPPED_IMAGE_BYTES = 64 * 1024
 
 
+@dataclass(frozen=True)
+class PlanRuns:
+    """What browsing needs of a plan: its axes (as plan.json has them), and its runs'
+    ids and places on the axes (``places[i, k]``: run ``i``'s point on axis ``k``), in
+    plan order."""
+
+    axes: list[dict[str, Any]]
+    ids: list[str]
+    places: np.ndarray
+    fixed: dict[str, Any]  # the sweep's ``set`` values, which every run has
+
+    def values(self, i: int) -> dict[str, Any]:
+        """Run ``i``'s values, as plan.json has them: the set ones, then each axis's."""
+        values = dict(self.fixed)
+        for axis, at in zip(self.axes, self.places[i].tolist(), strict=True):
+            values.update(zip(axis["keys"], axis["values"][at], strict=True))
+        return values
+
+
+@dataclass(frozen=True)
+class _OwnValues(PlanRuns):
+    """A :class:`PlanRuns` whose runs' values are taken from plan.json, run by run."""
+
+    runs: list[dict[str, Any]] = field(default_factory=list)
+
+    def values(self, i: int) -> dict[str, Any]:
+        return dict(self.runs[i]["values"])
+
+
+def _fixed(doc: dict[str, Any]) -> dict[str, Any] | None:
+    """The values every run of plan ``doc`` has beside its axes' (:class:`PlanRuns`), if
+    they and the axes make the first and the last run's values as plan.json has them
+    (order included); None otherwise."""
+    runs = doc["runs"]
+    if not runs:
+        return {}
+    keys = {key for axis in doc["axes"] for key in axis["keys"]}
+    fixed = {k: v for k, v in runs[0]["values"].items() if k not in keys}
+    places = np.array([runs[0]["index"], runs[-1]["index"]], dtype=np.int64)
+    made = PlanRuns(doc["axes"], [], places.reshape(2, len(doc["axes"])), fixed)
+    for i, run in ((0, runs[0]), (1, runs[-1])):
+        if list(made.values(i).items()) != list(run["values"].items()):
+            return None
+    return fixed
+
+
 class Store:
     """A sweep's results folder (module docstring)."""
 
@@ -252,6 +301,7 @@ class Store:
         self.dataset = self.root / "sweep.h5"
         self.plan_file = self.root / "plan.json"
         self._plan: tuple[tuple[int, int, int], dict[str, Any]] | None = None
+        self._indexed: tuple[tuple[int, int, int], _Index | None] | None = None
 
     # ------------------------------------------------------------------ writing
 
@@ -353,9 +403,9 @@ class Store:
         (:class:`Stored`) when they are of the same files. ``rebuild`` reads every run
         file instead (``sweep consolidate``); both give the same dataset.
         """
-        doc = self.read_plan()
+        planned = self._plan_keyed()
         write_atomic(
-            self.dataset, lambda tmp: self._write(doc, tmp, reuse=not rebuild, known=known)
+            self.dataset, lambda tmp: self._write(planned, tmp, reuse=not rebuild, known=known)
         )
         return self.dataset
 
@@ -366,10 +416,10 @@ class Store:
 
         import xarray as xr
 
-        doc = self.read_plan()
+        planned = self._plan_keyed()
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / "sweep.h5"
-            self._write(doc, path, reuse=False)
+            self._write(planned, path, reuse=False)
             with xr.open_dataset(path, engine="h5netcdf") as ds:
                 return ds.load()
 
@@ -396,11 +446,15 @@ class Store:
         """The recorded plan; :class:`SceneError` if the folder holds none. Read once
         while plan.json stays the same file (by inode, size and modification time): the
         readers of a large sweep ask for it several times. Do not change what it returns."""
+        return self._plan_keyed()[1]
+
+    def _plan_keyed(self) -> tuple[tuple[int, int, int], dict[str, Any]]:
+        """plan.json's inode, size and modification time, and the plan (:meth:`read_plan`)."""
         try:
             st = os.stat(self.plan_file)
             key = (st.st_ino, st.st_size, st.st_mtime_ns)
             if self._plan is not None and self._plan[0] == key:
-                return self._plan[1]
+                return self._plan
             doc: dict[str, Any] = json.loads(self.plan_file.read_text(encoding="utf-8"))
         except FileNotFoundError:
             raise SceneError(f"{self.root}: not a sweep results folder (no plan.json)") from None
@@ -414,7 +468,50 @@ class Store:
             for run_id in ids:
                 self.run_path(run_id)  # names the first that is not
         self._plan = (key, doc)
-        return doc
+        return self._plan
+
+    def plan_runs(self) -> PlanRuns:
+        """The plan's axes and its runs' ids and places (:class:`PlanRuns`): from the
+        dataset's index while plan.json is the file the dataset was made from (by inode,
+        size and modification time), so that 100,000 runs are browsed without parsing
+        plan.json; else from plan.json (:meth:`read_plan`)."""
+        try:
+            st = os.stat(self.plan_file)
+        except FileNotFoundError:
+            raise SceneError(f"{self.root}: not a sweep results folder (no plan.json)") from None
+        except OSError as exc:
+            raise SceneError(f"{self.plan_file}: unreadable: {exc}") from None
+        index = self._index()
+        if index is not None and index.axes is not None and index.fixed is not None:
+            if index.plan_key == (st.st_ino, st.st_size, st.st_mtime_ns):
+                shape = tuple(len(axis["values"]) for axis in index.axes)
+                places = (
+                    np.stack(np.unravel_index(index.grid, shape), axis=1)
+                    if shape
+                    else np.zeros((len(index.ids), 0), np.int64)
+                )
+                return PlanRuns(index.axes, index.ids, places.astype(np.int64), index.fixed)
+        doc = self.read_plan()
+        runs = doc["runs"]
+        ids = [run["id"] for run in runs]
+        places = np.array([run["index"] for run in runs], dtype=np.int64)
+        places = places.reshape(len(runs), len(doc["axes"]))
+        fixed = _fixed(doc)
+        if fixed is None:  # values the axes do not make: each run's own
+            return _OwnValues(doc["axes"], ids, places, {}, runs)
+        return PlanRuns(doc["axes"], ids, places, fixed)
+
+    def _index(self) -> _Index | None:
+        """The dataset's index (:class:`_Index`), read once while sweep.h5 stays the same
+        file (by inode, size and modification time); None without one."""
+        try:
+            st = os.stat(self.dataset)
+        except OSError:
+            return None
+        key = (st.st_ino, st.st_size, st.st_mtime_ns)
+        if self._indexed is None or self._indexed[0] != key:
+            self._indexed = (key, _Index.read(self.dataset))
+        return self._indexed[1]
 
     def read_run(self, run_id: str) -> RunFile | None:
         """The summary of a run file, or None if it is missing or not a whole, valid run
@@ -444,7 +541,7 @@ class Store:
         """The state of the runs ``ids`` (:class:`Table`), from one listing of the runs
         folder: a run whose file or failure record is the one the dataset was made from
         is taken from the dataset's index, the others are read (``reuse=False``: all)."""
-        return self._table(ids, _Index.read(self.dataset) if reuse else None)
+        return self._table(ids, self._index() if reuse else None)
 
     def _table(
         self, ids: list[str], old: _Index | None, known: dict[str, Stored] | None = None
@@ -517,20 +614,22 @@ class Store:
 
     def _write(
         self,
-        doc: dict[str, Any],
+        planned: tuple[tuple[int, int, int], dict[str, Any]],
         path: Path,
         *,
         reuse: bool,
         known: dict[str, Stored] | None = None,
     ) -> None:
-        """Write the dataset of plan ``doc`` to ``path`` (module docstring): the small
+        """Write the dataset of the plan ``planned`` (plan.json's key, and the plan as
+        :meth:`read_plan` has it) to ``path`` (module docstring): the small
         variables through xarray, then each done run's picture as one chunk, copied
         compressed from the old dataset when it is the same run in the same layout."""
         import h5netcdf
 
+        plan_key, doc = planned
         runs = doc["runs"]
         ids = [run["id"] for run in runs]
-        old = _Index.read(self.dataset) if reuse else None
+        old = self._index() if reuse else None
         table = self._table(ids, old, known)
         axes = doc["axes"]
         shape = tuple(len(a["values"]) for a in axes)
@@ -633,7 +732,7 @@ class Store:
                     with h5py.File(found.path, "r") as run:
                         picture = run["image"][()]
                 image[places[i]] = _padded(picture, height, width)
-            _Index.write(f, table, flat)
+            _Index.write(f, table, flat, plan_key, doc)
 
 
 #: Bytes a grain's state takes in a run file: x, y (float64); class, colour, layer (uint8);
@@ -806,6 +905,12 @@ class _Index:
     metrics: np.ndarray
     key: np.ndarray
     shape: np.ndarray
+    ids: list[str]
+    #: the plan the dataset was made from: plan.json's inode, size and modification time,
+    #: and its axes (None in an index that does not record them)
+    plan_key: tuple[int, int, int] | None = None
+    axes: list[dict[str, Any]] | None = None
+    fixed: dict[str, Any] | None = None
 
     @classmethod
     def read(cls, path: Path) -> _Index | None:
@@ -814,9 +919,15 @@ class _Index:
         try:
             with h5py.File(path, "r") as f:
                 g = f[INDEX]
-                ids = g["id"][()]
+                ids = g["id"][()].astype("U16").tolist()
+                plan = g.attrs.get("plan")
+                plan_key = axes = fixed = None
+                if plan is not None:
+                    recorded = json.loads(plan)
+                    plan_key, axes = tuple(recorded["key"]), recorded["axes"]
+                    fixed = recorded["fixed"]
                 index = cls(
-                    position=dict(zip(ids.astype("U16").tolist(), range(len(ids)), strict=True)),
+                    position=dict(zip(ids, range(len(ids)), strict=True)),
                     grid=g["grid"][()],
                     state=g["state"][()],
                     error=list(g["error"].asstr()[()]),
@@ -824,6 +935,10 @@ class _Index:
                     metrics=g["metrics"][()],
                     key=g["key"][()],
                     shape=g["shape"][()],
+                    ids=ids,
+                    plan_key=plan_key,
+                    axes=axes,
+                    fixed=fixed,
                 )
         except (OSError, KeyError, ValueError, TypeError):
             return None
@@ -832,8 +947,18 @@ class _Index:
         return index if sizes == {n} else None
 
     @staticmethod
-    def write(f: h5py.File, table: Table, flat: np.ndarray) -> None:
+    def write(
+        f: h5py.File,
+        table: Table,
+        flat: np.ndarray,
+        plan_key: tuple[int, int, int],
+        doc: dict[str, Any],
+    ) -> None:
         g = f.create_group(INDEX)
+        fixed = _fixed(doc)
+        if fixed is not None:  # browsing then reads the plan from here (Store.plan_runs)
+            plan = {"key": list(plan_key), "axes": doc["axes"], "fixed": fixed}
+            g.attrs["plan"] = json.dumps(plan)
         g["id"] = np.array(table.ids, dtype="S16")
         g["grid"] = flat
         g["state"] = table.state

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import os
 import shutil
+from pathlib import Path
 
 import pytest
 
@@ -85,3 +87,55 @@ def test_records_index_and_slice_as_a_list_does(results: Store) -> None:
     assert every[-1] == made[-1] and every[1:3] == made[1:3]
     with pytest.raises(IndexError):
         every[4]
+
+
+def _records_from_plan_json(store: Store) -> list[dict]:
+    """Every record, each run's values as plan.json has them (no dataset index)."""
+    fresh = Store(store.root)
+    fresh.dataset = store.root / "no-such.h5"  # so the plan comes from plan.json
+    return list(records(fresh))
+
+
+def test_browse_reads_the_plan_from_the_index_not_plan_json(results: Store) -> None:
+    """While plan.json is the file the dataset was made from (inode, size, modification
+    time), browsing takes the plan's axes and runs from the dataset's index: plan.json
+    overwritten in place with as many bytes of nothing, its time set back, is not read."""
+    expected = _records_from_plan_json(results)
+    plan = results.plan_file
+    st = plan.stat()
+    text = plan.read_text()
+    plan.write_text(" " * len(text))
+    os.utime(plan, ns=(st.st_atime_ns, st.st_mtime_ns))
+    assert list(records(Store(results.root))) == expected
+    plan.write_text(text)  # a new modification time: plan.json is read again
+    os.utime(plan, ns=(st.st_atime_ns, st.st_mtime_ns + 10**9))
+    assert list(records(Store(results.root))) == expected
+    plan.write_text(" " * len(text))
+    with pytest.raises(SceneError, match=r"plan\.json: unreadable"):
+        records(Store(results.root))
+
+
+def test_a_sweep_with_set_zip_and_sampled_axes_browses_the_same_either_way(
+    tmp_path: Path,
+) -> None:
+    from sandpic.sweep.plan import plan_sweep
+    from sandpic.sweep.spec import load_sweep
+    from tests.sweep.conftest import TINY
+
+    (tmp_path / "tiny.toml").write_text(TINY)
+    (tmp_path / "s.toml").write_text(
+        'scene = "tiny.toml"\n[set]\n"physics.restitution" = 0.2\n'
+        '[grid]\nseed = [1, 2]\n[zip.pair]\n"physics.friction" = [0.3, 0.6]\n'
+        '"physics.packing" = [0.7, 0.8]\n'
+        '[sample]\nmethod = "random"\ncount = 3\nseed = 5\n'
+        '[sample.ranges]\n"physics.static_angle_deg" = [20.0, 40.0]\n'
+    )
+    plan = plan_sweep(load_sweep(tmp_path / "s.toml"))
+    store = Store(tmp_path / "out")
+    store.write_plan(plan)
+    store.write_dataset()  # no run stored: every one missing
+    from_index = list(records(Store(store.root)))
+    assert from_index == _records_from_plan_json(store)
+    assert [r["physics.restitution"] for r in from_index] == [0.2] * len(plan.runs)
+    assert [r["seed"] for r in from_index] == [r.values["seed"] for r in plan.runs]
+    assert {r["status"] for r in from_index} == {"missing"}
