@@ -33,7 +33,6 @@ __all__ = [
     "snapshot",
     "stack",
     "write_animation",
-    "write_sequence",
 ]
 
 #: Milliseconds an animation shows the final picture before it starts again.
@@ -105,21 +104,14 @@ def formation(frames: NDArray[np.uint8], picture: NDArray[np.uint8]) -> NDArray[
 
 
 def write_animation(
-    frames: NDArray[np.uint8], picture: NDArray[np.uint8], path: Path, *, frame_ms: int
-) -> int:
-    """Write the animation of :func:`formation` as a looping GIF (``.gif``: 256 colours,
-    enough for the four sand colours and a plain background) or lossless WebP (any
-    other suffix), atomically: ``frame_ms`` a frame, the final picture held for
-    :data:`HOLD_MS` (or ``frame_ms`` if longer). Returns the number of frames written."""
-    return write_sequence([(frames, picture)], path, frame_ms=frame_ms)
-
-
-def write_sequence(
     parts: Sequence[tuple[NDArray[np.uint8], NDArray[np.uint8]]], path: Path, *, frame_ms: int
 ) -> int:
-    """Write one animation of several formations in turn, as :func:`write_animation`
-    writes one: each part's ``(frames, picture)`` (the flips of a run, ``frames`` possibly
-    none), every picture held for :data:`HOLD_MS`. Returns the number of frames written."""
+    """Write the formations of ``parts`` in turn, each ``(frames, picture)`` as
+    :func:`formation` has it (a run's, or each flip's of a run, ``frames`` possibly none),
+    as a looping GIF (``.gif``: 256 colours, enough for the four sand colours and a plain
+    background) or lossless WebP (any other suffix), atomically: ``frame_ms`` a frame,
+    every picture held for :data:`HOLD_MS` (or ``frame_ms`` if longer). Returns the number
+    of frames written."""
     from PIL import Image
 
     images: list[Image.Image] = []

@@ -65,9 +65,9 @@ def open_run(prefix: str, given: list[Path]) -> xr.Dataset:
 
 def run(args: argparse.Namespace) -> int:
     from sandpic.flip import flip_path
-    from sandpic.frames import HOLD_MS, write_animation, write_sequence
+    from sandpic.frames import HOLD_MS, write_animation
     from sandpic.render import save_png
-    from sandpic.sweep.compare import summary
+    from sandpic.sweep.compare import formations, summary
     from sandpic.sweep.spec import value_text
 
     if args.output.suffix.lower() != ".png":
@@ -89,12 +89,8 @@ def run(args: argparse.Namespace) -> int:
         for k in range(flips):
             save_png(ds.flip_image.values[k], flip_path(args.output, k + 1))
         sidecar.write_text(json.dumps(info, indent=1) + "\n")
-        if args.animation is not None and flips:
-            shots = write_sequence(_flip_parts(ds), args.animation, frame_ms=args.frame_ms)
-        elif args.animation is not None:
-            shots = write_animation(
-                ds.frames.values, ds.image.values, args.animation, frame_ms=args.frame_ms
-            )
+        if args.animation is not None:
+            shots = write_animation(formations(ds), args.animation, frame_ms=args.frame_ms)
     except OSError as exc:
         raise SceneError(f"cannot write output: {exc}") from None
     g = info["grains"]
@@ -124,15 +120,3 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     return 0
-
-
-def _flip_parts(ds: xr.Dataset) -> list[tuple[Any, Any]]:
-    """Each flip's recorded frames (none when the run recorded none) and picture."""
-    import numpy as np
-
-    pictures = ds.flip_image.values
-    empty = np.zeros((0, *pictures.shape[1:]), np.uint8)
-    if "frames" not in ds:
-        return [(empty, p) for p in pictures]
-    owner = ds.frame_flip.values
-    return [(ds.frames.values[owner == k + 1], p) for k, p in enumerate(pictures)]

@@ -130,17 +130,7 @@ def segment(scene: Scene, grains: GrainField, *, rng: np.random.Generator) -> Ce
     s = Shapes.concat(parts)
     rect = s.kind == ShapeKind.RECT
     lowest = np.where(rect, s.cy + s.b, lowest_point(s.cy, s.a, s.b, s.angle))
-    return Cells(
-        kind=s.kind,
-        cx=s.cx,
-        cy=s.cy,
-        a=s.a,
-        b=s.b,
-        angle=s.angle,
-        outlet_x=np.clip(s.cx, 0.0, float(scene.window.width)),
-        outlet_y=np.clip(lowest, 0.0, np.array(region_bottom)),
-        grain_cell=grain_cell,
-    )
+    return _cells(scene, s, grain_cell, np.clip(lowest, 0.0, np.array(region_bottom)))
 
 
 def segment_pile(scene: Scene, grains: GrainField, *, rng: np.random.Generator) -> Cells:
@@ -182,6 +172,12 @@ def segment_pile(scene: Scene, grains: GrainField, *, rng: np.random.Generator) 
     np.maximum.at(lowest_grain, cell, grains.y + 0.5)
     lowest_grain[np.isinf(lowest_grain)] = bottom  # a cell without grains: the band's bottom
     lowest = lowest_point(shapes.cy, shapes.a, shapes.b, shapes.angle)
+    return _cells(scene, shapes, cell, np.clip(lowest, 0.0, lowest_grain))
+
+
+def _cells(scene: Scene, shapes: Shapes, grain_cell: np.ndarray, outlet_y: np.ndarray) -> Cells:
+    """The cells of ``shapes``, their outlets at ``outlet_y`` below their centres (clipped
+    to the window)."""
     return Cells(
         kind=shapes.kind,
         cx=shapes.cx,
@@ -190,6 +186,6 @@ def segment_pile(scene: Scene, grains: GrainField, *, rng: np.random.Generator) 
         b=shapes.b,
         angle=shapes.angle,
         outlet_x=np.clip(shapes.cx, 0.0, float(scene.window.width)),
-        outlet_y=np.clip(lowest, 0.0, lowest_grain),
-        grain_cell=cell,
+        outlet_y=outlet_y,
+        grain_cell=grain_cell,
     )

@@ -30,7 +30,7 @@ from PIL import Image, ImageDraw, ImageFont
 
 from sandpic.render import save_png
 from sandpic.scene import SceneError
-from sandpic.sweep.compare import summary
+from sandpic.sweep.compare import formations, summary
 from sandpic.sweep.spec import palette_hex, rgb_colours
 from sandpic.sweep.store import VARIABLES, Store, metric_text
 
@@ -392,7 +392,7 @@ def write_catalog(
     sheets are drawn from the thumbnails written (a sheet other than the first with no
     stored run in it is left out).
     """
-    from sandpic.frames import write_animation, write_sequence
+    from sandpic.frames import write_animation
     from sandpic.sweep import catalog_html
 
     doc = store.read_plan()
@@ -432,16 +432,8 @@ def write_catalog(
         for k in range(flips):
             save_png(ds.flip_image.values[k], out / "pictures" / f"{run_id}-flip-{k + 1}.png")
         animated = "frames" in ds
-        if animated and flips:
-            owner = ds.frame_flip.values
-            parts = [
-                (ds.frames.values[owner == k + 1], ds.flip_image.values[k]) for k in range(flips)
-            ]
-            write_sequence(parts, out / "animations" / f"{run_id}.gif", frame_ms=FRAME_MS)
-        elif animated:
-            write_animation(
-                ds.frames.values, picture, out / "animations" / f"{run_id}.gif", frame_ms=FRAME_MS
-            )
+        if animated:
+            write_animation(formations(ds), out / "animations" / f"{run_id}.gif", frame_ms=FRAME_MS)
         entry = Entry(
             record,
             info,

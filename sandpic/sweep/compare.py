@@ -21,7 +21,7 @@ from sandpic.render import save_png
 from sandpic.sweep.spec import value_text
 from sandpic.sweep.store import METRICS
 
-__all__ = ["at_flip", "compare", "flatten", "summary"]
+__all__ = ["at_flip", "compare", "flatten", "formations", "summary"]
 
 #: Gap between the two pictures of ``side-by-side.png``, px.
 GAP = 8
@@ -80,6 +80,20 @@ def at_flip(ds: xr.Dataset, flip: int) -> xr.Dataset:
         view = view.assign(surface=ds.flip_surface.sel(flip=flip, drop=True))
     view.attrs = {**ds.attrs, "flip": flip}
     return view
+
+
+def formations(ds: xr.Dataset) -> list[tuple[NDArray[np.uint8], NDArray[np.uint8]]]:
+    """A run's formation as :func:`sandpic.frames.write_animation` animates it: a run of one
+    flip, its recorded frames and its picture; a run of several, each flip's frames (none
+    where the run recorded none) and that flip's picture."""
+    if "flip" not in ds.dims:
+        return [(ds.frames.values, ds.image.values)]
+    pictures = ds.flip_image.values
+    if "frames" not in ds:
+        empty = np.zeros((0, *pictures.shape[1:]), np.uint8)
+        return [(empty, picture) for picture in pictures]
+    owner = ds.frame_flip.values
+    return [(ds.frames.values[owner == k + 1], p) for k, p in enumerate(pictures)]
 
 
 def compare(a: xr.Dataset, b: xr.Dataset, out: Path) -> dict[str, Any]:

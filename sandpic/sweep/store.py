@@ -63,7 +63,7 @@ import os
 import re
 import shutil
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -265,31 +265,12 @@ class PlanRuns:
         return values
 
 
-@dataclass(frozen=True)
-class _OwnValues(PlanRuns):
-    """A :class:`PlanRuns` whose runs' values are taken from plan.json, run by run."""
-
-    runs: list[dict[str, Any]] = field(default_factory=list)
-
-    def values(self, i: int) -> dict[str, Any]:
-        return dict(self.runs[i]["values"])
-
-
-def _fixed(doc: dict[str, Any]) -> dict[str, Any] | None:
-    """The values every run of plan ``doc`` has beside its axes' (:class:`PlanRuns`), if
-    they and the axes make the first and the last run's values as plan.json has them
-    (order included); None otherwise."""
+def _fixed(doc: dict[str, Any]) -> dict[str, Any]:
+    """The values every run of plan ``doc`` has beside its axes' (the sweep's ``set``:
+    a key is set once, in ``set`` or on one axis), in plan.json's order."""
     runs = doc["runs"]
-    if not runs:
-        return {}
     keys = {key for axis in doc["axes"] for key in axis["keys"]}
-    fixed = {k: v for k, v in runs[0]["values"].items() if k not in keys}
-    places = np.array([runs[0]["index"], runs[-1]["index"]], dtype=np.int64)
-    made = PlanRuns(doc["axes"], [], places.reshape(2, len(doc["axes"])), fixed)
-    for i, run in ((0, runs[0]), (1, runs[-1])):
-        if list(made.values(i).items()) != list(run["values"].items()):
-            return None
-    return fixed
+    return {k: v for k, v in runs[0]["values"].items() if k not in keys} if runs else {}
 
 
 class Store:
@@ -496,10 +477,7 @@ class Store:
         ids = [run["id"] for run in runs]
         places = np.array([run["index"] for run in runs], dtype=np.int64)
         places = places.reshape(len(runs), len(doc["axes"]))
-        fixed = _fixed(doc)
-        if fixed is None:  # values the axes do not make: each run's own
-            return _OwnValues(doc["axes"], ids, places, {}, runs)
-        return PlanRuns(doc["axes"], ids, places, fixed)
+        return PlanRuns(doc["axes"], ids, places, _fixed(doc))
 
     def _index(self) -> _Index | None:
         """The dataset's index (:class:`_Index`), read once while sweep.h5 stays the same
@@ -755,9 +733,10 @@ def disk_bytes(runs: Sequence[Run], keep: str) -> tuple[int, int]:
     for run in runs:
         w, h = run.scene.window.width, run.scene.window.height
         flips = run.scene.flip_count
-        size = RUN_FILE_BYTES + 3 * h * w * (1 + flips if flips > 1 else 1)
+        copies = 1 + flips if flips > 1 else 1  # the last flip's, and every flip's
+        size = RUN_FILE_BYTES + 3 * h * w * copies
         if keep != "image":
-            size += 8 * w * (1 + flips if flips > 1 else 1)
+            size += 8 * w * copies
         if keep == "grains":
             size += GRAIN_BYTES * run.grains
         files += size
@@ -955,10 +934,9 @@ class _Index:
         doc: dict[str, Any],
     ) -> None:
         g = f.create_group(INDEX)
-        fixed = _fixed(doc)
-        if fixed is not None:  # browsing then reads the plan from here (Store.plan_runs)
-            plan = {"key": list(plan_key), "axes": doc["axes"], "fixed": fixed}
-            g.attrs["plan"] = json.dumps(plan)
+        # browsing reads the plan from here (Store.plan_runs)
+        plan = {"key": list(plan_key), "axes": doc["axes"], "fixed": _fixed(doc)}
+        g.attrs["plan"] = json.dumps(plan)
         g["id"] = np.array(table.ids, dtype="S16")
         g["grid"] = flat
         g["state"] = table.state
