@@ -9,12 +9,17 @@ consolidating many run files.
   each); goal: at least 1.85 times the throughput.
 - ``throughput``: the same 16 runs per second on 1 to 4 workers of a cluster started with
   ``cluster/local.sh`` (real ``dask scheduler`` and ``dask worker`` processes).
+- ``shipping``: run files shipped back to the sweep's process (as from workers that do
+  not share the results folder) against written by the workers, 64 short runs and 16 of
+  the CPU-bound ones on 2 workers, measured alternately (four times each); goal: shipped
+  within 10 %.
 - ``consolidate``: 1,000 run files on a 10 x 100 grid, rebuilt into the dataset; goal:
   under 30 s.
 
 Results go to ``benchmarks/results/sweep.json``. Run from the repository root::
 
-    PYTHONPATH=. python benchmarks/bench_sweep.py [overhead] [scaling] [throughput] [consolidate]
+    PYTHONPATH=. python benchmarks/bench_sweep.py [overhead] [scaling] [throughput] [shipping]
+        [consolidate]
 """
 
 from __future__ import annotations
@@ -86,11 +91,12 @@ def bare(client: Client, plan: Plan, out: Path) -> float:
     return time.perf_counter() - start
 
 
-def service(address: str, plan: Plan, out: Path) -> float:
-    """Wall time of ``run_plan`` into an empty results folder."""
+def service(address: str, plan: Plan, out: Path, *, ship: bool = False) -> float:
+    """Wall time of ``run_plan`` into an empty results folder (``ship``: every run file
+    shipped back)."""
     shutil.rmtree(out, ignore_errors=True)
     start = time.perf_counter()
-    run_plan(plan, Store(out), scheduler=address)
+    run_plan(plan, Store(out), scheduler=address, ship=ship)
     return time.perf_counter() - start
 
 
@@ -155,6 +161,36 @@ def throughput(work: Path) -> dict[str, Any]:
     return {"runs": 16, "cores": os.cpu_count(), "runs_per_s": rates}
 
 
+def shipping(work: Path) -> dict[str, Any]:
+    results: dict[str, Any] = {}
+    with (
+        LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1") as cluster,
+        Client(cluster) as client,
+    ):
+        for name, scene, runs in (("short", SHORT, 64), ("full_size", LONG, 16)):
+            folder = work / name
+            folder.mkdir()
+            bare(client, make_sweep(folder, scene, 1), folder / "warm")  # not timed
+            plan = make_sweep(folder, scene, runs)
+            times: dict[str, list[float]] = {"written": [], "shipped": []}
+            for _ in range(REPEATS):
+                times["written"].append(service(cluster.scheduler_address, plan, folder / "a"))
+                times["shipped"].append(
+                    service(cluster.scheduler_address, plan, folder / "b", ship=True)
+                )
+            sizes = [p.stat().st_size for p in (folder / "b" / "runs").glob("*.h5")]
+            results[name] = {
+                "runs": runs,
+                "run_file_mib": sum(sizes) / len(sizes) / 2**20,
+                "seconds": times,
+                "shipped_over_written": sum(times["shipped"]) / sum(times["written"]),
+                "pair_ratios": [
+                    s / w for s, w in zip(times["shipped"], times["written"], strict=True)
+                ],
+            }
+    return {"workers": 2, **results}
+
+
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -191,7 +227,9 @@ def consolidate(work: Path) -> dict[str, Any]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument(
-        "parts", nargs="*", default=["overhead", "scaling", "throughput", "consolidate"]
+        "parts",
+        nargs="*",
+        default=["overhead", "scaling", "throughput", "shipping", "consolidate"],
     )
     args = parser.parse_args()
     RESULTS.mkdir(exist_ok=True)
@@ -204,6 +242,7 @@ def main() -> None:
                 "overhead": overhead,
                 "scaling": scaling,
                 "throughput": throughput,
+                "shipping": shipping,
                 "consolidate": consolidate,
             }
             measured = parts[part](Path(tmp))

@@ -146,6 +146,12 @@ def run_status(args: argparse.Namespace) -> int:
         f"{doc['sweep']}: {len(status)} runs: {counts['done']} done, {counts['failed']} failed, "
         f"{counts['corrupt']} corrupt, {counts['missing']} missing"
     )
+    delivery = store.read_delivery()
+    if delivery is not None:
+        from sandpic.sweep.runner import delivery_text
+
+        how = delivery_text(delivery["written_by_workers"], delivery["shipped_back"])
+        print(f"last sweep run ({delivery.get('time', '?')}): run files {how[2:] or 'none'}")
     return 0
 
 

@@ -10,11 +10,14 @@ handed to the scheduler in batches so that at most ``window`` are in flight;
 a run that raised is tried ``retries`` times more, and one whose worker died goes to
 another worker (up to Dask's ``distributed.scheduler.allowed-failures``; past it, the run
 fails with "worker died"). ``timeout`` and ``memory_mib`` limit each run
-(:mod:`sandpic.sweep.limits`). Each worker writes the run files of its runs
-(:mod:`sandpic.sweep.task`), keeping what the sweep's ``keep`` asks, and returns its
-report (:class:`~sandpic.sweep.store.Stored`), so that the process running the sweep
-need not read the file back; that process writes the plan, the failure records and the
-consolidated dataset, brought up to date with the runs that ended every ``refresh``
+(:mod:`sandpic.sweep.limits`). A worker that shares the results folder (it finds the
+probe file this process writes there, :meth:`Store.open_probe`) writes the run files of
+its runs (:mod:`sandpic.sweep.task`), keeping what the sweep's ``keep`` asks, and returns
+its report (:class:`~sandpic.sweep.store.Stored`), so that the process running the sweep
+need not read the file back; a worker that does not ships each run file back whole, and
+this process stores it (:meth:`Store.receive`). The progress line and ``delivery.json``
+(for ``sweep status``) say which it was. This process writes the plan, the failure
+records and the consolidated dataset, brought up to date with the runs that ended every ``refresh``
 seconds (less often when that takes over a tenth of the time) and at the end. A sweep
 that would not fit on the results folder's disk is refused before anything runs
 (:meth:`Store.check_room`).
@@ -36,10 +39,10 @@ from distributed.scheduler import KilledWorker
 
 from sandpic.scene import SceneError
 from sandpic.sweep.plan import Plan, Run
-from sandpic.sweep.store import CORRUPT, DONE, Store, Stored
+from sandpic.sweep.store import CORRUPT, DONE, Shipped, Store, Stored
 from sandpic.sweep.task import execute
 
-__all__ = ["Outcome", "run_plan"]
+__all__ = ["Outcome", "delivery_text", "run_plan"]
 
 #: Seconds to reach a scheduler given by address before giving up.
 CONNECT_TIMEOUT = 10
@@ -73,9 +76,11 @@ def run_plan(
     refresh: float = 30.0,
     window: int = WINDOW,
     report: Report | None = None,
+    ship: bool = False,
 ) -> Outcome:
     """Run every planned run that the store does not hold yet, at most ``window`` of
-    them handed to the scheduler at a time."""
+    them handed to the scheduler at a time. ``ship``: every worker ships its run files
+    back, even one that shares the folder (to measure what shipping costs)."""
     say = report or (lambda line, final: None)
     table = store.table([r.id for r in plan.runs])
     todo = [r for r, state in zip(plan.runs, table.state, strict=True) if state != DONE]
@@ -93,6 +98,7 @@ def run_plan(
     with _client(workers, scheduler) as client:  # connected: now the folder is written
         store.write_plan(plan)
         say(f"Dask dashboard: {client.dashboard_link}", True)
+        token = store.open_probe()
         submit = _Submitter(
             client,
             store,
@@ -102,6 +108,7 @@ def run_plan(
             timeout=timeout,
             memory_mib=memory_mib,
             keep=plan.sweep.keep,
+            probe="" if ship else token,  # no probe file has an empty token
         )
         progress = _Progress(len(todo), say, _Running(client))
         known: dict[str, Stored] = {}
@@ -110,6 +117,9 @@ def run_plan(
         except KeyboardInterrupt:  # keep what is stored, laid out, for the next run
             store.write_dataset(known=known)
             raise
+        finally:
+            store.probe_path(token).unlink(missing_ok=True)
+            store.write_delivery(progress.written, progress.shipped)
         progress.show(final=True)
     store.remove_leftovers(r.id for r in todo)
     store.write_dataset(known=known)
@@ -133,9 +143,10 @@ class _Submitter:
         timeout: float | None,
         memory_mib: float | None,
         keep: str = "grains",
+        probe: str | None = None,
     ) -> None:
         self.client, self.todo = client, todo
-        self.keep = keep
+        self.keep, self.probe = keep, probe
         self.root = str(store.root.resolve())
         self.batch = max(1, window // 2)
         self.retries, self.timeout, self.memory_mib = retries, timeout, memory_mib
@@ -160,6 +171,7 @@ class _Submitter:
                 timeout=self.timeout,
                 memory_mib=self.memory_mib,
                 keep=self.keep,
+                probe=self.probe,
             )
             for future, run in zip(futures, runs, strict=True):
                 self.in_flight[future] = run
@@ -195,10 +207,13 @@ def _collect(
     date now and then."""
     next_refresh = time.monotonic() + refresh
     for future, run, result in submit:
-        if future.status == "finished":  # the worker stored it, and reported it
+        if future.status == "finished":  # the worker stored it and reported it, or shipped it
             progress.done += 1
-            if isinstance(result, Stored):
-                known[run.id] = result
+            if isinstance(result, (Stored, Shipped)):
+                stored = store.receive(result)
+                known[run.id] = stored
+                progress.shipped += stored.shipped
+                progress.written += not stored.shipped
         else:
             store.write_failure(run.id, _reason(future.exception()))
             progress.failed += 1
@@ -274,6 +289,7 @@ class _Progress:
     def __init__(self, total: int, say: Report, running: _Running) -> None:
         self.total, self.say, self.running = total, say, running
         self.done = self.failed = 0
+        self.written = self.shipped = 0  # run files written by the workers, shipped back
         self.start = time.monotonic()
 
     def show(self, *, final: bool = False) -> None:
@@ -284,6 +300,19 @@ class _Progress:
         bar = "#" * (30 * finished // self.total)
         self.say(
             f"runs [{bar:<30}] {self.done} done, {self.failed} failed, {running} running, "
-            f"{self.total - finished - running} remaining, {elapsed:.0f} s, ~{left:.0f} s left",
+            f"{self.total - finished - running} remaining, {elapsed:.0f} s, ~{left:.0f} s left"
+            f"{delivery_text(self.written, self.shipped)}",
             final,
         )
+
+
+def delivery_text(written: int, shipped: int) -> str:
+    """How run files reached the results folder, for the progress line and ``sweep
+    status``: ``""`` before the first."""
+    if written and shipped:
+        return f"; {written} written by the workers, {shipped} shipped back"
+    if shipped:
+        return "; shipped back (the workers do not share the results folder)"
+    if written:
+        return "; written by the workers (shared results folder)"
+    return ""

@@ -6,9 +6,13 @@
     DIR/runs/<id>.h5          one finished run (netCDF-4/HDF5, written through xarray)
     DIR/runs/<id>.error.json  why the last attempt at a run failed
     DIR/sweep.h5              every run on the sweep's axes, and the index of the runs
+    DIR/delivery.json         how the last sweep run's run files came: written by the
+                              workers, or shipped back to the sweep's process
 
 Every file has one writer: a run file the worker process that ran it
-(:mod:`sandpic.sweep.task`), the others the process running the sweep. Every file is
+(:mod:`sandpic.sweep.task`) when that worker shares the folder, else the process running
+the sweep, to which the worker ships it whole (:class:`Shipped`); the others the process
+running the sweep. Every file is
 written to a temporary name of its writer's in the same folder and renamed when
 complete, so a reader sees a whole file or none, and no HDF5 file is ever open for
 writing in two processes. Files here
@@ -61,9 +65,10 @@ import json
 import math
 import os
 import re
+import secrets
 import shutil
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -84,12 +89,14 @@ __all__ = [
     "STATES",
     "VARIABLES",
     "RunFile",
+    "Shipped",
     "Store",
     "Stored",
     "Table",
     "describe",
     "disk_bytes",
     "key_units",
+    "ship",
     "size_text",
 ]
 
@@ -239,6 +246,30 @@ class Stored:
     key: tuple[int, int, int]
     summary: RunFile
     image: np.ndarray | None
+    shipped: bool = False  # made by a worker that could not see the folder, stored here
+
+
+@dataclass(frozen=True)
+class Shipped:
+    """A run file made by a worker that cannot see the results folder (or cannot write
+    it), sent whole to the process running the sweep, which stores it
+    (:meth:`Store.receive`); with its summary and small picture, as :class:`Stored`."""
+
+    run_id: str
+    data: bytes
+    summary: RunFile
+    image: np.ndarray | None
+
+
+def ship(ds: xr.Dataset) -> Shipped:
+    """The run file of ``ds``, made in memory, to be sent to the process running the
+    sweep: the same file :meth:`Store.write_run` would write."""
+    import dask
+
+    with dask.config.set(scheduler="synchronous"):  # as _to_netcdf: no distributed lock
+        data = bytes(ds.to_netcdf(engine="h5netcdf", encoding=_encoding(ds)))
+    run_id = str(ds.attrs["run_id"])
+    return Shipped(run_id, data, _summary(ds, Path(f"{run_id}.h5")), _small(ds))
 
 
 #: Pictures up to this size travel with a run's report (a 40 x 30 picture is 3,600 bytes);
@@ -281,6 +312,7 @@ class Store:
         self.runs = self.root / "runs"
         self.dataset = self.root / "sweep.h5"
         self.plan_file = self.root / "plan.json"
+        self.delivery_file = self.root / "delivery.json"
         self._plan: tuple[tuple[int, int, int], dict[str, Any]] | None = None
         self._indexed: tuple[tuple[int, int, int], _Index | None] | None = None
 
@@ -325,10 +357,57 @@ class Store:
         failure record."""
         run_id = str(ds.attrs["run_id"])
         path = self.run_path(run_id)
-        encoding = {name: _COMPRESSED for name in ds.data_vars if ds[name].ndim}
-        write_atomic(path, lambda tmp: _to_netcdf(ds, tmp, encoding=encoding))
+        write_atomic(path, lambda tmp: _to_netcdf(ds, tmp, encoding=_encoding(ds)))
         self.error_path(run_id).unlink(missing_ok=True)
         return path
+
+    def receive(self, result: Stored | Shipped) -> Stored:
+        """Take in what a worker returned for a run: a run file it shipped
+        (:class:`Shipped`) is written here under a temporary name and renamed, its
+        failure record cleared; the report of one it wrote (:class:`Stored`) is kept."""
+        if isinstance(result, Stored):
+            return result
+        path = self.run_path(result.run_id)
+        write_atomic(path, lambda tmp: tmp.write_bytes(result.data))
+        self.error_path(result.run_id).unlink(missing_ok=True)
+        st = os.stat(path)
+        summary = replace(result.summary, path=path)
+        key = (st.st_ino, st.st_size, st.st_mtime_ns)
+        return Stored(result.run_id, key, summary, result.image, shipped=True)
+
+    def open_probe(self) -> str:
+        """Write a probe file into the runs folder and return its token: a worker that
+        finds the file with that token in it (:func:`sandpic.sweep.task.sees`) shares the
+        folder with this process and writes its run files there; one that does not
+        ships them back (:class:`Shipped`)."""
+        token = secrets.token_hex(8)
+        write_atomic(self.probe_path(token), lambda tmp: tmp.write_text(token))
+        return token
+
+    def probe_path(self, token: str) -> Path:
+        return self.runs / f".probe-{token}"
+
+    def write_delivery(self, written: int, shipped: int) -> None:
+        """Record how the last ``sweep run``'s run files reached this folder: ``written``
+        by the workers, ``shipped`` back to the process running the sweep."""
+        doc = {
+            "written_by_workers": written,
+            "shipped_back": shipped,
+            "time": datetime.now(UTC).isoformat(timespec="seconds"),
+        }
+        write_atomic(self.delivery_file, lambda tmp: tmp.write_text(json.dumps(doc) + "\n"))
+
+    def read_delivery(self) -> dict[str, Any] | None:
+        """What :meth:`write_delivery` recorded, or None (no sweep run here, or not a
+        record of one)."""
+        try:
+            doc = json.loads(self.delivery_file.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            return None
+        ok = isinstance(doc, dict) and all(
+            isinstance(doc.get(k), int) for k in ("written_by_workers", "shipped_back")
+        )
+        return doc if ok else None
 
     def check_room(self, plan: Plan, todo: Sequence[Run]) -> None:
         """Refuse (:class:`SceneError`, one line) a sweep whose ``todo`` runs and dataset
@@ -353,18 +432,8 @@ class Store:
     def report(self, ds: xr.Dataset, path: Path) -> Stored:
         """The report of the run file at ``path``, just written from ``ds``."""
         st = os.stat(path)
-        image = ds.image.values
-        summary = RunFile(
-            path,
-            (image.shape[0], image.shape[1], image.shape[2]),
-            ds.surface.values if "surface" in ds else np.zeros(0),
-            {name: float(ds[name].item()) for name in METRICS},
-            str(ds.attrs.get("model", "")),
-        )
-        small = image if image.nbytes <= SHIPPED_IMAGE_BYTES else None
-        return Stored(
-            str(ds.attrs["run_id"]), (st.st_ino, st.st_size, st.st_mtime_ns), summary, small
-        )
+        key = (st.st_ino, st.st_size, st.st_mtime_ns)
+        return Stored(str(ds.attrs["run_id"]), key, _summary(ds, path), _small(ds))
 
     def write_failure(self, run_id: str, error: str) -> None:
         """Record why a run failed (it is tried again on the next ``sweep run``)."""
@@ -949,6 +1018,28 @@ class _Index:
         for name, attrs in _INDEX_ATTRS.items():
             g[name].attrs.update(attrs)
         g["state"].attrs["flag_values"] = np.arange(len(STATES), dtype=table.state.dtype)
+
+
+def _encoding(ds: xr.Dataset) -> dict[str, dict[str, Any]]:
+    """How a run file stores its variables: every array compressed."""
+    return {str(name): _COMPRESSED for name in ds.data_vars if ds[name].ndim}
+
+
+def _summary(ds: xr.Dataset, path: Path) -> RunFile:
+    """The summary of the run file at ``path`` made from ``ds``."""
+    shape = ds.image.shape
+    return RunFile(
+        path,
+        (shape[0], shape[1], shape[2]),
+        ds.surface.values if "surface" in ds else np.zeros(0),
+        {name: float(ds[name].item()) for name in METRICS},
+        str(ds.attrs.get("model", "")),
+    )
+
+
+def _small(ds: xr.Dataset) -> np.ndarray | None:
+    """A run's picture, if small enough to travel with its report."""
+    return ds.image.values if ds.image.nbytes <= SHIPPED_IMAGE_BYTES else None
 
 
 def _to_netcdf(ds: xr.Dataset, path: Path, **kwargs: Any) -> None:

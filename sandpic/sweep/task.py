@@ -1,13 +1,15 @@
 """What a Dask worker does for one run: resolve its scene, simulate, measure, store.
 
 :func:`compute` makes the run's :class:`xarray.Dataset` (the layout of
-:mod:`sandpic.sweep.store`); :func:`execute`, the task, also writes it as the run's file
-and returns only a small summary. Each run file is written by the one process that ran
-it, under a temporary name of its own, and renamed when complete; runs are written in
-parallel on the workers and never shipped whole to the process running the sweep, which
-measured 0.1 s of its CPU per 56,000-grain run when it wrote them itself (a third of a
-short run's time, taken from the workers on a 2-core machine). The results folder must
-therefore be one the workers can write (on one machine, always).
+:mod:`sandpic.sweep.store`); :func:`execute`, the task, also makes it the run's file.
+A worker that shares the results folder with the process running the sweep (it finds
+that process's probe file there, :func:`sees`, and can write the folder) writes the file
+itself, under a temporary name of its own, renamed when complete, and returns only a
+small report: run files are then written in parallel on the workers, where the process
+running the sweep measured 0.1 s of its CPU per 56,000-grain run when it made them
+itself (a third of a short run's time, taken from the workers on a 2-core machine). A
+worker that does not share it makes the file in memory and returns it whole
+(:class:`~sandpic.sweep.store.Shipped`), for the process running the sweep to store.
 """
 
 from __future__ import annotations
@@ -33,9 +35,9 @@ from sandpic.pipeline import run_scene
 from sandpic.scene import scene_tree
 from sandpic.scene_file import resolve_scene
 from sandpic.sweep.plan import file_digest, run_id
-from sandpic.sweep.store import Store, Stored, describe
+from sandpic.sweep.store import Shipped, Store, Stored, describe, ship
 
-__all__ = ["LIBRARIES", "compute", "execute", "provenance"]
+__all__ = ["LIBRARIES", "compute", "execute", "provenance", "sees"]
 
 #: Libraries whose versions every run records.
 LIBRARIES = (
@@ -60,27 +62,51 @@ def execute(
     timeout: float | None = None,
     memory_mib: float | None = None,
     keep: str = "grains",
-) -> Stored:
-    """The task of one run: compute it and store it in the results folder ``results``,
-    keeping what ``keep`` says (:data:`~sandpic.sweep.spec.KEEP`); returns its report
-    (:class:`~sandpic.sweep.store.Stored`: the summary and a small picture, not the run).
-    With a ``timeout`` or ``memory_mib``, the run has a process of its own that enforces
-    them (:mod:`sandpic.sweep.limits`)."""
+    probe: str | None = None,
+) -> Stored | Shipped:
+    """The task of one run: compute it, keeping what ``keep`` says
+    (:data:`~sandpic.sweep.spec.KEEP`), and store it in the results folder ``results``;
+    returns its report (:class:`~sandpic.sweep.store.Stored`: the summary and a small
+    picture, not the run). With ``probe``, the token of the sweep's probe file: if this
+    worker does not see that file (:func:`sees`), the run file is returned whole instead
+    (:class:`~sandpic.sweep.store.Shipped`). With a ``timeout`` or ``memory_mib``, the run
+    has a process of its own that enforces them (:mod:`sandpic.sweep.limits`)."""
+    args = (results, scene_path, values, expected_id, keep, probe)
     if timeout is None and memory_mib is None:
-        return _store(results, scene_path, values, expected_id, keep)
+        return _store(*args)
     from sandpic.sweep.limits import run_limited
 
-    args = (results, scene_path, values, expected_id, keep)
-    stored: Stored = run_limited(_store, args, timeout=timeout, memory_mib=memory_mib)
-    return stored
+    done: Stored | Shipped = run_limited(_store, args, timeout=timeout, memory_mib=memory_mib)
+    return done
 
 
 def _store(
-    results: str, scene_path: str, values: dict[str, Any], expected_id: str, keep: str
-) -> Stored:
-    store = Store(results)
+    results: str,
+    scene_path: str,
+    values: dict[str, Any],
+    expected_id: str,
+    keep: str,
+    probe: str | None,
+) -> Stored | Shipped:
     ds = compute(scene_path, values, expected_id, keep=keep)
+    if probe is not None and not sees(results, probe):
+        return ship(ds)
+    store = Store(results)
     return store.report(ds, store.write_run(ds))
+
+
+@cache
+def sees(results: str, token: str) -> bool:
+    """Whether this process shares the results folder ``results`` with the process
+    running the sweep whose probe file holds ``token`` (:meth:`Store.open_probe`): it
+    finds that file with that token in it, and can write the runs folder. A folder of the
+    same path on another machine has no such file."""
+    store = Store(results)
+    try:
+        found = store.probe_path(token).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError):
+        return False
+    return found == token and os.access(store.runs, os.W_OK | os.X_OK)
 
 
 #: The variables of a run's grain states, kept with ``keep = "grains"``.

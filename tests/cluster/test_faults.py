@@ -49,7 +49,8 @@ DASK = str(Path(sys.executable).parent / "dask")
 
 class DaskCluster:
     """A scheduler and ``workers`` worker processes (no nanny: a killed worker stays dead),
-    with ``env`` added to their environment and ``worker_args`` to each worker's command."""
+    with ``env`` added to their environment, ``worker_args`` to each worker's command and
+    ``worker_prefix`` before it (a command that runs the worker)."""
 
     def __init__(
         self,
@@ -58,6 +59,7 @@ class DaskCluster:
         *,
         env: dict[str, str] | None = None,
         worker_args: tuple[str, ...] = (),
+        worker_prefix: tuple[str, ...] = (),
     ) -> None:
         self.env = {**os.environ, "DASK_CONFIG": str(CLUSTER / "dask.yaml"), **(env or {})}
         file = folder / "scheduler.json"
@@ -85,6 +87,7 @@ class DaskCluster:
         self.workers = [
             self._start(
                 [
+                    *worker_prefix,
                     DASK,
                     "worker",
                     self.address,
