@@ -161,7 +161,7 @@ def throughput(work: Path) -> dict[str, Any]:
     return {"runs": 16, "cores": os.cpu_count(), "runs_per_s": rates}
 
 
-def shipping(work: Path) -> dict[str, Any]:
+def shipping(work: Path, repeats: int = REPEATS) -> dict[str, Any]:
     results: dict[str, Any] = {}
     with (
         LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1") as cluster,
@@ -173,7 +173,7 @@ def shipping(work: Path) -> dict[str, Any]:
             bare(client, make_sweep(folder, scene, 1), folder / "warm")  # not timed
             plan = make_sweep(folder, scene, runs)
             times: dict[str, list[float]] = {"written": [], "shipped": []}
-            for _ in range(REPEATS):
+            for _ in range(repeats):
                 times["written"].append(service(cluster.scheduler_address, plan, folder / "a"))
                 times["shipped"].append(
                     service(cluster.scheduler_address, plan, folder / "b", ship=True)
@@ -188,7 +188,7 @@ def shipping(work: Path) -> dict[str, Any]:
                     s / w for s, w in zip(times["shipped"], times["written"], strict=True)
                 ],
             }
-    return {"workers": 2, **results}
+    return {"workers": 2, "repeats": repeats, **results}
 
 
 def _free_port() -> int:
@@ -231,6 +231,9 @@ def main() -> None:
         nargs="*",
         default=["overhead", "scaling", "throughput", "shipping", "consolidate"],
     )
+    parser.add_argument(
+        "--repeats", type=int, default=REPEATS, help="alternations in shipping (default 4)"
+    )
     args = parser.parse_args()
     RESULTS.mkdir(exist_ok=True)
     out = RESULTS / "sweep.json"
@@ -245,7 +248,9 @@ def main() -> None:
                 "shipping": shipping,
                 "consolidate": consolidate,
             }
-            measured = parts[part](Path(tmp))
+            measured = (
+                shipping(Path(tmp), args.repeats) if part == "shipping" else parts[part](Path(tmp))
+            )
         measured["measured_at"] = datetime.now(UTC).isoformat(timespec="seconds")
         measured["command"] = "PYTHONPATH=. python " + shlex.join(sys.argv)
         results[part] = measured

@@ -7,14 +7,17 @@ import sys
 from pathlib import Path
 
 
-def sandpic(*args: str | Path, cwd: Path) -> subprocess.CompletedProcess[str]:
-    """The ``sandpic`` command in a real subprocess."""
+def sandpic(
+    *args: str | Path, cwd: Path, env: dict[str, str] | None = None
+) -> subprocess.CompletedProcess[str]:
+    """The ``sandpic`` command in a real subprocess (in ``env``, else this one's)."""
     return subprocess.run(
         [sys.executable, "-m", "sandpic", *map(str, args)],
         cwd=cwd,
         capture_output=True,
         text=True,
         timeout=600,
+        env=env,
     )
 
 

@@ -3,8 +3,10 @@
 #     --generate-name dask-kubernetes-operator
 # then: kubectl apply -f cluster/kubernetes/daskcluster.yaml).
 # The image is sandpic's (build it from the repository: pip install . in a python:3.11
-# image). Workers write run files into the results volume, a ReadWriteMany claim that
-# the machine running the sweep mounts too (or run the sweep in a pod that mounts it).
+# image), with the sweep and scene files at the path the sweep reads them from. The
+# workers see no results folder: they ship each run file back through the scheduler, and
+# the sweep's process stores it at its --out (an object store: s3://bucket/NAME). So the
+# workers need no volume and no credentials for the bucket.
 apiVersion: kubernetes.dask.org/v1
 kind: DaskCluster
 metadata:
@@ -34,13 +36,6 @@ spec:
           resources:
             requests: {cpu: "1", memory: 2Gi}
             limits: {cpu: "1", memory: 2560Mi}
-          volumeMounts:
-            - name: results
-              mountPath: /results
-      volumes:
-        - name: results
-          persistentVolumeClaim:
-            claimName: sandpic-results
   scheduler:
     spec:
       containers:
@@ -74,13 +69,3 @@ spec:
           protocol: TCP
           port: 8787
           targetPort: http-dashboard
----
-apiVersion: v1
-kind: PersistentVolumeClaim
-metadata:
-  name: sandpic-results
-spec:
-  accessModes: [ReadWriteMany]
-  resources:
-    requests:
-      storage: 50Gi

@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-from pathlib import Path
 from typing import Any
 
 from sandpic.cli.table import metric_text, print_table
@@ -22,7 +21,7 @@ COLUMNS = ("status", "model", "wall_time", "grains")
 def add_parser(subparsers: Any) -> None:
     """Register the ``browse`` subcommand."""
     p = subparsers.add_parser("browse", help="list a sweep's runs with their values and metrics")
-    p.add_argument("results", type=Path, help="a sweep's results folder or its sweep.h5")
+    p.add_argument("results", help="a sweep's results folder (or URL) or its sweep.h5")
     p.add_argument(
         "--where",
         action="append",

@@ -14,7 +14,7 @@ from sandpic.scene import SceneError
 def add_parser(subparsers: Any) -> None:
     """Register the ``catalog`` subcommand."""
     p = subparsers.add_parser("catalog", help="make a catalog of a sweep's pictures")
-    p.add_argument("results", type=Path, help="a sweep's results folder or its sweep.h5")
+    p.add_argument("results", help="a sweep's results folder (or URL) or its sweep.h5")
     p.add_argument("-o", "--output", type=Path, required=True, help="folder to write into")
     p.add_argument("--rows", metavar="AXIS", help="axis along the contact sheet's rows")
     p.add_argument("--cols", metavar="AXIS", help="axis along its columns (default: the last)")

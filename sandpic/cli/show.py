@@ -37,15 +37,14 @@ def add_results_option(p: argparse.ArgumentParser) -> None:
     """``--results DIR`` (repeatable): where to look for runs."""
     p.add_argument(
         "--results",
-        type=Path,
         action="append",
         default=[],
         metavar="DIR",
-        help="results folder to look in (repeatable; default: every one under ./results)",
+        help="results folder or URL to look in (repeatable; default: every one under ./results)",
     )
 
 
-def open_run(prefix: str, given: list[Path]) -> xr.Dataset:
+def open_run(prefix: str, given: list[str]) -> xr.Dataset:
     """The stored run an id prefix names, loaded (the file is closed again); a file that is
     not a whole run file of that id (truncated, or another run's) is refused."""
     import xarray as xr

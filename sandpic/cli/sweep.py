@@ -36,7 +36,11 @@ def add_parser(subparsers: Any) -> None:
     plan.set_defaults(run=run_plan)
     run = sub.add_parser("run", help="run what is missing of a sweep on Dask")
     run.add_argument("sweep", type=Path, help="sweep file (TOML)")
-    run.add_argument("--out", type=Path, help="results folder (default: results/<sweep name>)")
+    run.add_argument(
+        "--out",
+        help="results folder, or an fsspec URL (s3://bucket/prefix...) "
+        "(default: results/<sweep name>)",
+    )
     run.add_argument("--workers", type=int, help="worker processes of the embedded cluster")
     run.add_argument("--scheduler", help="address of a running Dask scheduler to use instead")
     run.add_argument(
@@ -49,12 +53,12 @@ def add_parser(subparsers: Any) -> None:
     status = sub.add_parser(
         "status", help="what a results folder holds: done, failed, corrupt, missing"
     )
-    status.add_argument("results", type=Path, help="results folder of a sweep")
+    status.add_argument("results", help="results folder (or URL) of a sweep")
     status.set_defaults(run=run_status)
     consolidate = sub.add_parser(
         "consolidate", help="rebuild a results folder's sweep.h5 from every run file"
     )
-    consolidate.add_argument("results", type=Path, help="results folder of a sweep")
+    consolidate.add_argument("results", help="results folder (or URL) of a sweep")
     consolidate.set_defaults(run=run_consolidate)
 
 
@@ -92,13 +96,6 @@ def run_sweep(args: argparse.Namespace) -> int:
     from sandpic.sweep.runner import run_plan as execute_plan
 
     plan = plan_sweep(load_sweep(args.sweep))  # every check before anything is written
-    out = args.out if args.out is not None else Path("results") / plan.sweep.name
-    if out.exists() and not out.is_dir():
-        raise SceneError(f"{out}: --out: is not a folder")
-    made = next(p for p in (out, *out.absolute().parents) if p.exists())  # what exists of it
-    if not made.is_dir() or not os.access(made, os.W_OK):
-        problem = "is not a folder" if not made.is_dir() else "is not writable"
-        raise SceneError(f"{out}: --out: cannot write output: {made} {problem}")
     if args.workers is not None and args.workers < 1:
         raise SceneError(f"--workers: must be >= 1, got {args.workers}")
     if args.workers is not None and args.scheduler is not None:
@@ -110,10 +107,11 @@ def run_sweep(args: argparse.Namespace) -> int:
             raise SceneError(f"{flag}: must be > 0, got {value:g}")
     if args.retries < 0:
         raise SceneError(f"--retries: must be >= 0, got {args.retries}")
-    _check_plan_matches(Store(out), plan)
+    store = _results_out(args.out if args.out is not None else f"results/{plan.sweep.name}")
+    _check_plan_matches(store, plan)
     outcome = execute_plan(
         plan,
-        Store(out),
+        store,
         workers=args.workers,
         scheduler=args.scheduler,
         retries=args.retries,
@@ -121,17 +119,38 @@ def run_sweep(args: argparse.Namespace) -> int:
         memory_mib=args.memory_limit,
         report=None if args.quiet else _Reporter(),
     )
+    dataset = f"{store.mirror.url}/sweep.h5" if store.mirror is not None else store.dataset
     print(
-        f"{out}: {outcome.skipped + outcome.done} of {outcome.planned} runs stored, "
-        f"{outcome.failed} failed; dataset {Store(out).dataset}",
+        f"{store.name}: {outcome.skipped + outcome.done} of {outcome.planned} runs stored, "
+        f"{outcome.failed} failed; dataset {dataset}",
         file=sys.stderr,
     )
     return 1 if outcome.failed else 0
 
 
+def _results_out(where: str) -> Store:
+    """The store ``--out`` names: a folder this process can write, or the local copy of
+    the results folder at an fsspec URL (:mod:`sandpic.sweep.remote`)."""
+    from sandpic.sweep.remote import is_url, open_store
+
+    if is_url(where):
+        store: Store = open_store(where)
+        return store
+    out = Path(where)
+    if out.exists() and not out.is_dir():
+        raise SceneError(f"{out}: --out: is not a folder")
+    made = next(p for p in (out, *out.absolute().parents) if p.exists())  # what exists of it
+    if not made.is_dir() or not os.access(made, os.W_OK):
+        problem = "is not a folder" if not made.is_dir() else "is not writable"
+        raise SceneError(f"{out}: --out: cannot write output: {made} {problem}")
+    return Store(out)
+
+
 def run_status(args: argparse.Namespace) -> int:
     """Print what a results folder holds."""
-    store = Store(args.results)
+    from sandpic.sweep.browse import open_results
+
+    store = open_results(args.results)
     doc = store.read_plan()
     status = store.status()
     states = ("done", "failed", "corrupt", "missing")
@@ -157,10 +176,13 @@ def run_status(args: argparse.Namespace) -> int:
 
 def run_consolidate(args: argparse.Namespace) -> int:
     """Rebuild the dataset from every run file and failure record."""
-    store = Store(args.results)
+    from sandpic.sweep.browse import open_results
+
+    store = open_results(args.results)
     start = time.perf_counter()
     path = store.write_dataset(rebuild=True)
-    print(f"{path}: rebuilt in {time.perf_counter() - start:.1f} s", file=sys.stderr)
+    where = f"{store.mirror.url}/sweep.h5" if store.mirror is not None else path
+    print(f"{where}: rebuilt in {time.perf_counter() - start:.1f} s", file=sys.stderr)
     return 0
 
 
@@ -175,7 +197,7 @@ def _check_plan_matches(store: Store, plan: Plan) -> None:
         return
     recorded = store.read_plan()["sweep"]
     if Path(recorded).resolve() != plan.sweep.path.resolve():
-        raise SceneError(f"{store.root}: --out: holds the results of another sweep ({recorded})")
+        raise SceneError(f"{store.name}: --out: holds the results of another sweep ({recorded})")
 
 
 class _Reporter:

@@ -41,9 +41,16 @@ COUNTS = ("steps", "body_steps", "grains")
 
 
 def open_results(path: str | Path) -> Store:
-    """The store of a results folder, or of the folder holding a dataset file; a sweep
-    or scene file (TOML) given instead is refused with one line saying where its results
-    are (:class:`SceneError`)."""
+    """The store of a results folder, or of the folder holding a dataset file, or of the
+    local copy of the one at an fsspec URL, brought up to date
+    (:func:`sandpic.sweep.remote.open_store`); a sweep or scene file (TOML) given instead
+    is refused with one line saying where its results are (:class:`SceneError`)."""
+    from sandpic.sweep.remote import is_url, open_store
+
+    if is_url(path):
+        remote: Store = open_store(str(path))
+        remote.plan_runs()
+        return remote
     path = Path(path)
     if path.is_file() and path.suffix.lower() == ".toml":
         raise SceneError(_not_results(path))
@@ -359,7 +366,7 @@ def _sortable(v: Any) -> tuple[int, Any]:
     return (1, label_of(v))
 
 
-def results_folders(given: Sequence[Path]) -> list[Path]:
+def results_folders(given: Sequence[str | Path]) -> list[Path]:
     """The results folders to look for runs in: those given, else every folder under
     ``./results`` that holds a sweep's plan (``sweep run``'s default ``--out``)."""
     if given:

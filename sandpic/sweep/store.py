@@ -84,6 +84,8 @@ from sandpic.sweep.spec import label_of
 if TYPE_CHECKING:  # imported where used: browsing reads no dataset
     import xarray as xr
 
+    from sandpic.sweep.remote import Mirror
+
 __all__ = [
     "METRICS",
     "STATES",
@@ -307,8 +309,9 @@ def _fixed(doc: dict[str, Any]) -> dict[str, Any]:
 class Store:
     """A sweep's results folder (module docstring)."""
 
-    def __init__(self, root: str | Path) -> None:
+    def __init__(self, root: str | Path, *, mirror: Mirror | None = None) -> None:
         self.root = Path(root)
+        self.mirror = mirror  # the URL this folder is the local copy of
         self.runs = self.root / "runs"
         self.dataset = self.root / "sweep.h5"
         self.plan_file = self.root / "plan.json"
@@ -350,7 +353,7 @@ class Store:
             + "\n ]\n}\n"
         )
         self.runs.mkdir(parents=True, exist_ok=True)
-        write_atomic(self.plan_file, lambda tmp: tmp.write_text(text))
+        self._wrote(write_atomic(self.plan_file, lambda tmp: tmp.write_text(text)))
 
     def write_run(self, ds: xr.Dataset) -> Path:
         """Store a finished run (from :func:`sandpic.sweep.task.execute`); clears its
@@ -366,10 +369,14 @@ class Store:
         (:class:`Shipped`) is written here under a temporary name and renamed, its
         failure record cleared; the report of one it wrote (:class:`Stored`) is kept."""
         if isinstance(result, Stored):
+            self._wrote(self.run_path(result.run_id))
+            self._removed(self.error_path(result.run_id))
             return result
         path = self.run_path(result.run_id)
         write_atomic(path, lambda tmp: tmp.write_bytes(result.data))
         self.error_path(result.run_id).unlink(missing_ok=True)
+        self._wrote(path)
+        self._removed(self.error_path(result.run_id))
         st = os.stat(path)
         summary = replace(result.summary, path=path)
         key = (st.st_ino, st.st_size, st.st_mtime_ns)
@@ -395,7 +402,9 @@ class Store:
             "shipped_back": shipped,
             "time": datetime.now(UTC).isoformat(timespec="seconds"),
         }
-        write_atomic(self.delivery_file, lambda tmp: tmp.write_text(json.dumps(doc) + "\n"))
+        self._wrote(
+            write_atomic(self.delivery_file, lambda tmp: tmp.write_text(json.dumps(doc) + "\n"))
+        )
 
     def read_delivery(self) -> dict[str, Any] | None:
         """What :meth:`write_delivery` recorded, or None (no sweep run here, or not a
@@ -438,7 +447,8 @@ class Store:
     def write_failure(self, run_id: str, error: str) -> None:
         """Record why a run failed (it is tried again on the next ``sweep run``)."""
         doc = {"id": run_id, "error": error, "time": datetime.now(UTC).isoformat()}
-        write_atomic(self.error_path(run_id), lambda tmp: tmp.write_text(json.dumps(doc)))
+        path = self.error_path(run_id)
+        self._wrote(write_atomic(path, lambda tmp: tmp.write_text(json.dumps(doc))))
 
     def write_dataset(
         self, *, rebuild: bool = False, known: dict[str, Stored] | None = None
@@ -457,7 +467,23 @@ class Store:
         write_atomic(
             self.dataset, lambda tmp: self._write(planned, tmp, reuse=not rebuild, known=known)
         )
+        self._wrote(self.dataset)
         return self.dataset
+
+    def _wrote(self, path: Path) -> None:
+        """A file of this folder is in place: send it to the URL this is a copy of."""
+        if self.mirror is not None:
+            self.mirror.put(path)
+
+    def _removed(self, path: Path) -> None:
+        """A file of this folder is gone: remove it at the URL this is a copy of."""
+        if self.mirror is not None:
+            self.mirror.remove(path)
+
+    @property
+    def name(self) -> str:
+        """The folder, as the user named it: the URL of a local copy."""
+        return self.mirror.url if self.mirror is not None else str(self.root)
 
     def build_dataset(self) -> xr.Dataset:
         """The dataset as :meth:`write_dataset` would write it, rebuilt, in memory (the
@@ -507,7 +533,7 @@ class Store:
                 return self._plan
             doc: dict[str, Any] = json.loads(self.plan_file.read_text(encoding="utf-8"))
         except FileNotFoundError:
-            raise SceneError(f"{self.root}: not a sweep results folder (no plan.json)") from None
+            raise SceneError(f"{self.name}: not a sweep results folder (no plan.json)") from None
         except (OSError, ValueError) as exc:
             raise SceneError(f"{self.plan_file}: unreadable: {exc}") from None
         problem = _plan_problem(doc)
@@ -528,7 +554,7 @@ class Store:
         try:
             st = os.stat(self.plan_file)
         except FileNotFoundError:
-            raise SceneError(f"{self.root}: not a sweep results folder (no plan.json)") from None
+            raise SceneError(f"{self.name}: not a sweep results folder (no plan.json)") from None
         except OSError as exc:
             raise SceneError(f"{self.plan_file}: unreadable: {exc}") from None
         index = self._index()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 from pathlib import Path
 from typing import Any
 
@@ -56,19 +57,50 @@ def test_jobqueue_config_has_the_keys_dask_jobqueue_reads() -> None:
     assert slurm["cores"] == slurm["processes"]  # one thread per worker process
 
 
-def test_kubernetes_cluster_resource() -> None:
+def operator_schema(kind: str) -> dict[str, Any]:
+    """The openAPIV3Schema of the Dask Kubernetes operator's custom resource ``kind``,
+    from the CRD its Helm chart installs (in the dask-kubernetes package; not imported),
+    strict as the API server is: a field it does not describe would be dropped."""
+    spec = importlib.util.find_spec("dask_kubernetes")
+    assert spec is not None and spec.submodule_search_locations, "dask-kubernetes is needed"
+    crds = Path(spec.submodule_search_locations[0]) / "operator/deployment/helm"
+    crd = yaml.safe_load((crds / f"dask-kubernetes-operator/crds/{kind.lower()}.yaml").read_text())
+    assert crd["spec"]["names"]["kind"] == kind
+    (version,) = (v for v in crd["spec"]["versions"] if v["served"])
+    return strict(version["schema"]["openAPIV3Schema"])
+
+
+def strict(schema: Any) -> Any:
+    """``schema`` with ``additionalProperties: false`` on every object that lists its
+    properties and does not preserve unknown fields (structural schemas prune them)."""
+    if isinstance(schema, list):
+        return [strict(s) for s in schema]
+    if not isinstance(schema, dict):
+        return schema
+    out = {k: strict(v) for k, v in schema.items()}
+    if "properties" in out and not schema.get("x-kubernetes-preserve-unknown-fields"):
+        out.setdefault("additionalProperties", False)
+    return out
+
+
+def test_kubernetes_cluster_follows_the_operators_crd() -> None:
     documents = list(yaml.safe_load_all((CLUSTER / "kubernetes" / "daskcluster.yaml").read_text()))
-    resource = next(d for d in documents if d["kind"] == "DaskCluster")
-    claim = next(d for d in documents if d["kind"] == "PersistentVolumeClaim")
-    assert claim["spec"]["accessModes"] == ["ReadWriteMany"]  # every worker writes into it
+    (resource,) = documents  # the DaskCluster alone: results come back through the sweep
     assert resource["apiVersion"] == "kubernetes.dask.org/v1"
     assert resource["kind"] == "DaskCluster"
+    schema = operator_schema("DaskCluster")
+    jsonschema.validate({"spec": resource["spec"]}, schema)
     spec = resource["spec"]
     worker = spec["worker"]["spec"]["containers"][0]
     assert "dask-worker" in " ".join(worker["args"]) and "--nthreads" in worker["args"]
-    mounts = {m["mountPath"] for m in worker["volumeMounts"]}
-    assert "/results" in mounts  # workers write run files into the shared results folder
-    claims = {v["persistentVolumeClaim"]["claimName"] for v in spec["worker"]["spec"]["volumes"]}
-    assert claims == {claim["metadata"]["name"]}
+    assert "volumes" not in spec["worker"]["spec"]  # no shared folder: run files shipped back
     scheduler = spec["scheduler"]["spec"]["containers"][0]
     assert {p["containerPort"] for p in scheduler["ports"]} == {8786, 8787}
+
+
+def test_the_crd_check_catches_a_misplaced_field() -> None:
+    documents = list(yaml.safe_load_all((CLUSTER / "kubernetes" / "daskcluster.yaml").read_text()))
+    spec = documents[0]["spec"]
+    spec["worker"]["replica"] = spec["worker"].pop("replicas")  # a typo the server would drop
+    with pytest.raises(jsonschema.ValidationError, match="replica"):
+        jsonschema.validate({"spec": spec}, operator_schema("DaskCluster"))

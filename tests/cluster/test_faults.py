@@ -84,6 +84,20 @@ class DaskCluster:
             time.sleep(0.2)
         self.address = json.loads(file.read_text())["address"]
         assert self.address.startswith("tcp://127.0.0.1:")
+        self.workers: list[subprocess.Popen[bytes]] = []
+        try:
+            self._start_workers(folder, workers, worker_args, worker_prefix)
+        except BaseException:  # a worker that does not start: stop what did
+            self.close()
+            raise
+
+    def _start_workers(
+        self,
+        folder: Path,
+        workers: int,
+        worker_args: tuple[str, ...],
+        worker_prefix: tuple[str, ...],
+    ) -> None:
         self.workers = [
             self._start(
                 [
