@@ -11,8 +11,8 @@ consolidating many run files.
   ``cluster/local.sh`` (real ``dask scheduler`` and ``dask worker`` processes).
 - ``shipping``: run files shipped back to the sweep's process (as from workers that do
   not share the results folder) against written by the workers, 64 short runs and 16 of
-  the CPU-bound ones on 2 workers, measured alternately (four times each); goal: shipped
-  within 10 %.
+  the CPU-bound ones on 2 workers, measured alternately (four times each), wall time and
+  CPU seconds of the workers and of the sweep's process; goal: shipped within 10 %.
 - ``consolidate``: 1,000 run files on a 10 x 100 grid, rebuilt into the dataset; goal:
   under 30 s.
 
@@ -173,12 +173,18 @@ def shipping(work: Path, repeats: int = REPEATS) -> dict[str, Any]:
             bare(client, make_sweep(folder, scene, 1), folder / "warm")  # not timed
             plan = make_sweep(folder, scene, runs)
             times: dict[str, list[float]] = {"written": [], "shipped": []}
+            cpu: dict[str, list[dict[str, float]]] = {"written": [], "shipped": []}
             for _ in range(repeats):
-                times["written"].append(service(cluster.scheduler_address, plan, folder / "a"))
-                times["shipped"].append(
-                    service(cluster.scheduler_address, plan, folder / "b", ship=True)
-                )
-            sizes = [p.stat().st_size for p in (folder / "b" / "runs").glob("*.h5")]
+                for mode in ("written", "shipped"):
+                    before = _cpu(client)
+                    times[mode].append(
+                        service(
+                            cluster.scheduler_address, plan, folder / mode, ship=mode == "shipped"
+                        )
+                    )
+                    after = _cpu(client)
+                    cpu[mode].append({k: after[k] - before[k] for k in before})
+            sizes = [p.stat().st_size for p in (folder / "shipped" / "runs").glob("*.h5")]
             results[name] = {
                 "runs": runs,
                 "run_file_mib": sum(sizes) / len(sizes) / 2**20,
@@ -187,8 +193,24 @@ def shipping(work: Path, repeats: int = REPEATS) -> dict[str, Any]:
                 "pair_ratios": [
                     s / w for s, w in zip(times["shipped"], times["written"], strict=True)
                 ],
+                "cpu_seconds_per_run": {
+                    mode: {k: sum(c[k] for c in cpu[mode]) / (repeats * runs) for k in cpu[mode][0]}
+                    for mode in cpu
+                },
             }
     return {"workers": 2, "repeats": repeats, **results}
+
+
+def _cpu(client: Client) -> dict[str, float]:
+    """CPU seconds so far of this process (the sweep's, with the embedded cluster's
+    scheduler) and of the workers, all together."""
+    import psutil
+
+    def used() -> float:
+        t = psutil.Process().cpu_times()
+        return float(t.user + t.system)
+
+    return {"sweep_and_scheduler": used(), "workers": sum(client.run(used).values())}
 
 
 def _free_port() -> int:

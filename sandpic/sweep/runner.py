@@ -17,10 +17,10 @@ its report (:class:`~sandpic.sweep.store.Stored`), so that the process running t
 need not read the file back; a worker that does not ships each run file back whole, and
 this process stores it (:meth:`Store.receive`). The progress line and ``delivery.json``
 (for ``sweep status``) say which it was. This process writes the plan, the failure
-records and the consolidated dataset, brought up to date with the runs that ended every ``refresh``
-seconds (less often when that takes over a tenth of the time) and at the end. A sweep
-that would not fit on the results folder's disk is refused before anything runs
-(:meth:`Store.check_room`).
+records and the consolidated dataset, brought up to date with the runs that ended every
+``refresh`` seconds (less often when that takes over a tenth of the time) and at the
+end. A sweep that would not fit on the results folder's disk is refused before anything
+runs (:meth:`Store.check_room`).
 """
 
 from __future__ import annotations

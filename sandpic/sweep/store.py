@@ -12,10 +12,11 @@
 Every file has one writer: a run file the worker process that ran it
 (:mod:`sandpic.sweep.task`) when that worker shares the folder, else the process running
 the sweep, to which the worker ships it whole (:class:`Shipped`); the others the process
-running the sweep. Every file is
-written to a temporary name of its writer's in the same folder and renamed when
-complete, so a reader sees a whole file or none, and no HDF5 file is ever open for
-writing in two processes. Files here
+running the sweep. Every file is written to a temporary name of its writer's in the same
+folder and renamed when complete, so a reader sees a whole file or none, and no HDF5
+file is ever open for writing in two processes. A store may be the local copy of a
+results folder at a URL (:mod:`sandpic.sweep.remote`): each file it writes or removes is
+then written or removed there too. Files here
 are data: JSON and HDF5, never unpickled or evaluated; a run id is 16 hex digits, so it
 cannot name a path outside the folder.
 
