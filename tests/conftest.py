@@ -11,6 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+pytest_plugins = ["tests.s3server"]  # the s3 fixture: a real S3-compatible server
+
 
 @pytest.fixture(scope="session", autouse=True)
 def numba_kernels_compiled() -> None:

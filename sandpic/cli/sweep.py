@@ -196,7 +196,11 @@ def _check_plan_matches(store: Store, plan: Plan) -> None:
     if not store.plan_file.exists():
         return
     recorded = store.read_plan()["sweep"]
-    if Path(recorded).resolve() != plan.sweep.path.resolve():
+    if store.mirror is not None:  # results at a URL: the same sweep file, wherever it is now
+        same = Path(recorded).name == plan.sweep.path.name
+    else:
+        same = Path(recorded).resolve() == plan.sweep.path.resolve()
+    if not same:
         raise SceneError(f"{store.name}: --out: holds the results of another sweep ({recorded})")
 
 

@@ -29,7 +29,7 @@ import math
 import os
 import time
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from typing import Any
 
@@ -50,6 +50,12 @@ CONNECT_TIMEOUT = 10
 WINDOW = 1000
 #: Seconds between fetches of the results of the runs that ended meanwhile.
 GATHER_EVERY = 0.25
+#: The failure of a run whose worker reported its file written, where this process does
+#: not find it: the worker sees another folder at that path (and its probe file too).
+LOST = (
+    "the worker reported its run file written, but it is not in {folder} as this process "
+    "sees it: the worker sees another folder at that path"
+)
 #: ``report(line, final)``: progress and messages for the user.
 Report = Callable[[str, bool], None]
 
@@ -115,11 +121,13 @@ def run_plan(
         try:
             _collect(submit, store, progress, refresh, known)
         except KeyboardInterrupt:  # keep what is stored, laid out, for the next run
-            store.write_dataset(known=known)
+            with suppress(SceneError):  # a URL out of reach: the interrupt is the news
+                store.write_delivery(progress.written, progress.shipped)
+                store.write_dataset(known=known)
             raise
         finally:
             store.probe_path(token).unlink(missing_ok=True)
-            store.write_delivery(progress.written, progress.shipped)
+        store.write_delivery(progress.written, progress.shipped)
         progress.show(final=True)
     store.remove_leftovers(r.id for r in todo)
     store.write_dataset(known=known)
@@ -209,11 +217,15 @@ def _collect(
     for future, run, result in submit:
         if future.status == "finished":  # the worker stored it and reported it, or shipped it
             progress.done += 1
-            if isinstance(result, (Stored, Shipped)):
-                stored = store.receive(result)
+            stored = store.receive(result) if isinstance(result, (Stored, Shipped)) else None
+            if stored is not None:
                 known[run.id] = stored
                 progress.shipped += stored.shipped
                 progress.written += not stored.shipped
+            elif isinstance(result, Stored):  # counted done above: it is not
+                progress.done -= 1
+                progress.failed += 1
+                store.write_failure(run.id, LOST.format(folder=store.runs))
         else:
             store.write_failure(run.id, _reason(future.exception()))
             progress.failed += 1

@@ -365,12 +365,21 @@ class Store:
         self.error_path(run_id).unlink(missing_ok=True)
         return path
 
-    def receive(self, result: Stored | Shipped) -> Stored:
+    def receive(self, result: Stored | Shipped) -> Stored | None:
         """Take in what a worker returned for a run: a run file it shipped
         (:class:`Shipped`) is written here under a temporary name and renamed, its
-        failure record cleared; the report of one it wrote (:class:`Stored`) is kept."""
+        failure record cleared; the report of one it wrote (:class:`Stored`) is kept if
+        that file is here, as the worker left it; else None (the worker wrote where this
+        process does not see it)."""
         if isinstance(result, Stored):
-            self._wrote(self.run_path(result.run_id))
+            path = self.run_path(result.run_id)
+            try:
+                st = os.stat(path)
+            except OSError:
+                return None
+            if (st.st_ino, st.st_size, st.st_mtime_ns) != result.key:
+                return None
+            self._wrote(path)
             self._removed(self.error_path(result.run_id))
             return result
         path = self.run_path(result.run_id)
@@ -480,6 +489,12 @@ class Store:
         """A file of this folder is gone: remove it at the URL this is a copy of."""
         if self.mirror is not None:
             self.mirror.remove(path)
+
+    def close(self) -> None:
+        """Done with the folder: a local copy of a URL's is left to other processes
+        (:meth:`sandpic.sweep.remote.Mirror.close`)."""
+        if self.mirror is not None:
+            self.mirror.close()
 
     @property
     def name(self) -> str:

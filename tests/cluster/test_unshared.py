@@ -6,6 +6,7 @@ on another machine). They find no probe file, so they ship their run files back 
 
 from __future__ import annotations
 
+import os
 import shutil
 import signal
 import sys
@@ -26,6 +27,7 @@ from tests.cluster.test_faults import (
     wait_for_runs,
 )
 from tests.helpers import sandpic
+from tests.s3server import BUCKET, objects
 
 pytestmark = pytest.mark.skipif(sys.platform != "linux", reason="mount namespaces are Linux's")
 
@@ -35,6 +37,8 @@ def own_tmpfs_over(folder: Path) -> tuple[str, ...]:
     empty tmpfs mounted over ``folder`` there."""
     unshare = shutil.which("unshare")
     assert unshare is not None, "unshare (util-linux) is needed"
+    if os.geteuid() != 0:
+        pytest.fail("workers in mount namespaces of their own need root")
     mount = 'mount -t tmpfs sandpic-test "$0" && exec "$@"'
     return (unshare, "--mount", "--propagation", "private", "--", "sh", "-c", mount, str(folder))
 
@@ -115,3 +119,23 @@ def test_a_worker_killed_mid_sweep_loses_and_doubles_nothing(
     delivery = store.read_delivery()
     assert delivery is not None
     assert (delivery["written_by_workers"], delivery["shipped_back"]) == (0, 6)
+
+
+def test_workers_without_the_folder_and_results_in_s3(
+    unshared: DaskCluster, sweep: Path, tmp_path: Path, s3: dict[str, str]
+) -> None:
+    """The Kubernetes way: the workers see neither the local copy nor the bucket; they ship
+    their run files back, and the sweep's process puts them in the bucket."""
+    env = {**s3, "SANDPIC_CACHE": str(tmp_path / "results" / "cache")}  # hidden from workers
+    url = f"s3://{BUCKET}/unshared"
+    done = sandpic(
+        "sweep", "run", sweep, "--out", url, "--scheduler", unshared.address, cwd=tmp_path, env=env
+    )
+    assert done.returncode == 0, done.stderr
+    assert "shipped back (the workers do not share the results folder)" in done.stderr
+    names = objects(s3, "unshared")
+    assert len([n for n in names if n.startswith("runs/")]) == 6
+    assert {"plan.json", "sweep.h5", "delivery.json"} <= set(names)
+    status = sandpic("sweep", "status", url, cwd=tmp_path, env={**env, "SANDPIC_CACHE": "c2"})
+    assert "6 runs: 6 done, 0 failed, 0 corrupt, 0 missing" in status.stdout, status.stderr
+    assert "run files shipped back" in status.stdout

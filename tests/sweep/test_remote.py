@@ -80,6 +80,7 @@ def test_a_sweep_into_a_url_stores_everything_there_and_resumes_from_it(
     }
 
     # a run file lost at the URL is lost in the copy too, and is run again
+    again.close()
     memory.rm_file(f"/bucket/friction/runs/{ids[0]}.h5")
     third = open_store(url)
     assert not third.run_path(ids[0]).exists()
@@ -87,6 +88,7 @@ def test_a_sweep_into_a_url_stores_everything_there_and_resumes_from_it(
     assert (redone.done, redone.skipped) == (1, 3)
     assert memory.exists(f"/bucket/friction/runs/{ids[0]}.h5")
 
+    third.close()
     rows = records(open_results(url))
     assert [row["status"] for row in rows[:]] == ["done"] * 4
     with xr.open_dataset(third.dataset, engine="h5netcdf") as ds:
@@ -101,7 +103,9 @@ def test_failure_records_go_to_the_url_and_leave_it_when_the_run_is_stored(
     scene = sweep_file.parent / "tiny.toml"
     original = scene.read_text()
     scene.write_text(original.replace("width = 60", "width = 61"))  # inputs change after planning
-    outcome = run_plan(plan, open_store(url), scheduler=scheduler, retries=0)
+    first = open_store(url)
+    outcome = run_plan(plan, first, scheduler=scheduler, retries=0)
+    first.close()
     assert outcome.failed == 4
     errors = [p for p in memory.find("/bucket/failing") if p.endswith(".error.json")]
     assert len(errors) == 4 and b"inputs changed since planning" in memory.cat_file(errors[0])
@@ -131,6 +135,59 @@ def test_the_command_line_takes_a_file_url_end_to_end(sweep_file: Path, tmp_path
     assert browse.returncode == 0 and browse.stdout.count("done") == 4, browse.stderr
     again = sandpic("sweep", "run", sweep_file, "--out", url, "--workers", "2", cwd=tmp_path)
     assert again.returncode == 0 and "4 of 4 runs already stored" in again.stderr
+
+
+def test_a_copy_changed_after_its_last_update_is_brought_back(
+    sweep_file: Path, scheduler: str, memory: fsspec.AbstractFileSystem
+) -> None:
+    """A write to the copy that never reached the URL (its process killed before) is
+    undone by the next update: the copy's file is the URL's again."""
+    url = "memory://bucket/stale"
+    store = open_store(url)
+    run_plan(plan_sweep(load_sweep(sweep_file)), store, scheduler=scheduler)
+    store.close()
+    there = memory.cat_file("/bucket/stale/sweep.h5")
+    store.dataset.write_bytes(b"a dataset that was never sent")
+    open_store(url).close()
+    assert store.dataset.read_bytes() == there
+
+
+def test_a_copy_in_use_is_not_updated_under_its_user(
+    sweep_file: Path, scheduler: str, memory: fsspec.AbstractFileSystem
+) -> None:
+    """While a process uses the copy (a sweep, whose workers write run files into it
+    before they are sent on), another one reads it as it is and removes nothing."""
+    url = "memory://bucket/busy"
+    store = open_store(url)
+    run_plan(plan_sweep(load_sweep(sweep_file)), store, scheduler=scheduler)
+    run_id = next(iter(store.status()))
+    unsent = store.runs / f"{'0' * 16}.h5"  # a file there that the URL does not have yet
+    unsent.write_bytes(store.run_path(run_id).read_bytes())
+    reader = open_store(url)
+    assert unsent.exists() and reader.status() == store.status()
+    reader.close()
+    store.close()
+    open_store(url)  # nobody uses it now: brought up to date
+    assert not unsent.exists()
+
+
+def test_a_run_file_the_sweep_does_not_see_is_not_counted_stored(tmp_path: Path) -> None:
+    """A worker that saw the probe file but wrote where this process does not see (its
+    report is of a file that is not here, or not that file): receive refuses it."""
+    from sandpic.scene_file import resolve_scene
+    from sandpic.sweep.plan import run_id
+    from sandpic.sweep.task import compute
+    from tests.sweep.conftest import TINY
+
+    (tmp_path / "tiny.toml").write_text(TINY)
+    scene = tmp_path / "tiny.toml"
+    ds = compute(str(scene), {}, run_id(resolve_scene(scene, {})))
+    theirs, ours = Store(tmp_path / "theirs"), Store(tmp_path / "ours")
+    report = theirs.report(ds, theirs.write_run(ds))
+    assert ours.receive(report) is None  # no such file here
+    ours.write_run(ds)
+    assert ours.receive(report) is None  # a file of that name, but another one
+    assert theirs.receive(report) == report
 
 
 @pytest.mark.parametrize(
