@@ -5,12 +5,15 @@ is a :class:`~sandpic.scene.SceneError`: it prints one line ``sandpic: error: ..
 with status 2, no traceback. Only that class: a subcommand turns what it knows to be bad
 input into one (``render`` does so with a stage's ``ValueError`` about the scene it is
 given, naming the scene file), and any other exception, a bare ``ValueError`` from deep in
-the code included, is a bug and keeps its traceback (exit status 1). Ctrl-C exits with 130.
+the code included, is a bug and keeps its traceback (exit status 1). Ctrl-C exits with 130;
+output cut short by its reader (``sandpic browse DIR --json | head``) ends quietly, exit
+status 141 as a shell's pipeline gives.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 
@@ -38,10 +41,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         status: int = args.run(args)
+        sys.stdout.flush()  # here, where a reader gone is caught, not at exit
     except SceneError as exc:
         print(f"sandpic: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("sandpic: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader went: stop writing, and say nothing more
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
     return status

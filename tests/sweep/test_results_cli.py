@@ -452,3 +452,22 @@ def test_errors_point_to_the_results(sweep_file: Path, results: Store, tmp_path:
             done, "no results folder to look in (none under ./results)", "--results DIR"
         )
     assert not list(elsewhere.iterdir())
+
+
+def test_output_cut_short_by_its_reader_ends_quietly(results: Store, tmp_path: Path) -> None:
+    """``sandpic browse DIR --json | head -c 0``: the reader is gone before the command
+    writes; no traceback, the pipeline's exit status."""
+    import subprocess
+    import sys
+
+    browse = subprocess.Popen(
+        [sys.executable, "-m", "sandpic", "browse", str(results.root), "--json"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        cwd=tmp_path,
+    )
+    assert browse.stdout is not None and browse.stderr is not None
+    browse.stdout.close()  # as head does, before the command has written
+    err = browse.stderr.read().decode()
+    assert browse.wait(timeout=60) == 141
+    assert err == "", err
