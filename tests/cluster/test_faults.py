@@ -4,6 +4,7 @@ process; processes are killed with SIGKILL."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -132,14 +133,30 @@ class DaskCluster:
             client.wait_for_workers(n, timeout=60)
 
     def close(self) -> None:
-        for p in [*self.workers, self.scheduler]:
+        """SIGTERM to every process; one still running after a few seconds (a worker
+        waiting on a run that hangs) is killed with what it started (a run's process)."""
+        everyone = [*self.workers, self.scheduler]
+        started = {p.pid: _descendants(p.pid) for p in everyone}
+        for p in everyone:
             if p.poll() is None:
                 p.terminate()
-        for p in [*self.workers, self.scheduler]:
+        deadline = time.monotonic() + 5
+        for p in everyone:
             try:
-                p.wait(timeout=20)
+                p.wait(timeout=max(0.1, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
+                for child in started[p.pid]:
+                    with contextlib.suppress(psutil.NoSuchProcess):
+                        child.kill()
                 p.kill()
+                p.wait()
+
+
+def _descendants(pid: int) -> list[psutil.Process]:
+    try:
+        return psutil.Process(pid).children(recursive=True)
+    except psutil.NoSuchProcess:
+        return []
 
 
 @pytest.fixture

@@ -18,6 +18,7 @@ import xarray as xr
 
 from sandpic.sweep.store import Store
 from tests.cluster.test_faults import (
+    QUICK,
     SCENE,
     SWEEP,
     DaskCluster,
@@ -43,14 +44,25 @@ def own_tmpfs_over(folder: Path) -> tuple[str, ...]:
     return (unshare, "--mount", "--propagation", "private", "--", "sh", "-c", mount, str(folder))
 
 
-@pytest.fixture
-def sweep(tmp_path: Path) -> Path:
+def write_sweep(tmp_path: Path, scene: str) -> Path:
     """The sweep's files, which the workers can read; the results go under ``results/``."""
     inputs = tmp_path / "inputs"
     inputs.mkdir()
-    (inputs / "scene.toml").write_text(SCENE)
+    (inputs / "scene.toml").write_text(scene)
     (inputs / "sweep.toml").write_text(SWEEP)
     return inputs / "sweep.toml"
+
+
+@pytest.fixture
+def sweep(tmp_path: Path) -> Path:
+    """Six runs of a second or so (three_layer): a kill lands mid-sweep."""
+    return write_sweep(tmp_path, SCENE)
+
+
+@pytest.fixture
+def quick(tmp_path: Path) -> Path:
+    """Six runs of a fraction of a second (heightfield)."""
+    return write_sweep(tmp_path, QUICK)
 
 
 @pytest.fixture
@@ -63,8 +75,9 @@ def unshared(tmp_path: Path) -> Iterator[DaskCluster]:
 
 
 def test_workers_that_cannot_see_the_folder_ship_every_run_back(
-    unshared: DaskCluster, sweep: Path, tmp_path: Path
+    unshared: DaskCluster, quick: Path, tmp_path: Path
 ) -> None:
+    sweep = quick
     store = Store(tmp_path / "results" / "out")
     done = sandpic(
         "sweep", "run", sweep, "--out", store.root, "--scheduler", unshared.address, cwd=tmp_path
@@ -122,14 +135,14 @@ def test_a_worker_killed_mid_sweep_loses_and_doubles_nothing(
 
 
 def test_workers_without_the_folder_and_results_in_s3(
-    unshared: DaskCluster, sweep: Path, tmp_path: Path, s3: dict[str, str]
+    unshared: DaskCluster, quick: Path, tmp_path: Path, s3: dict[str, str]
 ) -> None:
     """The Kubernetes way: the workers see neither the local copy nor the bucket; they ship
     their run files back, and the sweep's process puts them in the bucket."""
     env = {**s3, "SANDPIC_CACHE": str(tmp_path / "results" / "cache")}  # hidden from workers
     url = f"s3://{BUCKET}/unshared"
     done = sandpic(
-        "sweep", "run", sweep, "--out", url, "--scheduler", unshared.address, cwd=tmp_path, env=env
+        "sweep", "run", quick, "--out", url, "--scheduler", unshared.address, cwd=tmp_path, env=env
     )
     assert done.returncode == 0, done.stderr
     assert "shipped back (the workers do not share the results folder)" in done.stderr
