@@ -56,6 +56,9 @@ LOST = (
     "the worker reported its run file written, but it is not in {folder} as this process "
     "sees it: the worker sees another folder at that path"
 )
+#: The states of a task that has ended (any other, once it had: its worker died holding
+#: its result, and the scheduler computes it again).
+ENDED = frozenset({"finished", "error", "cancelled"})
 #: ``report(line, final)``: progress and messages for the user.
 Report = Callable[[str, bool], None]
 
@@ -195,7 +198,12 @@ class _Submitter:
         last = -math.inf
         while self.in_flight:
             time.sleep(max(0.0, last + GATHER_EVERY - time.monotonic()))
-            ended = self.ended.next_batch(block=True)
+            ended = []
+            for future in self.ended.next_batch(block=True):
+                if future.status in ENDED:
+                    ended.append(future)
+                else:  # its result was lost with its worker since: it is computed again
+                    self.ended.add(future)
             last = time.monotonic()
             finished = [f for f in ended if f.status == "finished"]
             results = dict(zip(finished, self.client.gather(finished), strict=True))

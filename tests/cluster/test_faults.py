@@ -223,7 +223,7 @@ def test_a_worker_killed_mid_sweep(cluster: DaskCluster, sweep: Path, tmp_path: 
     wait_for_runs(store, 1)
     cluster.workers[0].send_signal(signal.SIGKILL)
     _, err = process.communicate(timeout=600)
-    assert process.returncode == 0, err
+    assert process.returncode == 0, (err, store.failures())
     assert every_visible_file_is_whole(store)
     status = store.status()
     assert len(status) == 6 and {s for s, _ in status.values()} == {"done"}

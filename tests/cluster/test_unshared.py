@@ -123,7 +123,7 @@ def test_a_worker_killed_mid_sweep_loses_and_doubles_nothing(
     wait_for_runs(store, 1)
     unshared.workers[0].send_signal(signal.SIGKILL)
     _, err = process.communicate(timeout=600)
-    assert process.returncode == 0, err
+    assert process.returncode == 0, (err, store.failures())
     status = store.status()
     assert len(status) == 6 and {s for s, _ in status.values()} == {"done"}
     # each run stored once: its file and nothing else (no second copy, no leftovers)
