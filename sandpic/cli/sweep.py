@@ -119,10 +119,9 @@ def run_sweep(args: argparse.Namespace) -> int:
         memory_mib=args.memory_limit,
         report=None if args.quiet else _Reporter(),
     )
-    dataset = f"{store.mirror.url}/sweep.h5" if store.mirror is not None else store.dataset
     print(
         f"{store.name}: {outcome.skipped + outcome.done} of {outcome.planned} runs stored, "
-        f"{outcome.failed} failed; dataset {dataset}",
+        f"{outcome.failed} failed; dataset {store.dataset_name}",
         file=sys.stderr,
     )
     return 1 if outcome.failed else 0
@@ -180,9 +179,8 @@ def run_consolidate(args: argparse.Namespace) -> int:
 
     store = open_results(args.results)
     start = time.perf_counter()
-    path = store.write_dataset(rebuild=True)
-    where = f"{store.mirror.url}/sweep.h5" if store.mirror is not None else path
-    print(f"{where}: rebuilt in {time.perf_counter() - start:.1f} s", file=sys.stderr)
+    store.write_dataset(rebuild=True)
+    print(f"{store.dataset_name}: rebuilt in {time.perf_counter() - start:.1f} s", file=sys.stderr)
     return 0
 
 

@@ -223,17 +223,16 @@ def _collect(
     date now and then."""
     next_refresh = time.monotonic() + refresh
     for future, run, result in submit:
-        if future.status == "finished":  # the worker stored it and reported it, or shipped it
+        stored = store.receive(result) if isinstance(result, (Stored, Shipped)) else None
+        if isinstance(result, Stored) and stored is None:  # written where we do not see
+            store.write_failure(run.id, LOST.format(folder=store.runs))
+            progress.failed += 1
+        elif future.status == "finished":  # the worker stored it and reported it, or shipped it
             progress.done += 1
-            stored = store.receive(result) if isinstance(result, (Stored, Shipped)) else None
             if stored is not None:
                 known[run.id] = stored
                 progress.shipped += stored.shipped
                 progress.written += not stored.shipped
-            elif isinstance(result, Stored):  # counted done above: it is not
-                progress.done -= 1
-                progress.failed += 1
-                store.write_failure(run.id, LOST.format(folder=store.runs))
         else:
             store.write_failure(run.id, _reason(future.exception()))
             progress.failed += 1

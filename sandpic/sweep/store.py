@@ -501,6 +501,11 @@ class Store:
         """The folder, as the user named it: the URL of a local copy."""
         return self.mirror.url if self.mirror is not None else str(self.root)
 
+    @property
+    def dataset_name(self) -> str:
+        """The dataset, as the user would find it: at the URL of a local copy."""
+        return f"{self.mirror.url}/sweep.h5" if self.mirror is not None else str(self.dataset)
+
     def build_dataset(self) -> xr.Dataset:
         """The dataset as :meth:`write_dataset` would write it, rebuilt, in memory (the
         results folder is not written)."""
