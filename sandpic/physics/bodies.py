@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 import time
+from typing import TypeAlias
 
 import numba
 import numpy as np
@@ -31,7 +32,7 @@ from numpy.typing import NDArray
 
 from sandpic.grains import Cells, Deposit, GrainField, Layer, Progress, Recorder, Schedule
 from sandpic.physics.engines import Engine, make_engine
-from sandpic.physics.layers import column_of, raise_to
+from sandpic.physics.layers import raise_to
 from sandpic.physics.pile import Pile
 from sandpic.physics.release import Flights, class_fall, launch_velocity
 from sandpic.physics.units import stepping
@@ -49,6 +50,9 @@ LANDED = 0.3
 ENTRY_OVERLAP = 0.05
 #: Most rounds of lifting grains entering the solver clear of each other.
 LIFT_ROUNDS = 100
+
+F8: TypeAlias = NDArray[np.float64]
+I8: TypeAlias = NDArray[np.int64]
 
 
 class Rules:
@@ -118,7 +122,7 @@ def run(
                 flights.launch(batch, grains.x[batch], grains.y[batch], vx[batch], t)
             last_landing = t
         if flights is not None and len(flights) and t % LANDING_EVERY == 0:
-            if _land(engine, flights, t, settled_top, radius, terminal, W, H):
+            if _land(engine, flights, t, settled_top, radius, terminal, H):
                 last_landing = t
         engine.step()
         t += 1
@@ -196,7 +200,6 @@ def _land(
     settled_top: NDArray[np.float64],
     radius: NDArray[np.float64],
     terminal: float | NDArray[np.float64],
-    W: int,
     H: float,
 ) -> bool:
     """Hand the flying grains that near the pile to the solver, lifted clear of the grains
@@ -210,21 +213,48 @@ def _land(
     and counting them let the hand-over climb a falling stream, a margin above each grain
     handed over, so that a cell's whole stream entered the solver in mid-air (Fig. 17:
     29,000 bodies falling at the terminal speed 200 steps after the first landing)."""
-    g, x, y, _, vy = engine.state()
-    slowed = vy < LANDED * (terminal[g] if isinstance(terminal, np.ndarray) else terminal)
+    g, x, y, _, vy = engine.state(by_grain=False)
+    c = terminal if isinstance(terminal, np.ndarray) else np.full(1, terminal)
     top = settled_top.copy()
-    raise_to(top, x[slowed], H - y[slowed] + radius[g[slowed]])
-    r = radius[flights.grain]
+    _raise_by_slowed(top, g, x, y, vy, radius, c, c.shape[0] > 1, H)
     fx, fy, fvy, fvx = flights.at(t)
-    j = column_of(fx, W)
-    below = np.maximum(top[j], np.maximum(top[np.maximum(j - 1, 0)], top[np.minimum(j + 1, W - 1)]))
-    near = H - fy - r <= below + LANDING_MARGIN
-    if not near.any():
+    near = np.empty(fx.shape[0], np.bool_)
+    if not _near_pile(fx, fy, flights.grain, radius, top, H, near):
         return False
-    lifted = clear_of(fx[near], fy[near], r[near], x, y, radius[g])
+    r = radius[flights.grain[near]]
+    lifted = clear_of(fx[near], fy[near], r, x, y, radius[g])
     landed = flights.land(near)
     engine.add(landed, fx[near], lifted, fvx[near], fvy[near])
     return True
+
+
+@numba.njit(cache=True, nogil=True)
+def _raise_by_slowed(
+    top: F8, g: I8, x: F8, y: F8, vy: F8, radius: F8, c_of: F8, per_grain: bool, H: float
+) -> None:  # pragma: no cover - compiled
+    """:func:`_land`'s pile: ``top`` (per column) raised to the top of every solver grain
+    falling slower than ``LANDED`` of its terminal speed (``c_of``, per grain or one)."""
+    W = top.shape[0]
+    for i in range(g.shape[0]):
+        if vy[i] < LANDED * (c_of[g[i]] if per_grain else c_of[0]):
+            j = min(max(math.floor(x[i]), 0), W - 1)
+            top[j] = max(top[j], H - y[i] + radius[g[i]])
+
+
+@numba.njit(cache=True, nogil=True)
+def _near_pile(
+    fx: F8, fy: F8, grain: I8, radius: F8, top: F8, H: float, near: NDArray[np.bool_]
+) -> bool:  # pragma: no cover - compiled
+    """:func:`_land`'s test: ``near[i]`` when flight ``i`` at ``(fx, fy)`` is within
+    ``LANDING_MARGIN`` of ``top`` in its column or one beside; returns whether any is."""
+    W = top.shape[0]
+    anywhere = False
+    for i in range(fx.shape[0]):
+        j = min(max(math.floor(fx[i]), 0), W - 1)
+        below = max(top[j], max(top[max(j - 1, 0)], top[min(j + 1, W - 1)]))
+        near[i] = H - fy[i] - radius[grain[i]] <= below + LANDING_MARGIN
+        anywhere |= near[i]
+    return anywhere
 
 
 def clear_of(

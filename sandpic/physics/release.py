@@ -20,15 +20,22 @@ held at the wall, a stream thrown at it would fall in one line of grains inside 
 
 from __future__ import annotations
 
+from typing import TypeAlias
+
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from sandpic.grains import Cells, GrainField
+from sandpic.physics.buffers import Buffers
 from sandpic.physics.settling import sinking
 from sandpic.physics.units import Stepping
 from sandpic.scene import Scene
 
 __all__ = ["Flights", "fall_time", "launch_velocity"]
+
+F8: TypeAlias = NDArray[np.float64]
+I8: TypeAlias = NDArray[np.int64]
 
 
 def launch_velocity(
@@ -125,14 +132,21 @@ class Flights:
     ) -> None:
         self.gravity, self.terminal = gravity, terminal
         self.width, self.restitution, self.grain_radius = float(width), restitution, radius
-        self.grain = np.zeros(0, np.int64)
-        self.x0 = np.zeros(0)
-        self.y0 = np.zeros(0)
-        self.vx = np.zeros(0)
-        self.t0 = np.zeros(0, np.int64)
+        self._per_grain = isinstance(gravity, np.ndarray)
+        self._g = np.atleast_1d(np.asarray(gravity, np.float64))
+        self._c = np.atleast_1d(np.asarray(terminal, np.float64))
+        self._n = 0
+        f8 = np.float64
+        self._start = Buffers(0, grain=np.int64, x0=f8, y0=f8, vx=f8, t0=np.int64)
+        self._now = Buffers(0, x=f8, y=f8, vy=f8, vx=f8)
 
     def __len__(self) -> int:
-        return int(self.grain.shape[0])
+        return self._n
+
+    @property
+    def grain(self) -> NDArray[np.int64]:
+        """The flying grains, in the order of :meth:`at`'s arrays."""
+        return self._start.grain[: self._n]
 
     def launch(
         self,
@@ -143,38 +157,66 @@ class Flights:
         step: int,
     ) -> None:
         """Start grains at ``step``."""
-        self.grain = np.concatenate([self.grain, grain])
-        self.x0 = np.concatenate([self.x0, x0])
-        self.y0 = np.concatenate([self.y0, y0])
-        self.vx = np.concatenate([self.vx, vx])
-        self.t0 = np.concatenate([self.t0, np.full(grain.shape[0], step, np.int64)])
+        n, k = self._n, grain.shape[0]
+        start = self._start.reserve(n + k)
+        start.grain[n : n + k], start.x0[n : n + k], start.y0[n : n + k] = grain, x0, y0
+        start.vx[n : n + k], start.t0[n : n + k] = vx, step
+        self._n = n + k
 
     def at(
         self, step: int
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """Position and velocity ``(x, y, vy, vx)`` of every flying grain at ``step``."""
-        n = (step - self.t0).astype(np.float64)
-        g, c = self._own(self.gravity), self._own(self.terminal)
-        knee = np.floor(np.divide(c, g))
-        k = np.minimum(n, knee)
-        fallen = g * k * (k + 1) / 2 + c * (n - k)
-        r = self.grain_radius[self.grain]
-        left, right = r, self.width - r
-        free = self.x0 + n * self.vx
-        past = np.where(free > right, free - right, np.where(free < left, free - left, 0.0))
-        e = self.restitution
-        x = np.clip(free - (1.0 + e) * past, left, right)
-        vx = np.where(past != 0.0, -e * self.vx, self.vx)
-        return x, self.y0 + fallen, np.minimum(g * n, c), vx
-
-    def _own(self, value: float | NDArray[np.float64]) -> float | NDArray[np.float64]:
-        """A per-grain ``value`` for the flying grains, or the one for all."""
-        return value[self.grain] if isinstance(value, np.ndarray) else value
+        """Position and velocity ``(x, y, vy, vx)`` of every flying grain at ``step``: arrays
+        of this object's, overwritten by the next call."""
+        n, start, now = self._n, self._start, self._now.reserve(self._n)
+        x, y, vy, vx = now.x[:n], now.y[:n], now.vy[:n], now.vx[:n]
+        _fly(
+            start.grain[:n], start.x0[:n], start.y0[:n], start.vx[:n], start.t0[:n], step,
+            self._g, self._c, self._per_grain, self.grain_radius, self.width,
+            self.restitution, x, y, vy, vx,
+        )  # fmt: skip
+        return x, y, vy, vx
 
     def land(self, mask: NDArray[np.bool_]) -> NDArray[np.int64]:
         """Remove the grains selected by ``mask`` from flight; returns their indices."""
-        landed = self.grain[mask]
-        keep = ~mask
-        self.grain, self.x0, self.y0 = self.grain[keep], self.x0[keep], self.y0[keep]
-        self.vx, self.t0 = self.vx[keep], self.t0[keep]
+        n, start = self._n, self._start
+        landed = start.grain[:n][mask]
+        self._n = _keep(mask, start.grain, start.x0, start.y0, start.vx, start.t0)
         return landed
+
+
+@numba.njit(cache=True, nogil=True)
+def _fly(
+    grain: I8, x0: F8, y0: F8, vx0: F8, t0: I8, step: int, g_of: F8, c_of: F8,
+    per_grain: bool, radius: F8, width: float, e: float, x: F8, y: F8, vy: F8, vx: F8,
+) -> None:  # pragma: no cover - compiled  # fmt: skip
+    """:meth:`Flights.at` into ``x, y, vy, vx``."""
+    for i in range(grain.shape[0]):
+        g = g_of[grain[i]] if per_grain else g_of[0]
+        c = c_of[grain[i]] if per_grain else c_of[0]
+        n = float(step - t0[i])
+        k = min(n, np.floor(c / g))
+        fallen = g * k * (k + 1) / 2 + c * (n - k)
+        r = radius[grain[i]]
+        left, right = r, width - r
+        free = x0[i] + n * vx0[i]
+        past = free - right if free > right else (free - left if free < left else 0.0)
+        x[i] = min(max(free - (1.0 + e) * past, left), right)
+        vx[i] = -e * vx0[i] if past != 0.0 else vx0[i]
+        y[i] = y0[i] + fallen
+        vy[i] = min(g * n, c)
+
+
+@numba.njit(cache=True, nogil=True)
+def _keep(
+    drop: NDArray[np.bool_], grain: I8, x0: F8, y0: F8, vx: F8, t0: I8
+) -> int:  # pragma: no cover - compiled
+    """Keep, in order and in place, the first ``drop.shape[0]`` flights but those where
+    ``drop`` is set; returns how many are kept."""
+    kept = 0
+    for i in range(drop.shape[0]):
+        if not drop[i]:
+            grain[kept], x0[kept], y0[kept] = grain[i], x0[i], y0[i]
+            vx[kept], t0[kept] = vx[i], t0[i]
+            kept += 1
+    return kept

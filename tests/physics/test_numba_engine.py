@@ -54,7 +54,10 @@ def test_radix_order_is_the_stable_sort(bound: int) -> None:
     rng = np.random.default_rng(bound)
     keys = rng.integers(0, bound, 5_000)
     keys[:50] = bound - 1
-    np.testing.assert_array_equal(engine._radix_order(keys, bound), np.argsort(keys, kind="stable"))
+    work = [np.full(keys.shape[0], -7, np.int64) for _ in range(4)]  # dirty: not cleared
+    count = np.full(1 << engine._RADIX_BITS, -7, np.int64)
+    order = engine._radix_order(keys, bound, *work, count)
+    np.testing.assert_array_equal(order, np.argsort(keys, kind="stable"))
 
 
 def test_grid_runs_hold_each_cell_and_clear_the_last_call() -> None:
@@ -69,7 +72,9 @@ def test_grid_runs_hold_each_cell_and_clear_the_last_call() -> None:
     for n in (4_000, 300, 2_500):
         filled = np.concatenate([filled, np.zeros(n + 1, np.int64)])
         x, y = rng.uniform(-3, 303, n), rng.uniform(-3, 203, n)
-        slots = engine._grid(x, y, 1.0, gw, gh, sw, first_of, last_of, filled)
+        work = [np.full(n, -7, np.int64) for _ in range(5)]  # dirty: not cleared
+        count = np.zeros(1 << engine._RADIX_BITS, np.int64)
+        slots = engine._grid(x, y, 1.0, gw, gh, sw, first_of, last_of, filled, *work, count)
         cell = np.array([engine._cell_of(x[i], y[i], 1.0, gw, gh, sw) for i in range(n)])
         np.testing.assert_array_equal(slots, np.argsort(cell, kind="stable"))
         held = np.bincount(cell, minlength=cells)

@@ -83,8 +83,10 @@ class Engine(Protocol):
         """Move ``grains`` (in the solver) to ``(x, y)`` and stop them."""
         ...
 
-    def state(self) -> State:
-        """``(grain, x, y, vx, vy)`` of every grain in the solver, sorted by grain."""
+    def state(self, *, by_grain: bool = True) -> State:
+        """``(grain, x, y, vx, vy)`` of every grain in the solver, sorted by grain; with
+        ``by_grain=False`` in an order of the engine's, perhaps as views of its own arrays,
+        valid until the next call that adds, removes, places or steps grains."""
         ...
 
     def step(self, n: int = 1) -> None:

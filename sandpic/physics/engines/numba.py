@@ -37,6 +37,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from sandpic.physics.buffers import Buffers
 from sandpic.physics.engines import Fall, State
 from sandpic.physics.units import Stepping
 from sandpic.scene import Scene
@@ -97,13 +98,16 @@ class NumbaEngine:
         self._filled = np.zeros(1, np.int64)
         n = radius.shape[0]
         self._slot_of = np.full(n, -1, np.int64)
-        self._grain = np.zeros(0, np.int64)
-        self._x = np.zeros(0)
-        self._y = np.zeros(0)
-        self._vx = np.zeros(0)
-        self._vy = np.zeros(0)
-        self._bx = np.zeros(0)  # bias velocity of the last solve
-        self._by = np.zeros(0)
+        # the grains in the solver, by slot: the first _n entries of _bodies (bx, by: the
+        # bias velocity of the last solve), seen through the views _grain, _x, ... (_views);
+        # _spare receives them renumbered; _work holds the grid sort's arrays
+        self._n = 0
+        self._bodies, self._spare = (Buffers(0, **_BODY) for _ in range(2))
+        work = ("cell", "order", "spare", "key", "spare_key")
+        self._work = Buffers(0, **dict.fromkeys(work, np.int64))
+        self._ramp = np.arange(0)  # 0, 1, 2, ...: the slots
+        self._digits = np.zeros(1 << _RADIX_BITS, np.int64)
+        self._views()
         self._floor_x0, self._floor_dx = 0.0, 1.0
         self._floor_y = np.full(2, self._height)
         self._max_segments = _SEGMENTS_PER_PX * (w.width + 1)
@@ -114,7 +118,14 @@ class NumbaEngine:
         self.body_steps = 0
 
     def __len__(self) -> int:
-        return int(self._grain.shape[0])
+        return self._n
+
+    def _views(self) -> None:
+        """Point ``_grain``, ``_x``, ... at the first ``_n`` slots of ``_bodies``."""
+        n, b = self._n, self._bodies
+        self._grain = b.grain[:n]
+        self._x, self._y, self._vx, self._vy = b.x[:n], b.y[:n], b.vx[:n], b.vy[:n]
+        self._bx, self._by = b.bx[:n], b.by[:n]
 
     def add(
         self,
@@ -127,15 +138,14 @@ class NumbaEngine:
         """Add grains at ``(x, y)`` with velocity ``(vx, vy)`` px per step."""
         if (self._slot_of[grains] >= 0).any():
             raise ValueError("a grain added to the numba engine is in it already")
-        start = self._grain.shape[0]
-        self._grain = np.concatenate([self._grain, grains.astype(np.int64)])
-        self._x = np.concatenate([self._x, x])
-        self._y = np.concatenate([self._y, y])
-        self._vx = np.concatenate([self._vx, vx])
-        self._vy = np.concatenate([self._vy, vy])
-        self._bx = np.concatenate([self._bx, np.zeros(grains.shape[0])])
-        self._by = np.concatenate([self._by, np.zeros(grains.shape[0])])
-        self._slot_of[grains] = np.arange(start, start + grains.shape[0])
+        start, end = self._n, self._n + grains.shape[0]
+        b = self._bodies.reserve(end)
+        b.grain[start:end], b.x[start:end], b.y[start:end] = grains, x, y
+        b.vx[start:end], b.vy[start:end] = vx, vy
+        b.bx[start:end] = b.by[start:end] = 0.0
+        self._n = end
+        self._views()
+        self._slot_of[grains] = np.arange(start, end)
 
     def remove(self, grains: NDArray[np.int64]) -> None:
         """Take grains out for good; the others keep their state and their contacts'
@@ -155,8 +165,12 @@ class NumbaEngine:
         self._x[slots], self._y[slots] = x, y
         self._vx[slots] = self._vy[slots] = 0.0
 
-    def state(self) -> State:
-        """``(grain, x, y, vx, vy)`` of every grain in the solver, sorted by grain."""
+    def state(self, *, by_grain: bool = True) -> State:
+        """``(grain, x, y, vx, vy)`` of every grain in the solver, sorted by grain; with
+        ``by_grain=False`` in the engine's own order, as views of its arrays (valid until
+        the next call that adds, removes or steps)."""
+        if not by_grain:
+            return self._grain, self._x, self._y, self._vx, self._vy
         order = np.argsort(self._grain, kind="stable")
         return (
             self._grain[order],
@@ -219,7 +233,10 @@ class NumbaEngine:
             self._inv_mass, self._grain, self._slop, OVERLAP_FIX, self._restitution,
             new.mass[m], new.bias[m], new.bounce[m], new.jn[m], new.jt[m], new.jb[m],
         )  # fmt: skip
-        self._vy += self._gravity if self._fall is None else self._fall[1][self._grain]
+        if self._fall is None:
+            self._vy += self._gravity
+        else:
+            _gravity_each(self._vy, self._fall[1], self._grain)
         _warm_start(
             new.key[m], new.jn[m], new.jt[m], new.owner[m], new.other[m], new.nx[m],
             new.ny[m], self._vx, self._vy, self._inv_mass, self._grain, self._partners,
@@ -237,15 +254,18 @@ class NumbaEngine:
         self._old, self._new = old, new
 
     def _sorted(self) -> NDArray[np.int64]:
-        """The slots in the grid's order, with the runs of each cell set (``_first_of``)."""
-        n = self._grain.shape[0]
+        """The slots in the grid's order, with the runs of each cell set (``_first_of``):
+        an array of ``_work``'s, overwritten by the next call."""
+        n = self._n
         if self._filled.shape[0] < n + 1:
             grown = np.zeros(2 * (n + 1), np.int64)
             grown[: self._filled.shape[0]] = self._filled
             self._filled = grown
+        w = self._work.reserve(n)
         return _grid(
             self._x, self._y, self._cell, self._grid_w, self._grid_h, self._strip,
             self._first_of, self._last_of, self._filled,
+            w.cell[:n], w.order[:n], w.spare[:n], w.key[:n], w.spare_key[:n], self._digits,
         )  # fmt: skip
 
     def _grid_order(self) -> NDArray[np.int64]:
@@ -254,11 +274,16 @@ class NumbaEngine:
     def _renumber(self, slots: NDArray[np.int64]) -> None:
         """Keep the grains at ``slots``, in that order (contacts are keyed by grain, so
         their impulses carry over)."""
-        self._grain = self._grain[slots]
-        self._x, self._y = self._x[slots], self._y[slots]
-        self._vx, self._vy = self._vx[slots], self._vy[slots]
-        self._bx, self._by = self._bx[slots], self._by[slots]
-        self._slot_of[self._grain] = np.arange(self._grain.shape[0])
+        n, kept = self._n, slots.shape[0]
+        old, new = self._bodies, self._spare.reserve(self._bodies.capacity)
+        for name in _BODY:  # mode="clip": unbuffered (the slots are in range)
+            np.take(getattr(old, name)[:n], slots, out=getattr(new, name)[:kept], mode="clip")
+        self._bodies, self._spare = new, old
+        self._n = kept
+        self._views()
+        if self._ramp.shape[0] < kept:
+            self._ramp = np.arange(max(kept, 2 * self._ramp.shape[0]))
+        self._slot_of[self._grain] = self._ramp[:kept]
 
 
 class _Contacts:
@@ -306,6 +331,9 @@ class _Contacts:
         self.capacity = capacity
 
 
+#: The arrays of the grains in the solver, by slot (:class:`NumbaEngine`).
+_BODY = {"grain": np.int64, **{k: np.float64 for k in ("x", "y", "vx", "vy", "bx", "by")}}
+
 _jit = numba.njit(cache=True, nogil=True, fastmath=False, error_model="numpy")
 
 
@@ -336,6 +364,13 @@ def _hold_and_move_each(x, y, vx, vy, bx, by, c_of, g_of, grain):
 
 
 @_jit
+def _gravity_each(vy, g_of, grain):
+    """Each grain's own gravity, added to its vertical velocity."""
+    for i in range(vy.shape[0]):
+        vy[i] += g_of[grain[i]]
+
+
+@_jit
 def _index(col, row, sw, gh):
     """A grid cell's place in the grid's order: strip by strip (``sw`` columns each), in a
     strip row by row from the top, in a row left to right."""
@@ -355,14 +390,15 @@ def _cells_total(gw: int, gh: int, sw: int) -> int:
 
 
 @_jit
-def _radix_order(keys, bound):
+def _radix_order(keys, bound, order, spare, key, spare_key, count):
     """The stable order of ``keys`` (each in ``0 .. bound - 1``): a least-significant-digit
-    radix sort, ``_RADIX_BITS`` a pass."""
+    radix sort, ``_RADIX_BITS`` a pass, in the work arrays ``order``, ``spare``, ``key``
+    and ``spare_key`` (as long as ``keys``) and ``count`` (``2**_RADIX_BITS``); the order
+    returned is one of the first two."""
     n = keys.shape[0]
-    order, spare = np.arange(n), np.empty(n, np.int64)
-    key, spare_key = keys.copy(), np.empty(n, np.int64)
-    digits = 1 << _RADIX_BITS
-    count = np.empty(digits, np.int64)
+    for a in range(n):
+        order[a], key[a] = a, keys[a]
+    digits = count.shape[0]
     shift = 0
     while shift == 0 or (bound - 1) >> shift:
         count[:] = 0
@@ -384,19 +420,22 @@ def _radix_order(keys, bound):
 
 
 @_jit
-def _grid(x, y, cell, gw, gh, sw, first_of, last_of, filled):
+def _grid(
+    x, y, cell, gw, gh, sw, first_of, last_of, filled, cells, order, spare, key, spare_key,
+    count,
+):  # fmt: skip
     """The slots sorted by grid cell (in the grid's order, :func:`_index`; in a cell in slot
     order). Sets ``first_of[c] .. last_of[c]``, the sorted slots of cell ``c``, for every
     cell holding a grain, after clearing the cells of the last call
-    (``filled[1 : 1 + filled[0]]``, rewritten with this call's)."""
+    (``filled[1 : 1 + filled[0]]``, rewritten with this call's). ``cells`` and the rest
+    are work arrays (:func:`_radix_order`); the order returned is one of them."""
     n = x.shape[0]
     for k in range(filled[0]):
         c = filled[1 + k]
         first_of[c], last_of[c] = 0, 0
-    cells = np.empty(n, np.int64)
     for i in range(n):
         cells[i] = _cell_of(x[i], y[i], cell, gw, gh, sw)
-    sorted_slots = _radix_order(cells, first_of.shape[0])
+    sorted_slots = _radix_order(cells, first_of.shape[0], order, spare, key, spare_key, count)
     filled_cells = 0
     previous = -1
     for a in range(n):

@@ -204,9 +204,10 @@ class PymunkEngine:
         order = np.argsort(ids, kind="stable")
         self._ids, self._grain_of_id = ids[order], grain[order]
 
-    def state(self) -> State:
+    def state(self, *, by_grain: bool = True) -> State:
         """``(grain, x, y, vx, vy)`` of every simulated grain, velocities in px per step,
-        sorted by grain index. One batch read, no Python loop over bodies."""
+        sorted by grain index (whatever ``by_grain`` says). One batch read, no Python loop
+        over bodies."""
         if not self._bodies:
             empty = np.zeros(0)
             return np.zeros(0, np.int64), empty, empty, empty, empty
