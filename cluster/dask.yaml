@@ -26,7 +26,14 @@ distributed:
     lifetime:
       duration: null
   nanny:
-    # Restart a worker that died, at most this often.
+    # Not set in the workers' environment (Dask's nanny sets it to 65536 by default, to hand
+    # freed memory back to the system at once): under it glibc stops raising its mmap
+    # threshold, and every large array a run frees and allocates again is mapped and
+    # page-faulted in afresh (a full-size run took 1.6 times as long as alone;
+    # benchmarks/results/alone_sweep.md).
+    pre-spawn-environ:
+      MALLOC_TRIM_THRESHOLD_: null
+    # Thread pools of the numerical libraries: one thread per worker process.
     environ:
       OMP_NUM_THREADS: 1
       MKL_NUM_THREADS: 1

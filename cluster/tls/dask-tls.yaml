@@ -21,3 +21,8 @@ distributed:
       client:
         cert: /etc/sandpic/tls/node.pem
         key: /etc/sandpic/tls/node-key.pem
+  nanny:
+    # As cluster/dask.yaml: MALLOC_TRIM_THRESHOLD_ not set in the workers' environment, where
+    # it made a full-size run take 1.6 times as long (benchmarks/results/alone_sweep.md).
+    pre-spawn-environ:
+      MALLOC_TRIM_THRESHOLD_: null

@@ -269,7 +269,17 @@ def _client(workers: int | None, scheduler: str | None) -> Iterator[Client]:
     cores = os.cpu_count() or 1
     n_workers = workers or cores
     with (
-        dask.config.set({"distributed.worker.daemon": False}),  # runs may have a process
+        dask.config.set(
+            {
+                "distributed.worker.daemon": False,  # runs may have a process of their own
+                # Dask's nanny starts workers with MALLOC_TRIM_THRESHOLD_=65536 (to hand
+                # freed memory back at once); glibc then stops raising its mmap threshold,
+                # and every large array a run frees and allocates again is mapped and
+                # page-faulted in afresh: fig14 under three_layer took 1.6 times as long
+                # (benchmarks/results/alone_sweep.md). None: the variable is not set.
+                "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+            }
+        ),
         LocalCluster(
             n_workers=n_workers,
             threads_per_worker=1,

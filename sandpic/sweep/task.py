@@ -34,6 +34,7 @@ import sandpic
 from sandpic.pipeline import run_scene
 from sandpic.scene import scene_tree
 from sandpic.scene_file import resolve_scene
+from sandpic.sweep.allocator import unpin
 from sandpic.sweep.plan import file_digest, run_id
 from sandpic.sweep.store import Shipped, Store, Stored, describe, ship
 
@@ -131,6 +132,7 @@ def compute(
     its id checked against the plan's: a run whose inputs changed since planning fails
     rather than being stored under the wrong id.
     """
+    unpin()  # a worker's allocator, as a process alone has it (sandpic.sweep.allocator)
     path = Path(scene_path)
     scene = resolve_scene(path, values, label=f"{path} (run {expected_id})")
     actual = run_id(scene)
