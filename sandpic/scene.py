@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from sandpic.physics import ENGINES, MODELS
+from sandpic.physics.engines import OVERLAP_FIX, SLOP
 from sandpic.physics.settling import SETTLING
 
 __all__ = [
@@ -179,6 +180,15 @@ class Physics:
     most steps spent settling after the last landing, and ``rest_fraction``, the share of
     the grains that may still move when the run ends (a few always jitter).
 
+    Those steps are base steps: ``substeps`` (None: 1, the default; body models only)
+    cuts each into that many solver steps at the same physics, so that the step refines
+    the numerics alone. The grains fall as fast in mm/s, are released as many a second,
+    and Algorithm 2 runs as often in seconds (:func:`sandpic.physics.units.stepping`,
+    ``docs/physics.md``). The engines' other numerics: ``overlap_fix``, the fraction of an
+    overlap beyond the ``slop`` (a fraction of the smallest diameter) pushed apart a
+    solver step (None: :data:`~sandpic.physics.engines.OVERLAP_FIX` and
+    :data:`~sandpic.physics.engines.SLOP`).
+
     ``settling`` (:mod:`sandpic.physics.settling`): ``"uniform"`` (None, the default: every
     class sinks at one terminal speed) or ``"water"`` (each class at its own, through a
     fluid of density ``fluid_density`` and viscosity ``fluid_viscosity``, water at 20 C when
@@ -216,9 +226,17 @@ class Physics:
     static_thickness_mm: float = 2.0
     settle_steps: int = 4000
     rest_fraction: float = 1e-4
+    substeps: int | None = None  # None: 1 (left out, or 1); see substep_count
+    overlap_fix: float | None = None  # None: engines.OVERLAP_FIX (left out, or that)
+    slop: float | None = None  # None: engines.SLOP (left out, or that)
     settling: str | None = None  # None: "uniform" (left out, or named)
     fluid_density: float | None = None  # "water": g/cm^3, None for water at 20 C
     fluid_viscosity: float | None = None  # "water": dynamic, mPa s, None for water at 20 C
+
+    @property
+    def substep_count(self) -> int:
+        """Solver steps a base step (``substeps``, 1 when left out)."""
+        return self.substeps or 1
 
     def __post_init__(self) -> None:
         own = MODELS[self.model].defaults_on(self.engine) if self.model in MODELS else {}
@@ -394,6 +412,9 @@ _PHYSICS = {
     "static_thickness_mm": _Key("float", (_above(0.0),)),
     "settle_steps": _Key("int", (_at_least(0),)),
     "rest_fraction": _Key("float", _UNIT),
+    "substeps": _Key("int", (_at_least(1), _at_most(64)), optional=True),
+    "overlap_fix": _Key("float", (_above(0.0), _at_most(1.0)), optional=True),
+    "slop": _Key("float", (_at_least(0.0), _at_most(0.5)), optional=True),
     "settling": _Key("str", (_known("settling law", list(SETTLING)),), optional=True),
     "fluid_density": _Key("float", (_above(0.0),), optional=True),
     "fluid_viscosity": _Key("float", (_above(0.0),), optional=True),
@@ -601,6 +622,15 @@ def parse_part(
         physics: Physics = r.section(Physics, _PHYSICS, raw.get("physics"), "physics")
         if physics.settling == "uniform":  # the default: the same scene, the same run id
             physics = replace(physics, settling=None)
+        for key, default in (("substeps", 1), ("overlap_fix", OVERLAP_FIX), ("slop", SLOP)):
+            if getattr(physics, key) == default:  # likewise
+                physics = replace(physics, **{key: None})  # type: ignore[arg-type]
+            if getattr(physics, key) is not None and not MODELS[physics.model].engine:
+                raise r.fail(
+                    f"physics.{key}",
+                    f"only for the body models (full, bcre, three_layer): {physics.model} has "
+                    "no solver",
+                )
         for key in ("fluid_density", "fluid_viscosity"):
             if getattr(physics, key) is not None and physics.settling != "water":
                 raise r.fail(f"physics.{key}", 'only with physics.settling = "water"')

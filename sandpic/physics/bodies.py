@@ -1,11 +1,11 @@
 """The body models' shared loop: grains released into an engine, landed and settled.
 
 ``full``, ``bcre`` and ``three_layer`` release the grains in the schedule's order,
-``physics.release_rate`` per step, with the launch velocity of Eq. 2
+``physics.release_rate`` per base step, with the launch velocity of Eq. 2
 (:mod:`sandpic.physics.release`), and let them pile in the engine that
 ``physics.engine`` names (:mod:`sandpic.physics.engines`). They differ in their
 :class:`Rules`: whether flights are bodies, and what happens to the grains in the solver at
-the end of each cycle of ``physics.cycle`` steps (:mod:`~sandpic.physics.full`,
+the end of each cycle of ``physics.cycle`` base steps (:mod:`~sandpic.physics.full`,
 :mod:`~sandpic.physics.bcre`, :mod:`~sandpic.physics.three_layer`).
 
 When the rules let grains fly (``bcre``, ``three_layer``), a grain in free flight is advanced
@@ -13,7 +13,8 @@ in closed form (:class:`~sandpic.physics.release.Flights`, the same update an en
 to a lone body) and handed to the solver a few pixels above the pile; flying grains do not
 collide with each other. A run ends when every grain is released and landed and all but
 ``physics.rest_fraction`` of the grains (rounded down: none in a small scene) are slower
-than the static threshold, or ``physics.settle_steps`` after the last landing.
+than the static threshold, or ``physics.settle_steps`` base steps after the last landing.
+A base step is ``physics.substeps`` solver steps (:mod:`sandpic.physics.units`).
 
 Frames (``rendering.frame_cycles``) are handed to ``record`` as every grain's position:
 grains not yet released where they started, fixed ones where they stopped, the solver's
@@ -113,8 +114,8 @@ def run(
     if record is not None and every:
         record(grains.x, grains.y)
     while True:
-        if released < n:
-            batch = order[released : released + p.release_rate]
+        batch = order[released : steps.released_by(t, p.release_rate)]
+        if batch.size:
             released += batch.shape[0]
             if flights is None:
                 engine.add(batch, grains.x[batch], grains.y[batch], vx[batch], np.zeros(batch.size))
@@ -126,10 +127,10 @@ def run(
                 last_landing = t
         engine.step()
         t += 1
-        if t % p.cycle:
+        if t % steps.cycle:
             continue
         g, x, y, ux, uy = engine.state()
-        if record is not None and every and (t // p.cycle) % every == 0:
+        if record is not None and every and (t // steps.cycle) % every == 0:
             record(*_positions(pile, flights, t, g, x, y))
         height, speed = H - y, np.hypot(ux, uy)
         pile.lift_out_of_hollows(g, x, height, speed)
@@ -145,7 +146,7 @@ def run(
             counts = f"{released:,} released, {fixed:,} fixed, {len(engine):,} in the solver"
             progress(f"simulate: {counts}", released - flying - int(moving.sum()), n)
         at_rest = int(moving.sum()) <= still_moving  # a few grains jitter for ever
-        if released == n and not flying and (at_rest or t - last_landing > p.settle_steps):
+        if released == n and not flying and (at_rest or t - last_landing > steps.settle_steps):
             break
     if progress is not None:
         progress(

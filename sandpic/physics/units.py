@@ -16,6 +16,13 @@
   displacements per step small while speeds given in m/s keep their meaning per step:
   the static-layer threshold 3e-5 m/s is 0.48 micrometres = 0.0024 px per step.
 - Mass: ``density * pi * r**2`` (a 2D disc of the class's density); only mass ratios matter.
+- Substeps: the keys above, and ``release_rate``, ``cycle`` and ``settle_steps``, count
+  base steps. ``physics.substeps = N`` cuts each base step into N solver steps at the same
+  physics: ``v_max``, ``c`` and the static threshold (px per step) are divided by N, ``G``
+  by N**2 (the same ``h``: the same mm/s and mm/s^2), a step stands for
+  ``step_seconds / N``, ``release_rate / N`` grains are released a solver step (a running
+  count, so fractions add up), and a cycle and the settling last N times as many solver
+  steps (the same seconds). At N = 1 every number is the one it was without the key.
 """
 
 from __future__ import annotations
@@ -38,6 +45,13 @@ class Stepping:
     v_max: float  # largest speed the scheme allows, px per step
     terminal: float  # c, largest velocity component, px per step
     static_speed: float  # static-layer speed threshold, px per step
+    substeps: int = 1  # solver steps a base step
+    cycle: int = 40  # solver steps a cycle of Algorithm 2
+    settle_steps: int = 4000  # most solver steps of settling after the last landing
+
+    def released_by(self, t: int, release_rate: int) -> int:
+        """Grains released in solver steps ``0 .. t`` at ``release_rate`` a base step."""
+        return (t + 1) * release_rate // self.substeps
 
 
 def stepping(scene: Scene) -> Stepping:
@@ -51,11 +65,16 @@ def stepping(scene: Scene) -> Stepping:
     (0.225, 0.1591, '1.27e-03', 0.0024)
     >>> f"{s.gravity / (9.81e3 / 0.2 * 0.016**2):.2e}"  # over the paper's g, one step = 16 ms
     '1.01e-04'
+    >>> from dataclasses import replace
+    >>> half = stepping(replace(Scene(), physics=replace(Scene().physics, substeps=2)))
+    >>> half.terminal / s.terminal, half.gravity / s.gravity, half.cycle, half.settle_steps
+    (0.5, 0.25, 80, 8000)
     """
     p, w = scene.physics, scene.window
+    n = p.substep_count
     d_min = min(scene.diameter_px())
-    v_max = p.step_fraction * d_min
+    v_max = p.step_fraction * d_min / n
     terminal = v_max / math.sqrt(2.0)
     gravity = terminal**2 / (2.0 * p.terminal_fall_mm / w.mm_per_px)
-    static = p.static_speed * 1000.0 / w.mm_per_px * p.step_seconds
-    return Stepping(gravity, v_max, terminal, static)
+    static = p.static_speed * 1000.0 / w.mm_per_px * (p.step_seconds / n)
+    return Stepping(gravity, v_max, terminal, static, n, p.cycle * n, p.settle_steps * n)

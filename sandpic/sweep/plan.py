@@ -85,13 +85,16 @@ class Plan:
 def estimate_seconds(scene: Scene) -> float:
     """Seconds one run of ``scene`` should take on one core: its model's deposit cost
     (``Model.cost`` on its engine, fitted to the benchmark, :data:`WATER_COST` times it for a
-    body model under water) and the other stages' rates, once per flip."""
+    body model under water, ``physics.substeps`` times it for its solver steps) and the
+    other stages' rates, once per flip."""
     grains = scene.window.width * scene.window.init_height
     model = MODELS[scene.physics.model]
     a, b = model.cost_on(scene.physics.engine)
     deposit = a * (grains / 1e5) * (scene.window.width / 1000) ** b
     if model.engine and scene.physics.settling == "water":
         deposit *= WATER_COST
+    if model.engine:  # as many more solver steps
+        deposit *= scene.physics.substep_count
     return SECONDS_PER_RUN + scene.flip_count * (deposit + grains * SECONDS_PER_GRAIN_OTHER)
 
 

@@ -25,7 +25,27 @@ if TYPE_CHECKING:
     from sandpic.physics.units import Stepping
     from sandpic.scene import Physics, Scene
 
-__all__ = ["ENGINES", "Engine", "EngineSpec", "Fall", "State", "make_engine", "min_iterations"]
+__all__ = [
+    "ENGINES",
+    "OVERLAP_FIX",
+    "SLOP",
+    "Engine",
+    "EngineSpec",
+    "Fall",
+    "State",
+    "contact_numerics",
+    "make_engine",
+    "min_iterations",
+]
+
+#: Fraction of an overlap beyond the slop that a step pushes apart (``physics.overlap_fix``
+#: when a scene leaves it out), in both engines (pymunk's own default is 0.1 at 60 steps a
+#: second; 0.3 keeps a pile 150 grains deep under 0.3 diameter of overlap at the bottom,
+#: where 0.1 leaves it near 0.6: the deep-pile hard case).
+OVERLAP_FIX = 0.3
+#: Overlap left alone, as a fraction of the smallest diameter (``physics.slop`` when a
+#: scene leaves it out), in both engines.
+SLOP = 0.05
 
 #: Each grain's own terminal speed ``c`` and gravity ``G`` a step (indexed by grain), when
 #: the classes sink at their own speeds (``physics.settling = "water"``,
@@ -145,14 +165,15 @@ def min_iterations(step_fraction: float) -> int:
 
 
 def _pymunk_check(physics: Physics) -> tuple[str, str] | None:
-    fewest = min_iterations(physics.step_fraction)
+    fewest = min_iterations(physics.step_fraction / physics.substep_count)
     if physics.iterations >= fewest:
         return None
+    substeps = f" / {physics.substeps} substeps" if physics.substeps else ""
     return (
         "physics.iterations",
-        f"must be >= {fewest} with physics.step_fraction = {physics.step_fraction:g} on "
-        f"the pymunk engine, got {physics.iterations} (fewer leave grains overlapping on "
-        "the hard cases: benchmarks/results/stability.md)",
+        f"must be >= {fewest} with physics.step_fraction = {physics.step_fraction:g}"
+        f"{substeps} on the pymunk engine, got {physics.iterations} (fewer leave grains "
+        "overlapping on the hard cases: benchmarks/results/stability.md)",
     )
 
 
@@ -173,6 +194,15 @@ ENGINES: dict[str, EngineSpec] = {
         ),
     )
 }
+
+
+def contact_numerics(scene: Scene) -> tuple[float, float]:
+    """``(overlap_fix, slop_px)`` of ``scene``'s body model: the fraction of an overlap
+    pushed apart a step, and the overlap left alone in px."""
+    p = scene.physics
+    fix = OVERLAP_FIX if p.overlap_fix is None else p.overlap_fix
+    slop = SLOP if p.slop is None else p.slop
+    return fix, slop * min(scene.diameter_px())
 
 
 def make_engine(

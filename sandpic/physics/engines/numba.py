@@ -4,8 +4,9 @@
 of the pymunk engine, so that every scene key keeps its meaning:
 
 - Grains are non-rotating discs; a contact has Coulomb friction ``physics.friction`` and
-  restitution ``physics.restitution``; overlaps beyond a slop of 5 % of the smallest
-  diameter are pushed apart by ``OVERLAP_FIX`` of the overlap a step, through a separate
+  restitution ``physics.restitution``; overlaps beyond a slop (``physics.slop``, 5 % of
+  the smallest diameter) are pushed apart by ``physics.overlap_fix`` (0.3) of the overlap a
+  step, through a separate
   bias velocity that moves grains but gives them no momentum (pymunk's scheme).
 - A step, in px per step: hold each velocity component within the terminal speed, move
   every grain by its velocity and bias velocity, find the contacts, let gravity act, apply
@@ -38,14 +39,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sandpic.physics.buffers import Buffers
-from sandpic.physics.engines import Fall, State
+from sandpic.physics.engines import Fall, State, contact_numerics
 from sandpic.physics.units import Stepping
 from sandpic.scene import Scene
 
-__all__ = ["OVERLAP_FIX", "REORDER_EVERY", "STRIPS", "NumbaEngine"]
-
-#: Fraction of an overlap beyond the slop pushed apart per step (as the pymunk engine).
-OVERLAP_FIX = 0.3
+__all__ = ["REORDER_EVERY", "STRIPS", "NumbaEngine"]
 #: Strips of the grid whose contacts are solved in parallel, every other one at a time
 #: (fixed, so that the result does not depend on the number of threads).
 STRIPS = 32
@@ -84,7 +82,7 @@ class NumbaEngine:
         self._fall = fall  # each grain's own (c, G), or None: the one for all
         self._iterations = p.iterations
         self._friction, self._restitution = p.friction, p.restitution
-        self._slop = 0.05 * min(scene.diameter_px())
+        self._overlap_fix, self._slop = contact_numerics(scene)
         self._cell = float(2.0 * radius.max()) if radius.size else 1.0
         self._grid_w = math.ceil(self._width / self._cell) + 1
         self._grid_h = math.ceil(self._height / self._cell) + 1
@@ -230,7 +228,7 @@ class NumbaEngine:
         m = slice(0, count)
         _prestep(
             new.owner[m], new.other[m], new.nx[m], new.ny[m], new.dist[m], self._vx, self._vy,
-            self._inv_mass, self._grain, self._slop, OVERLAP_FIX, self._restitution,
+            self._inv_mass, self._grain, self._slop, self._overlap_fix, self._restitution,
             new.mass[m], new.bias[m], new.bounce[m], new.jn[m], new.jt[m], new.jb[m],
         )  # fmt: skip
         if self._fall is None:

@@ -13,8 +13,9 @@
 - Rolling: grains do not rotate (infinite moment of inertia). Real sand grains are angular
   and do not roll like ideal discs; without this a 2D disc pile stays near 10 degrees
   whatever the friction, and the pile shape could not follow friction (Fig. 9).
-- Overlap: the solver pushes overlapping shapes apart by ``OVERLAP_FIX`` of the overlap
-  per step, with a slop of 5 % of the smallest diameter.
+- Overlap: the solver pushes overlapping shapes apart by ``physics.overlap_fix`` of the
+  overlap per step, with a slop of ``physics.slop`` of the smallest diameter
+  (:func:`~sandpic.physics.engines.contact_numerics`: 0.3 and 5 % by default).
 - Walls: floor, side walls and a ceiling are segments ``WALL`` px thick, far thicker
   than any step, so nothing tunnels out of the window.
 - The solver is single-threaded: pymunk's threaded solver is not deterministic.
@@ -29,20 +30,16 @@ import pymunk
 import pymunk.batch
 from numpy.typing import NDArray
 
-from sandpic.physics.engines import Fall, State
+from sandpic.physics.engines import Fall, State, contact_numerics
 from sandpic.physics.units import Stepping
 from sandpic.scene import Scene
 
-__all__ = ["DT", "HASH_CELLS", "OVERLAP_FIX", "PILE_SKIN", "WALL", "PymunkEngine"]
+__all__ = ["DT", "HASH_CELLS", "PILE_SKIN", "WALL", "PymunkEngine"]
 
 #: pymunk time per step.
 DT = 1.0 / 60.0
 #: Thickness (radius) of floor, walls and ceiling, px.
 WALL = 20.0
-#: Fraction of an overlap between shapes the solver removes per step (pymunk's default is
-#: 0.1 at 60 steps per second); 0.3 keeps a pile 150 grains deep under 0.3 diameter of
-#: overlap at the bottom, where 0.1 leaves it near 0.6 (measured on the deep-pile test).
-OVERLAP_FIX = 0.3
 #: Cells of the solver's spatial hash (pymunk suggests about ten times the shapes).
 HASH_CELLS = 200_000
 #: Depth of the settled pile's blocks under their lower knot, px (two large grains).
@@ -74,8 +71,8 @@ class PymunkEngine:
         self.space = pymunk.Space(threaded=False)
         self.space.iterations = p.iterations
         self.space.gravity = (0.0, steps.gravity / DT**2)
-        self.space.collision_slop = 0.05 * min(scene.diameter_px())
-        self.space.collision_bias = (1.0 - OVERLAP_FIX) ** (1.0 / DT)
+        fix, self.space.collision_slop = contact_numerics(scene)
+        self.space.collision_bias = (1.0 - fix) ** (1.0 / DT)
         # Grains are all about one size: a spatial hash with cells of two large grains beats
         # pymunk's default bounding-box tree (measured: 23 s against 30 s, 12,500 grains).
         self.space.use_spatial_hash(2.0 * max(scene.diameter_px()), HASH_CELLS)
