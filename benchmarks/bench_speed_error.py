@@ -33,10 +33,12 @@ from sandpic.sweep.store import Store
 RESULTS = Path(__file__).parent / "results"
 
 
-def analyse(store: Store, seeds: list[int] | None = None) -> dict[str, Any]:
+def analyse(store: Store, seeds: list[int] | None = None, reference: int = 0) -> dict[str, Any]:
     """The table of the module docstring, as data. With ``seeds``, each variant's runs at
     those seeds alone are compared (still against the reference's runs at the other
-    seeds, and read against the spread of all the reference's runs)."""
+    seeds, and read against the spread of all the reference's runs). ``reference``: the
+    index of the reference on the variant axis (the first by default); speed-ups are
+    against its deposit time."""
     doc = store.read_plan()
     names = [a["name"] for a in doc["axes"]]
     variant_axis = next(a for a in doc["axes"] if a["name"] == "variant")
@@ -52,7 +54,8 @@ def analyse(store: Store, seeds: list[int] | None = None) -> dict[str, Any]:
         with xr.open_dataset(store.run_path(run["id"]), engine="h5netcdf") as ds:
             runs[key][index[at["seed"]]] = ds.load()
     kinds = sorted({k for _, k in runs})
-    spread = {kind: _mean_errors(runs[(0, kind)], runs[(0, kind)]) for kind in kinds}
+    ref = reference
+    spread = {kind: _mean_errors(runs[(ref, kind)], runs[(ref, kind)]) for kind in kinds}
     rows: list[dict[str, Any]] = []
     for v, point in enumerate(variant_axis["values"]):
         per_kind = {}
@@ -67,7 +70,7 @@ def analyse(store: Store, seeds: list[int] | None = None) -> dict[str, Any]:
             }
             if not mine:
                 continue
-            err = _mean_errors(mine, runs[(0, kind)])
+            err = _mean_errors(mine, runs[(ref, kind)])
             per_kind[kind] = {
                 m: {
                     "error": err[m],
@@ -84,6 +87,7 @@ def analyse(store: Store, seeds: list[int] | None = None) -> dict[str, Any]:
         ]
         rows.append(
             {
+                "index": v,
                 "variant": dict(zip(variant_axis["keys"], point, strict=True)),
                 "deposit_s": float(np.mean(times)),
                 "by_kind": per_kind,
@@ -91,9 +95,9 @@ def analyse(store: Store, seeds: list[int] | None = None) -> dict[str, Any]:
                 "worst_ratio": float(np.max(ratios)) if ratios else None,
             }
         )
-    reference = rows[0]["deposit_s"]
+    ref_time = next(r["deposit_s"] for r in rows if r["index"] == ref)
     for row in rows:
-        row["speedup"] = reference / row["deposit_s"] if row["deposit_s"] else None
+        row["speedup"] = ref_time / row["deposit_s"] if row["deposit_s"] else None
     front = _pareto([(r["deposit_s"], r["mean_ratio"]) for r in rows])
     for i, row in enumerate(rows):
         row["pareto"] = i in front
