@@ -18,9 +18,7 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
-from sandpic.physics import ENGINES, MODELS
-from sandpic.physics.engines import OVERLAP_FIX, SLOP
-from sandpic.physics.settling import SETTLING
+from sandpic.registry import ENGINES, MODELS, OVERLAP_FIX, SETTLING, SLOP
 
 __all__ = [
     "MODEL_DEFAULT",
@@ -741,7 +739,7 @@ def _check_image(r: _Reader, key: str, path: Path | None) -> None:
 
 
 def _check_sketch(r: _Reader, key: str, path: Path) -> None:
-    from sandpic.segment.sketch import load_sketch
+    from sandpic.sketch_file import load_sketch
 
     try:
         load_sketch(path)

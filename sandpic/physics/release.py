@@ -29,10 +29,10 @@ from numpy.typing import NDArray
 from sandpic.grains import Cells, GrainField
 from sandpic.physics.buffers import Buffers
 from sandpic.physics.settling import sinking
-from sandpic.physics.units import Stepping
+from sandpic.physics.units import Stepping, fall_time
 from sandpic.scene import Scene
 
-__all__ = ["Flights", "fall_time", "launch_velocity"]
+__all__ = ["Flights", "class_fall", "launch_velocity"]
 
 F8: TypeAlias = NDArray[np.float64]
 I8: TypeAlias = NDArray[np.int64]
@@ -47,7 +47,7 @@ def launch_velocity(
     --------
     >>> import numpy as np
     >>> from sandpic.grains import Cells, GrainField
-    >>> from sandpic.physics.units import Stepping
+    >>> from sandpic.physics.units import Stepping, fall_time
     >>> from sandpic.scene import Scene
     >>> g = GrainField(np.array([10.0, 100.0]), np.array([42.0, 42.0]), np.zeros(2, np.uint8),
     ...                np.zeros(2, np.uint8), np.zeros(2, np.int16))
@@ -77,27 +77,6 @@ def class_fall(
     if sink is None:
         return steps.terminal, steps.gravity
     return sink.terminal[cls], sink.gravity[cls]
-
-
-def fall_time(
-    depth: NDArray[np.float64],
-    *,
-    gravity: float | NDArray[np.float64],
-    terminal: float | NDArray[np.float64],
-) -> NDArray[np.float64]:
-    """Steps a grain needs to fall ``depth`` px from rest, ``v_n = min(G n, c)`` (``G`` and
-    ``c`` one for all, or one per grain).
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> fall_time(np.array([0.75, 5.5]), gravity=0.25, terminal=1.0)  # knee after 4 steps
-    array([2., 7.])
-    """
-    knee = np.floor(np.divide(terminal, gravity))  # last step still accelerating
-    knee_depth = gravity * knee * (knee + 1) / 2.0
-    accelerating = (np.sqrt(1.0 + 8.0 * depth / gravity) - 1.0) / 2.0
-    return np.where(depth <= knee_depth, accelerating, knee + (depth - knee_depth) / terminal)
 
 
 class Flights:

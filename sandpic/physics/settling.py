@@ -35,6 +35,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from sandpic.physics.units import fall_time
+from sandpic.registry import SETTLING
+
 if TYPE_CHECKING:
     from sandpic.grains import Cells, GrainField, Schedule
     from sandpic.physics.units import Stepping
@@ -50,8 +53,6 @@ __all__ = [
     "sinking",
 ]
 
-#: The settling laws ``physics.settling`` may name.
-SETTLING = ("uniform", "water")
 #: Water at 20 C: density, g/cm^3, and dynamic viscosity, mPa s.
 WATER_DENSITY = 0.998
 WATER_VISCOSITY = 1.002
@@ -120,8 +121,6 @@ def arrival_order(
     cell) sorted by when its grains would reach the window's floor: released
     ``physics.release_rate`` a step, then falling from rest at their class's gravity to
     its terminal speed. Under ``"uniform"`` the release order itself."""
-    from sandpic.physics.release import fall_time
-
     order = schedule.grain_order
     sink = sinking(scene, steps)
     if sink is None:

@@ -89,9 +89,9 @@ from sandpic.physics.heightfield import (
     replay,
 )
 from sandpic.physics.layers import raise_to
-from sandpic.physics.release import class_fall, fall_time, launch_velocity
+from sandpic.physics.release import class_fall, launch_velocity
 from sandpic.physics.settling import arrival_order
-from sandpic.physics.units import stepping
+from sandpic.physics.units import fall_time, stepping
 
 if TYPE_CHECKING:
     from sandpic.scene import Physics, Scene

@@ -31,10 +31,13 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+import numpy as np
+from numpy.typing import NDArray
+
 if TYPE_CHECKING:
     from sandpic.scene import Scene
 
-__all__ = ["Stepping", "stepping"]
+__all__ = ["Stepping", "fall_time", "stepping"]
 
 
 @dataclass(frozen=True)
@@ -78,3 +81,24 @@ def stepping(scene: Scene) -> Stepping:
     gravity = terminal**2 / (2.0 * p.terminal_fall_mm / w.mm_per_px)
     static = p.static_speed * 1000.0 / w.mm_per_px * (p.step_seconds / n)
     return Stepping(gravity, v_max, terminal, static, n, p.cycle * n, p.settle_steps * n)
+
+
+def fall_time(
+    depth: NDArray[np.float64],
+    *,
+    gravity: float | NDArray[np.float64],
+    terminal: float | NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """Steps a grain needs to fall ``depth`` px from rest, ``v_n = min(G n, c)`` (``G`` and
+    ``c`` one for all, or one per grain).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> fall_time(np.array([0.75, 5.5]), gravity=0.25, terminal=1.0)  # knee after 4 steps
+    array([2., 7.])
+    """
+    knee = np.floor(np.divide(terminal, gravity))  # last step still accelerating
+    knee_depth = gravity * knee * (knee + 1) / 2.0
+    accelerating = (np.sqrt(1.0 + 8.0 * depth / gravity) - 1.0) / 2.0
+    return np.where(depth <= knee_depth, accelerating, knee + (depth - knee_depth) / terminal)

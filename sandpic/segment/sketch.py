@@ -1,16 +1,6 @@
 """Sketch-guided segmentation (Sec. 5.2).
 
-A sketch file is JSON::
-
-    {"ridges": [[[x, y], [x, y], ...], ...],
-     "arcs":   [[[x, y], [x, y], ...], ...]}
-
-Both keys are required (either list may be empty) and no other key is allowed.
-Each entry is a polyline of at least two ``[x, y]`` points in *window* pixels
-(origin top-left, ``y`` down). Ridge lines are the long lines suggesting mountain
-ridges (drawn from the bottom of the initialization region upward, often
-slanted); arcs are the short arc-like curves crossing them, one mountain's profile
-each.
+A sketch file (:mod:`sandpic.sketch_file`) holds ridge lines and arcs.
 
 Placement (our reading of the paper, see DESIGN.md "Reading the paper"):
 
@@ -37,10 +27,7 @@ Placement (our reading of the paper, see DESIGN.md "Reading the paper"):
 
 from __future__ import annotations
 
-import json
-import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
@@ -48,6 +35,7 @@ from numpy.typing import NDArray
 from sandpic.scene import Region, Segmentation
 from sandpic.segment.ellipses import check_eccentricity, check_ranges, cover_ellipses
 from sandpic.segment.geometry import Shapes, ellipse_point, ellipse_tangent
+from sandpic.sketch_file import Sketch, load_sketch, parse_sketch
 
 __all__ = [
     "INSERT_DELTA_DEG",
@@ -70,14 +58,6 @@ _SAME_POINT = 1e-6
 
 #: Largest number of (arc segment, ridge segment) pairs intersected at once.
 _PAIR_BUDGET = 1 << 20
-
-
-@dataclass(frozen=True, eq=False)
-class Sketch:
-    """Ridge lines and arcs of a sketch, each polyline an ndarray of float64, shape (k, 2)."""
-
-    ridges: tuple[NDArray[np.float64], ...]
-    arcs: tuple[NDArray[np.float64], ...]
 
 
 @dataclass(frozen=True, eq=False)
@@ -124,65 +104,6 @@ class SketchLayout:
     n_main: int
     n_inserted: int
     inserted_on: NDArray[np.int64]
-
-
-def parse_sketch(data: object, *, source: str = "sketch") -> Sketch:
-    """Validate decoded sketch JSON (see the module docstring); ``source`` names it in errors.
-
-    Examples
-    --------
-    >>> s = parse_sketch({"ridges": [[[0, 10], [5, 0]]], "arcs": []})
-    >>> s.ridges[0].shape, len(s.arcs)
-    ((2, 2), 0)
-    """
-    if not isinstance(data, dict):
-        raise ValueError(f"{source}: expected a JSON object with 'ridges' and 'arcs'")
-    unknown = sorted(set(data) - {"ridges", "arcs"})
-    if unknown:
-        raise ValueError(f"{source}: unknown key {unknown[0]!r} (expected 'ridges' and 'arcs')")
-    parts: dict[str, tuple[NDArray[np.float64], ...]] = {}
-    for key in ("ridges", "arcs"):
-        if key not in data:
-            raise ValueError(f"{source}: missing key {key!r}")
-        lines = data[key]
-        if not isinstance(lines, list):
-            raise ValueError(f"{source}: {key} must be a list of polylines")
-        parts[key] = tuple(_polyline(line, f"{source}: {key}[{i}]") for i, line in enumerate(lines))
-    return Sketch(ridges=parts["ridges"], arcs=parts["arcs"])
-
-
-def _polyline(line: object, where: str) -> NDArray[np.float64]:
-    if not isinstance(line, list) or len(line) < 2:
-        raise ValueError(f"{where}: expected a list of at least two [x, y] points")
-    for j, point in enumerate(line):
-        if not (
-            isinstance(point, list)
-            and len(point) == 2
-            and all(
-                isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-                for v in point
-            )
-        ):
-            raise ValueError(
-                f"{where}[{j}]: expected [x, y] with two finite numbers, got {point!r}"
-            )
-    return np.array(line, np.float64)
-
-
-def load_sketch(path: str | Path) -> Sketch:
-    """Read a sketch file; any problem raises ValueError naming the file and what is wrong."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ValueError(f"{path}: cannot read sketch: {exc.strerror or exc}") from exc
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ValueError(
-            f"{path}: invalid JSON at line {exc.lineno} column {exc.colno}: {exc.msg}"
-        ) from exc
-    return parse_sketch(data, source=str(path))
 
 
 def _segments(

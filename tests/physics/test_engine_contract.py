@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from sandpic import parse_scene
-from sandpic.physics.engines import ENGINES, Engine
+from sandpic.physics.engines import ENGINES, Engine, make_engine
 from sandpic.physics.layers import Envelope
 from sandpic.physics.stability import small_scene
 from sandpic.physics.units import stepping
@@ -35,7 +35,7 @@ def scene_of(**physics: object) -> Scene:
 
 def engine(make: Make, scene: Scene, radius) -> Engine:
     radius = np.asarray(radius, float)
-    return ENGINES[make].make(scene, stepping(scene), radius, np.pi * radius**2)
+    return make_engine(scene, stepping(scene), radius, np.pi * radius**2, engine=make)
 
 
 #: Rounding allowed on ``c``: an engine may keep velocities in other units (pymunk: px per

@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 from sandpic import parse_scene
-from sandpic.physics.engines import ENGINES
+from sandpic.physics.engines import make_engine
 from sandpic.physics.release import Flights
 from sandpic.physics.stability import small_scene
 from sandpic.physics.units import stepping
@@ -39,7 +39,7 @@ def both(x0: float, vx: float, steps: int, *, width: int = 60, **physics: object
     raw["window"] = {"width": width, "height": 400, "init_height": 16}
     scene = parse_scene(raw)
     s = stepping(scene)
-    world = ENGINES["pymunk"].make(scene, s, np.array([R]), np.array([np.pi * R**2]))
+    world = make_engine(scene, s, np.array([R]), np.array([np.pi * R**2]), engine="pymunk")
     world.add(np.array([0]), np.array([x0]), np.array([Y0]), np.array([vx]), np.zeros(1))
     flights = Flights(s.gravity, s.terminal, width, scene.physics.restitution, np.array([R]))
     flights.launch(np.array([0]), np.array([x0]), np.array([Y0]), np.array([vx]), 0)

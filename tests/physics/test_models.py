@@ -19,6 +19,7 @@ import pytest
 from sandpic import parse_scene, pipeline
 from sandpic.grains import Cells, Deposit, GrainField, Layer, Schedule, ShapeKind
 from sandpic.physics import ENGINES, MODELS, simulate
+from sandpic.physics.engines import make_engine
 from sandpic.physics.pile import Pile
 from sandpic.physics.stability import CASES, failures, small_scene
 from sandpic.physics.three_layer import SQUEEZED_CYCLES, ThreeLayer
@@ -193,7 +194,7 @@ def test_a_squeezed_grain_is_held_back_for_a_few_cycles_only() -> None:
     scene, grains, _, _ = prepare(small_scene(), "three_layer")
     steps = stepping(scene)
     radius = np.asarray(scene.diameter_px())[grains.cls] / 2.0
-    engine = ENGINES[scene.physics.engine].make(scene, steps, radius, np.ones(len(grains)))
+    engine = make_engine(scene, steps, radius, np.ones(len(grains)))
     H = float(scene.window.height)
     rules = ThreeLayer(scene, Pile(engine, grains, radius, steps.static_speed, width=60, height=H))
     pile = rules.pile

@@ -14,7 +14,7 @@ import numpy as np
 
 from sandpic import parse_scene
 from sandpic.grains import GrainField, Layer
-from sandpic.physics.engines import ENGINES, Engine
+from sandpic.physics.engines import Engine, make_engine
 from sandpic.physics.pile import Pile
 from sandpic.physics.stability import small_scene
 from sandpic.physics.three_layer import ThreeLayer
@@ -37,7 +37,7 @@ def pile_of(x, height, vx=None, scene: Scene = SCENE) -> tuple[Engine, Pile, np.
     x, height = np.asarray(x, float), np.asarray(height, float)
     n = x.shape[0]
     radius = np.full(n, R)
-    world = ENGINES[scene.physics.engine].make(scene, steps, radius, np.pi * radius**2)
+    world = make_engine(scene, steps, radius, np.pi * radius**2)
     zero = np.zeros(n, np.uint8)
     grains = GrainField(x.copy(), H - height, zero, zero, np.zeros(n, np.int16))
     width = scene.window.width

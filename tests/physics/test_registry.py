@@ -9,7 +9,7 @@ from dataclasses import fields
 import pytest
 
 from sandpic.physics import ENGINES, MODELS
-from sandpic.physics.model import ANY_ENGINE
+from sandpic.registry import ANY_ENGINE
 from sandpic.scene import MODEL_DEFAULT, PAPER_DEFAULTS, Physics, parse_scene
 
 

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from sandpic.physics.engines import ENGINES
+from sandpic.physics.engines import ENGINES, make_engine
 from sandpic.physics.release import Flights
 from sandpic.physics.settling import settling_speed, sinking
 from sandpic.physics.units import stepping
@@ -102,7 +102,7 @@ def test_a_lone_grain_sinks_at_its_class_speed(engine: str) -> None:
     radius = np.asarray(scene.diameter_px())[cls] / 2
     mass = np.asarray(scene.grains.density)[cls] * np.pi * radius**2
     fall = (sink.terminal[cls], sink.gravity[cls])
-    e = ENGINES[engine].make(scene, steps, radius, mass, fall=fall)
+    e = make_engine(scene, steps, radius, mass, fall=fall, engine=engine)
     e.add(np.array([0, 1]), np.array([15.0, 45.0]), np.array([1.0, 1.0]), np.zeros(2), np.zeros(2))
     e.step(3)
     *_, vy3 = e.state()

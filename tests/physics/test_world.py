@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sandpic.physics.engines import ENGINES, Engine
+from sandpic.physics.engines import ENGINES, Engine, make_engine
 from sandpic.physics.units import stepping
 from sandpic.scene import parse_scene
 
@@ -15,7 +15,7 @@ def settled_world(engine: str, n: int = 400) -> Engine:
         {"window": {"width": 50, "height": 60, "init_height": 20}, "physics": {"engine": engine}}
     )
     radius = np.where(np.arange(n) % 3 == 0, 0.25, 0.5)
-    world = ENGINES[engine].make(scene, stepping(scene), radius, 2.7 * np.pi * radius**2)
+    world = make_engine(scene, stepping(scene), radius, 2.7 * np.pi * radius**2, engine=engine)
     g = np.arange(n)
     world.add(g, 0.6 + (g % 40) * 1.05, 59.4 - (g // 40) * 1.0, np.zeros(n), np.zeros(n))
     world.step(30)

@@ -7,23 +7,24 @@ the engine of a scene, a key of :data:`ENGINES`. Every engine provides the
 
 Adding an engine: a module of this package with a class that provides :class:`Engine`
 (constructed as ``cls(scene, steps, radius, mass, fall=fall)``, :data:`Fall`), and one
-:class:`EngineSpec` in :data:`ENGINES`. Its module is imported only when a run uses it,
-so planning a sweep loads no engine.
+:class:`~sandpic.registry.EngineSpec` in :data:`~sandpic.registry.ENGINES` (the table the
+scene is checked against, on the floor under it). Its module is imported only when a run
+uses it (:func:`make_engine`), so planning a sweep loads no engine.
 """
 
 from __future__ import annotations
 
 import importlib
-from collections.abc import Callable
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
+from sandpic.registry import ENGINES, OVERLAP_FIX, SLOP, EngineSpec, min_iterations
+
 if TYPE_CHECKING:
     from sandpic.physics.units import Stepping
-    from sandpic.scene import Physics, Scene
+    from sandpic.scene import Scene
 
 __all__ = [
     "ENGINES",
@@ -37,15 +38,6 @@ __all__ = [
     "make_engine",
     "min_iterations",
 ]
-
-#: Fraction of an overlap beyond the slop that a step pushes apart (``physics.overlap_fix``
-#: when a scene leaves it out), in both engines (pymunk's own default is 0.1 at 60 steps a
-#: second; 0.3 keeps a pile 150 grains deep under 0.3 diameter of overlap at the bottom,
-#: where 0.1 leaves it near 0.6: the deep-pile hard case).
-OVERLAP_FIX = 0.3
-#: Overlap left alone, as a fraction of the smallest diameter (``physics.slop`` when a
-#: scene leaves it out), in both engines.
-SLOP = 0.05
 
 #: Each grain's own terminal speed ``c`` and gravity ``G`` a step (indexed by grain), when
 #: the classes sink at their own speeds (``physics.settling = "water"``,
@@ -119,83 +111,6 @@ class Engine(Protocol):
         ...
 
 
-@dataclass(frozen=True)
-class EngineSpec:
-    """A registered engine: its name (the value of ``physics.engine``), the class that
-    implements :class:`Engine` as ``"module:Class"``, what it is, and its checks of the
-    physics keys it reads (``check(physics)`` returns ``(key, problem)`` or None)."""
-
-    name: str
-    target: str
-    summary: str
-    check: Callable[[Physics], tuple[str, str] | None] | None = None
-
-    def make(
-        self,
-        scene: Scene,
-        steps: Stepping,
-        radius: NDArray[np.float64],
-        mass: NDArray[np.float64],
-        *,
-        fall: Fall | None = None,
-    ) -> Engine:
-        """A new engine for ``scene``'s window with grains of ``radius`` and ``mass``
-        (indexed by grain), falling as ``fall`` says (:data:`Fall`), and nothing in the
-        solver."""
-        module, _, name = self.target.partition(":")
-        cls = getattr(importlib.import_module(module), name)
-        engine: Engine = cls(scene, steps, radius, mass, fall=fall)
-        return engine
-
-
-def min_iterations(step_fraction: float) -> int:
-    """The fewest pymunk solver iterations that stay stable at ``step_fraction`` (the
-    largest move a step, as a fraction of the smallest diameter), from the stability
-    table of the hard cases (``benchmarks/bench_stability.py``): 5 up to 0.2, 10 up to
-    0.45 (with 5 at 0.45, friction 0 and 1.5 left overlaps of 0.36-0.45 diameter); beyond
-    0.45 nothing is stable (grains start to pass through segments at 0.55), and
-    ``step_fraction`` stops there.
-
-    Examples
-    --------
-    >>> min_iterations(0.2), min_iterations(0.45)
-    (5, 10)
-    """
-    return 5 if step_fraction <= 0.2 else 10
-
-
-def _pymunk_check(physics: Physics) -> tuple[str, str] | None:
-    fewest = min_iterations(physics.step_fraction / physics.substep_count)
-    if physics.iterations >= fewest:
-        return None
-    substeps = f" / {physics.substeps} substeps" if physics.substeps else ""
-    return (
-        "physics.iterations",
-        f"must be >= {fewest} with physics.step_fraction = {physics.step_fraction:g}"
-        f"{substeps} on the pymunk engine, got {physics.iterations} (fewer leave grains "
-        "overlapping on the hard cases: benchmarks/results/stability.md)",
-    )
-
-
-#: The engines by the name ``physics.engine`` uses.
-ENGINES: dict[str, EngineSpec] = {
-    spec.name: spec
-    for spec in (
-        EngineSpec(
-            "pymunk",
-            "sandpic.physics.engines.pymunk:PymunkEngine",
-            "pymunk 7 (Chipmunk2D): a general rigid-body engine, single-threaded",
-            _pymunk_check,
-        ),
-        EngineSpec(
-            "numba",
-            "sandpic.physics.engines.numba:NumbaEngine",
-            "our own disc solver compiled with numba: pymunk's contact law on arrays",
-        ),
-    )
-}
-
-
 def contact_numerics(scene: Scene) -> tuple[float, float]:
     """``(overlap_fix, slop_px)`` of ``scene``'s body model: the fraction of an overlap
     pushed apart a step, and the overlap left alone in px."""
@@ -212,6 +127,13 @@ def make_engine(
     mass: NDArray[np.float64],
     *,
     fall: Fall | None = None,
+    engine: str | None = None,
 ) -> Engine:
-    """The engine ``scene.physics.engine`` names (:meth:`EngineSpec.make`)."""
-    return ENGINES[scene.physics.engine].make(scene, steps, radius, mass, fall=fall)
+    """A new engine of the kind ``engine`` or else ``scene.physics.engine`` names (its
+    :class:`~sandpic.registry.EngineSpec`'s class, imported here) for ``scene``'s window
+    with grains of ``radius`` and ``mass`` (indexed by grain), falling as ``fall`` says
+    (:data:`Fall`), and nothing in the solver."""
+    module, _, name = ENGINES[engine or scene.physics.engine].target.partition(":")
+    cls = getattr(importlib.import_module(module), name)
+    made: Engine = cls(scene, steps, radius, mass, fall=fall)
+    return made

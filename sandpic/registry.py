@@ -1,0 +1,217 @@
+"""The names a scene may give its physics, and what each stands for: the deposit models
+(:data:`MODELS`), the engines (:data:`ENGINES`), the settling laws (:data:`SETTLING`), and the
+engines' default numerics.
+
+This is a table of data on the lowest floor, beside the scene: a model or an engine is named
+here by its ``"module:function"`` target and its checks of the scene's physics, and the
+physics package above implements it (:mod:`sandpic.physics`, imported only when a run
+needs it: reading scenes and planning sweeps load no physics). So the scene validates
+against this table without importing the physics, and the physics imports the scene.
+
+Adding a model: its module in :mod:`sandpic.physics` (the body models: a
+:class:`~sandpic.physics.bodies.Rules` subclass and ``partial(bodies.run, ThatRules)``), and
+one :class:`Model` in :data:`MODELS`. Adding an engine: its module in
+:mod:`sandpic.physics.engines`, a class that provides
+:class:`~sandpic.physics.engines.Engine`, and one :class:`EngineSpec` in :data:`ENGINES`.
+The checks take the scene's :class:`~sandpic.scene.Physics` (typed ``Any`` here, so that
+this floor imports nothing above it).
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from sandpic.grains import Deposit
+
+__all__ = [
+    "ANY_ENGINE",
+    "ENGINES",
+    "MODELS",
+    "OVERLAP_FIX",
+    "SETTLING",
+    "SLOP",
+    "EngineSpec",
+    "Model",
+    "min_iterations",
+]
+
+#: The settling laws ``physics.settling`` may name (:mod:`sandpic.physics.settling`).
+SETTLING = ("uniform", "water")
+#: Fraction of an overlap beyond the slop that a step pushes apart (``physics.overlap_fix``
+#: when a scene leaves it out), in both engines (pymunk's own default is 0.1 at 60 steps a
+#: second; 0.3 keeps a pile 150 grains deep under 0.3 diameter of overlap at the bottom,
+#: where 0.1 leaves it near 0.6: the deep-pile hard case).
+OVERLAP_FIX = 0.3
+#: Overlap left alone, as a fraction of the smallest diameter (``physics.slop`` when a
+#: scene leaves it out), in both engines.
+SLOP = 0.05
+
+#: The key of :attr:`Model.cost` for a model that steps no engine.
+ANY_ENGINE = "any"
+
+
+@dataclass(frozen=True)
+class Model:
+    """A registered deposit model.
+
+    ``target`` is ``"module:function"``, the function
+    ``f(scene, grains, cells, schedule, *, rng, progress, record) -> Deposit``.
+    ``defaults``: physics keys whose default this model sets (a scene that leaves them
+    out gets these, however it was built); ``engine_defaults[engine]`` sets more of them,
+    or other values, on that engine (:meth:`defaults_on`). ``check(physics)`` returns
+    ``(key, problem)`` for a physics the model cannot run, or None.
+    ``cost[engine] = (a, b)``: a run's deposit on that engine takes
+    ``a * (grains / 1e5) * (width / 1000) ** b`` seconds on one core of the benchmark
+    machine (:func:`sandpic.sweep.plan.estimate_seconds`); a
+    model without an engine has one entry, :data:`ANY_ENGINE`.
+    """
+
+    name: str
+    target: str
+    summary: str
+    cost: Mapping[str, tuple[float, float]]
+    engine: bool = False
+    defaults: Mapping[str, Any] = field(default_factory=dict)
+    engine_defaults: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    check: Callable[[Any], tuple[str, str] | None] | None = None
+
+    def cost_on(self, engine: str) -> tuple[float, float]:
+        """``(a, b)`` of a run on ``engine`` (the same for every engine if the model has
+        none)."""
+        return self.cost[engine if self.engine else ANY_ENGINE]
+
+    def defaults_on(self, engine: str) -> dict[str, Any]:
+        """The physics keys this model sets by default when it runs on ``engine``."""
+        own = self.engine_defaults.get(engine, {}) if self.engine else {}
+        return {**self.defaults, **own}
+
+    def load(self) -> Callable[..., Deposit]:
+        """The function that runs the model."""
+        module, _, name = self.target.partition(":")
+        run: Callable[..., Deposit] = getattr(importlib.import_module(module), name)
+        return run
+
+
+@dataclass(frozen=True)
+class EngineSpec:
+    """A registered engine: its name (the value of ``physics.engine``), the class that
+    implements :class:`Engine` as ``"module:Class"``, what it is, and its checks of the
+    physics keys it reads (``check(physics)`` returns ``(key, problem)`` or None)."""
+
+    name: str
+    target: str
+    summary: str
+    check: Callable[[Any], tuple[str, str] | None] | None = None
+
+
+def min_iterations(step_fraction: float) -> int:
+    """The fewest pymunk solver iterations that stay stable at ``step_fraction`` (the
+    largest move a step, as a fraction of the smallest diameter), from the stability
+    table of the hard cases (``benchmarks/bench_stability.py``): 5 up to 0.2, 10 up to
+    0.45 (with 5 at 0.45, friction 0 and 1.5 left overlaps of 0.36-0.45 diameter); beyond
+    0.45 nothing is stable (grains start to pass through segments at 0.55), and
+    ``step_fraction`` stops there.
+
+    Examples
+    --------
+    >>> min_iterations(0.2), min_iterations(0.45)
+    (5, 10)
+    """
+    return 5 if step_fraction <= 0.2 else 10
+
+
+def _pymunk_check(physics: Any) -> tuple[str, str] | None:
+    fewest = min_iterations(physics.step_fraction / physics.substep_count)
+    if physics.iterations >= fewest:
+        return None
+    substeps = f" / {physics.substeps} substeps" if physics.substeps else ""
+    return (
+        "physics.iterations",
+        f"must be >= {fewest} with physics.step_fraction = {physics.step_fraction:g}"
+        f"{substeps} on the pymunk engine, got {physics.iterations} (fewer leave grains "
+        "overlapping on the hard cases: benchmarks/results/stability.md)",
+    )
+
+
+#: The engines by the name ``physics.engine`` uses.
+ENGINES: dict[str, EngineSpec] = {
+    spec.name: spec
+    for spec in (
+        EngineSpec(
+            "pymunk",
+            "sandpic.physics.engines.pymunk:PymunkEngine",
+            "pymunk 7 (Chipmunk2D): a general rigid-body engine, single-threaded",
+            _pymunk_check,
+        ),
+        EngineSpec(
+            "numba",
+            "sandpic.physics.engines.numba:NumbaEngine",
+            "our own disc solver compiled with numba: pymunk's contact law on arrays",
+        ),
+    )
+}
+
+
+#: The deposit models by the name ``scene.physics.model`` uses. Costs are fitted to the
+#: Fig. 12 benchmark (``benchmarks/fit_cost.py``): on pymunk to
+#: ``benchmarks/results/physics.json`` and ``physics-large.json`` (5,000 to 225,000 grains,
+#: ``full`` to 45,000), on numba to ``engines-physics-quiet.json`` and
+#: ``engines-physics-quiet-large.json`` (one thread, nothing else running; two runs at once,
+#: as a two-worker sweep's, take 1.0-1.15 times as long: ``engines-pair.log``): the steps
+#: grow with the grains (released at a fixed rate), the solver's bodies with the window's
+#: width (the flowing and static layers span it), and a body-step costs more in a larger
+#: solver.
+MODELS: dict[str, Model] = {
+    m.name: m
+    for m in (
+        Model(
+            "heightfield",
+            "sandpic.physics.heightfield:simulate",
+            "the fast model: cones at the angle of repose, batch by batch, no contacts",
+            cost={ANY_ENGINE: (0.3, 0.0)},  # 350,000 grains in about 1 s
+        ),
+        Model(
+            "surface_flow",
+            "sandpic.physics.surface_flow:simulate",
+            "the fast model of two grain sizes: a rolling layer over the pile, stopped by angle",
+            # Its constants: surface_flow.CONSTANTS, fitted to pymunk full by
+            # benchmarks/calibrate_surface_flow.py (benchmarks/results/surface_flow_fit.json);
+            # docs/models.md. Cost like heightfield's: fig14's 350,000 grains in 0.8 s.
+            cost={ANY_ENGINE: (0.3, 0.0)},
+        ),
+        Model(
+            "full",
+            "sandpic.physics.full:simulate",
+            "the reference: every released grain a body until the end",
+            cost={"pymunk": (726.0, 0.70), "numba": (84.0, 0.36)},
+            engine=True,
+        ),
+        Model(
+            "bcre",
+            "sandpic.physics.bcre:simulate",
+            "the paper's two-layer baseline: grains at rest leave the solver",
+            cost={"pymunk": (302.0, 0.50), "numba": (26.0, 0.13)},
+            engine=True,
+        ),
+        Model(
+            "three_layer",
+            "sandpic.physics.three_layer:simulate",
+            "the paper's model (Algorithm 2): grains under a static skin leave the solver",
+            cost={"pymunk": (539.0, 0.69), "numba": (36.0, 0.26)},
+            engine=True,
+            # The static speed chosen from the speed-against-error study (1e-4 m/s: 1.33
+            # times faster than the paper's 3e-5 at 20,000 grains and no further from
+            # ``full`` on any scene kind). Solver iterations: on pymunk 30, so that deep
+            # heaps in the solver rest unsqueezed and their grains can be fixed
+            # (``benchmarks/results/iterations.json``); numba's solver leaves no squeezed
+            # pair at 10 (``iterations-numba.json``), and the study on numba put 10
+            # nearer ``full`` than 30 (``benchmarks/results/engines/speed_error.md``).
+            defaults={"static_speed": 1e-4},
+            engine_defaults={"pymunk": {"iterations": 30}, "numba": {"iterations": 10}},
+        ),
+    )
+}
