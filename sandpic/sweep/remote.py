@@ -87,7 +87,7 @@ def open_store(url: str) -> Store:
 
 class Mirror:
     """The link between the results folder at ``url`` and its local copy (module
-    docstring)."""
+    docstring): the :class:`~sandpic.sweep.store.Remote` of the copy's store."""
 
     def __init__(self, url: str) -> None:
         import fsspec
