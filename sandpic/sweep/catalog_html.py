@@ -2,9 +2,9 @@
 
 The index lays its cards out on the contact sheet's grid (:func:`~sandpic.sweep.catalog.layout`:
 columns along the column axis, rows along the others, each labelled with its values), or,
-sorted by an axis or a metric, as one wall of cards. It shows :data:`PAGE` cards at a time
-(blocks of at most :data:`~sandpic.sweep.catalog.SHEET_COLUMNS` columns of the grid), filters
-by every axis, and keeps filters, sort and page in the URL's fragment
+sorted by an axis or a metric, as one wall of cards. It shows :data:`PAGE` cards at a
+time (blocks of at most :data:`~sandpic.sweep.catalog_entries.SHEET_COLUMNS` columns of the
+grid), filters by every axis, and keeps filters, sort and page in the URL's fragment
 (``index.html#physics.friction=0.2..0.5&colours=sunset&sort=-wall_time&page=2``), so a view
 can be bookmarked and sent, and the run pages lead back to it. Each card shows the run's
 thumbnail, palette and metrics with their units.
@@ -26,7 +26,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from sandpic.sweep.catalog import (
+from sandpic.sweep.catalog_entries import (
     METRIC_UNITS,
     PAGE,
     PREVIEW,
@@ -34,11 +34,10 @@ from sandpic.sweep.catalog import (
     SHEET_COLUMNS,
     Entry,
     Grid,
-    _show,
-    metric_text,
+    value_text,
 )
 from sandpic.sweep.compare import flatten
-from sandpic.sweep.store import METRICS
+from sandpic.sweep.store import METRICS, metric_text
 
 __all__ = ["CARD_METRICS", "write_index", "write_run_page"]
 
@@ -384,7 +383,7 @@ def _heads(cells: list[list[dict[str, Any] | None]], keys: list[str]) -> list[li
     heads = []
     for line in cells:
         record = next(c for c in line if c is not None) if any(line) else {}
-        heads.append([[k, _show(record.get(k))] for k in keys])
+        heads.append([[k, value_text(record.get(k))] for k in keys])
     return heads
 
 
@@ -418,7 +417,7 @@ def write_index(
         "runs": [
             {
                 "id": record["id"],
-                "values": {k: _show(record.get(k)) for k in axes},
+                "values": {k: value_text(record.get(k)) for k in axes},
                 "status": record["status"],
                 "pictured": record["id"] in pictured,
                 "r": where.get(record["id"], (len(grid.cells), 0))[0],
@@ -431,7 +430,7 @@ def write_index(
     }
     text = json.dumps(data, separators=(",", ":")).replace("</", "<\\/")
     filters = [
-        _filter(key, list(dict.fromkeys(_show(r.get(key)) for r in ordered))) for key in axes
+        _filter(key, list(dict.fromkeys(value_text(r.get(key)) for r in ordered))) for key in axes
     ]
     links = [
         f'<a href="{name}">{"contact sheet" if i == 0 else name[len("contact-sheet-") : -4]}</a>'
@@ -469,7 +468,7 @@ def _swatch(colours: list[str], cls: str = "swatch") -> str:
 
 def _value(v: Any) -> str:
     """A value as HTML: a palette as swatches, anything else as text."""
-    text = _show(v)
+    text = value_text(v)
     parts = text.split(" ")
     if parts and all(len(p) == 7 and p.startswith("#") for p in parts):
         try:
@@ -573,7 +572,7 @@ def write_run_page(
     if entry.animated:
         parts += [
             "<h2>Formation</h2><p>The grains falling and piling, recorded every "
-            f"{html.escape(_show(flatten(info['provenance']['params']).get('rendering.frame_cycles')))}"
+            f"{html.escape(value_text(flatten(info['provenance']['params']).get('rendering.frame_cycles')))}"
             " cycles of release; the animation ends on the picture above.</p>",
             _view(
                 f"../animations/{run_id}.gif",

@@ -26,18 +26,18 @@ from numpy.typing import NDArray
 from PIL import Image, ImageDraw, ImageFont
 
 from sandpic.files import write_atomic
-from sandpic.sweep.catalog import (
+from sandpic.sweep.catalog_entries import (
     METRIC_UNITS,
     PREVIEW,
     Entry,
     Grid,
-    _palette,
-    contact_sheet,
     is_pattern,
-    metric_text,
+    palette_codes,
     sheet_blocks,
     without_background,
 )
+from sandpic.sweep.catalog_sheet import contact_sheet
+from sandpic.sweep.store import metric_text
 
 __all__ = ["DPI", "PAGE_SIZE", "Layout", "run_page", "sheet_page", "write_book"]
 
@@ -100,7 +100,7 @@ def _value_line(draw: ImageDraw.ImageDraw, x: int, y: int, key: str, value: Any)
     font = _font(22)
     draw.text((x, y), f"{key} =", fill=INK, font=font)
     x += int(font.getlength(f"{key} = "))
-    colours = _palette(value)
+    colours = palette_codes(value)
     if colours:
         for c in colours:
             box = (x, y + 2, x + 34, y + 26)
