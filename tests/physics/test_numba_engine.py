@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from sandpic.physics.engines import numba as engine
+from sandpic.physics.engines import numba_contacts as grid
 
 RUN = """
 import hashlib, numba, numpy as np
@@ -55,8 +55,8 @@ def test_radix_order_is_the_stable_sort(bound: int) -> None:
     keys = rng.integers(0, bound, 5_000)
     keys[:50] = bound - 1
     work = [np.full(keys.shape[0], -7, np.int64) for _ in range(4)]  # dirty: not cleared
-    count = np.full(1 << engine._RADIX_BITS, -7, np.int64)
-    order = engine._radix_order(keys, bound, *work, count)
+    count = np.full(1 << grid.RADIX_BITS, -7, np.int64)
+    order = grid.radix_order(keys, bound, *work, count)
     np.testing.assert_array_equal(order, np.argsort(keys, kind="stable"))
 
 
@@ -66,16 +66,16 @@ def test_grid_runs_hold_each_cell_and_clear_the_last_call() -> None:
     are, and a cell filled by an earlier call but empty now has an empty run."""
     rng = np.random.default_rng(3)
     gw, gh, sw = 301, 201, 10
-    cells = engine._cells_total(gw, gh, sw)
+    cells = grid.cells_total(gw, gh, sw)
     first_of, last_of = np.zeros(cells, np.int64), np.zeros(cells, np.int64)
     filled = np.zeros(1, np.int64)
     for n in (4_000, 300, 2_500):
         filled = np.concatenate([filled, np.zeros(n + 1, np.int64)])
         x, y = rng.uniform(-3, 303, n), rng.uniform(-3, 203, n)
         work = [np.full(n, -7, np.int64) for _ in range(5)]  # dirty: not cleared
-        count = np.zeros(1 << engine._RADIX_BITS, np.int64)
-        slots = engine._grid(x, y, 1.0, gw, gh, sw, first_of, last_of, filled, *work, count)
-        cell = np.array([engine._cell_of(x[i], y[i], 1.0, gw, gh, sw) for i in range(n)])
+        count = np.zeros(1 << grid.RADIX_BITS, np.int64)
+        slots = grid.grid_sort(x, y, 1.0, gw, gh, sw, first_of, last_of, filled, *work, count)
+        cell = np.array([grid.cell_of(x[i], y[i], 1.0, gw, gh, sw) for i in range(n)])
         np.testing.assert_array_equal(slots, np.argsort(cell, kind="stable"))
         held = np.bincount(cell, minlength=cells)
         np.testing.assert_array_equal(last_of - first_of, held)  # empty cells: empty runs

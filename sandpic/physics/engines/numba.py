@@ -12,8 +12,9 @@ of the pymunk engine, so that every scene key keeps its meaning:
   every grain by its velocity and bias velocity, find the contacts, let gravity act, apply
   last step's impulses of the contacts that persist (warm starting), then
   ``physics.iterations`` rounds of sequential impulses over every contact.
-- Broadphase: a uniform grid of cells one large grain wide, rebuilt every step by a radix
-  sort of the grains by cell (its cost grows with the grains, not the cells); the grains
+- Broadphase (:mod:`~sandpic.physics.engines.numba_contacts`): a uniform grid of cells one
+  large grain wide, rebuilt every step by a radix sort of the grains by cell (its cost
+  grows with the grains, not the cells); the grains
   are renumbered in the grid's order every ``REORDER_EVERY`` steps, so that neighbours in
   space are neighbours in memory.
 - Walls are the window's sides (planes); the settled pile is the polyline of
@@ -40,6 +41,13 @@ from numpy.typing import NDArray
 
 from sandpic.physics.buffers import Buffers
 from sandpic.physics.engines import Fall, State, contact_numerics
+from sandpic.physics.engines.numba_contacts import (
+    RADIX_BITS,
+    cells_total,
+    find_contacts,
+    grid_sort,
+    jit,
+)
 from sandpic.physics.units import Stepping
 from sandpic.scene import Scene
 
@@ -55,8 +63,6 @@ REORDER_EVERY = 50
 PILE_SKIN = 2.0
 #: Contacts a grain owns at most, for the first allocation (grown when short).
 _CONTACTS_PER_GRAIN = 8
-#: Bits of a cell's index sorted per pass of the grid's radix sort.
-_RADIX_BITS = 11
 #: Floor segments a pixel of the window's width may hold at most.
 _SEGMENTS_PER_PX = 16
 #: Static partners: the four walls (left, right, ceiling, floor), then the floor's segments.
@@ -88,7 +94,7 @@ class NumbaEngine:
         self._grid_h = math.ceil(self._height / self._cell) + 1
         self._strip = max(2, math.ceil(self._grid_w / STRIPS))  # columns of a strip
         self._strip_start = np.zeros(math.ceil(self._grid_w / self._strip) + 1, np.int64)
-        cells = _cells_total(self._grid_w, self._grid_h, self._strip)
+        cells = cells_total(self._grid_w, self._grid_h, self._strip)
         # the grid's runs: cell c's grains are sorted slots first_of[c] .. last_of[c]; the
         # cells holding grains are _filled[1 : 1 + _filled[0]] (cleared at the next sort)
         self._first_of = np.zeros(cells, np.int64)
@@ -104,7 +110,7 @@ class NumbaEngine:
         work = ("cell", "order", "spare", "key", "spare_key")
         self._work = Buffers(0, **dict.fromkeys(work, np.int64))
         self._ramp = np.arange(0)  # 0, 1, 2, ...: the slots
-        self._digits = np.zeros(1 << _RADIX_BITS, np.int64)
+        self._digits = np.zeros(1 << RADIX_BITS, np.int64)
         self._views()
         self._floor_x0, self._floor_dx = 0.0, 1.0
         self._floor_y = np.full(2, self._height)
@@ -213,7 +219,7 @@ class NumbaEngine:
         old, new = self._new, self._old  # last step's contacts, and this step's buffers
         new.reserve(_CONTACTS_PER_GRAIN * self._grain.shape[0])
         while True:
-            count = _find_contacts(
+            count = find_contacts(
                 self._x, self._y, self._radius, self._grain, self._first_of, self._last_of,
                 sorted_slots,
                 self._cell, self._grid_w, self._grid_h, self._strip, self._width,
@@ -260,7 +266,7 @@ class NumbaEngine:
             grown[: self._filled.shape[0]] = self._filled
             self._filled = grown
         w = self._work.reserve(n)
-        return _grid(
+        return grid_sort(
             self._x, self._y, self._cell, self._grid_w, self._grid_h, self._strip,
             self._first_of, self._last_of, self._filled,
             w.cell[:n], w.order[:n], w.spare[:n], w.key[:n], w.spare_key[:n], self._digits,
@@ -332,10 +338,8 @@ class _Contacts:
 #: The arrays of the grains in the solver, by slot (:class:`NumbaEngine`).
 _BODY = {"grain": np.int64, **{k: np.float64 for k in ("x", "y", "vx", "vy", "bx", "by")}}
 
-_jit = numba.njit(cache=True, nogil=True, fastmath=False, error_model="numpy")
 
-
-@_jit
+@jit
 def _hold_and_move(x, y, vx, vy, bx, by, c, gravity):
     """Hold velocities within the terminal speed, then move by velocity and bias velocity."""
     top = c - gravity
@@ -348,7 +352,7 @@ def _hold_and_move(x, y, vx, vy, bx, by, c, gravity):
         by[i] = 0.0
 
 
-@_jit
+@jit
 def _hold_and_move_each(x, y, vx, vy, bx, by, c_of, g_of, grain):
     """:func:`_hold_and_move` with each grain's own terminal speed and gravity."""
     for i in range(x.shape[0]):
@@ -361,229 +365,14 @@ def _hold_and_move_each(x, y, vx, vy, bx, by, c_of, g_of, grain):
         by[i] = 0.0
 
 
-@_jit
+@jit
 def _gravity_each(vy, g_of, grain):
     """Each grain's own gravity, added to its vertical velocity."""
     for i in range(vy.shape[0]):
         vy[i] += g_of[grain[i]]
 
 
-@_jit
-def _index(col, row, sw, gh):
-    """A grid cell's place in the grid's order: strip by strip (``sw`` columns each), in a
-    strip row by row from the top, in a row left to right."""
-    return (col // sw) * (gh * sw) + row * sw + col % sw
-
-
-@_jit
-def _cell_of(x, y, cell, gw, gh, sw):
-    cx = min(max(math.floor(x / cell), 0), gw - 1)
-    cy = min(max(math.floor(y / cell), 0), gh - 1)
-    return _index(cx, cy, sw, gh)
-
-
-def _cells_total(gw: int, gh: int, sw: int) -> int:
-    """Cells of the grid, whole strips of ``sw`` columns (:func:`_index`)."""
-    return ((gw + sw - 1) // sw) * sw * gh
-
-
-@_jit
-def _radix_order(keys, bound, order, spare, key, spare_key, count):
-    """The stable order of ``keys`` (each in ``0 .. bound - 1``): a least-significant-digit
-    radix sort, ``_RADIX_BITS`` a pass, in the work arrays ``order``, ``spare``, ``key``
-    and ``spare_key`` (as long as ``keys``) and ``count`` (``2**_RADIX_BITS``); the order
-    returned is one of the first two."""
-    n = keys.shape[0]
-    for a in range(n):
-        order[a], key[a] = a, keys[a]
-    digits = count.shape[0]
-    shift = 0
-    while shift == 0 or (bound - 1) >> shift:
-        count[:] = 0
-        for a in range(n):
-            count[(key[a] >> shift) & (digits - 1)] += 1
-        total = 0
-        for d in range(digits):
-            count[d], total = total, total + count[d]
-        for a in range(n):
-            k = key[a]
-            d = (k >> shift) & (digits - 1)
-            p = count[d]
-            spare[p], spare_key[p] = order[a], k
-            count[d] = p + 1
-        order, spare = spare, order
-        key, spare_key = spare_key, key
-        shift += _RADIX_BITS
-    return order
-
-
-@_jit
-def _grid(
-    x, y, cell, gw, gh, sw, first_of, last_of, filled, cells, order, spare, key, spare_key,
-    count,
-):  # fmt: skip
-    """The slots sorted by grid cell (in the grid's order, :func:`_index`; in a cell in slot
-    order). Sets ``first_of[c] .. last_of[c]``, the sorted slots of cell ``c``, for every
-    cell holding a grain, after clearing the cells of the last call
-    (``filled[1 : 1 + filled[0]]``, rewritten with this call's). ``cells`` and the rest
-    are work arrays (:func:`_radix_order`); the order returned is one of them."""
-    n = x.shape[0]
-    for k in range(filled[0]):
-        c = filled[1 + k]
-        first_of[c], last_of[c] = 0, 0
-    for i in range(n):
-        cells[i] = _cell_of(x[i], y[i], cell, gw, gh, sw)
-    sorted_slots = _radix_order(cells, first_of.shape[0], order, spare, key, spare_key, count)
-    filled_cells = 0
-    previous = -1
-    for a in range(n):
-        c = cells[sorted_slots[a]]
-        if c != previous:
-            first_of[c] = a
-            filled[1 + filled_cells] = c
-            filled_cells += 1
-            previous = c
-        last_of[c] = a + 1
-    filled[0] = filled_cells
-    return sorted_slots
-
-
-@_jit
-def _find_contacts(
-    x, y, radius, grain, first_of, last_of, sorted_slots, cell, gw, gh, sw, width, height,
-    floor_x0, floor_dx, floor_y, skin, partners, owner, other, key, nx, ny, dist,
-    first, count, stamp, step, strip_start,
-):  # fmt: skip
-    """Every overlapping pair once (the grain met first in grid order owns it), then each
-    grain's walls and floor blocks, a grain's contacts together (``first``, ``count`` and
-    ``stamp`` by grain); returns the count (more than the arrays hold: call again with
-    room for it). The contacts of strip ``s`` of the grid are
-    ``strip_start[s] .. strip_start[s + 1]``: their grains lie in it and the strips beside."""
-    cap = key.shape[0]
-    m = 0
-    strip = 0
-    strip_start[0] = 0
-    n_grains = radius.shape[0]
-    segments = floor_y.shape[0] - 1
-    for a in range(sorted_slots.shape[0]):
-        i = sorted_slots[a]
-        gi = grain[i]
-        first[gi], stamp[gi] = m, step
-        xi, yi, ri = x[i], y[i], radius[gi]
-        cx = min(max(math.floor(xi / cell), 0), gw - 1)
-        cy = min(max(math.floor(yi / cell), 0), gh - 1)
-        while strip < cx // sw:
-            strip += 1
-            strip_start[strip] = m
-        own = _index(cx, cy, sw, gh)
-        for oy in range(-1, 2):
-            row = cy + oy
-            if row < 0 or row >= gh:
-                continue
-            for ox in range(-1, 2):
-                col = cx + ox
-                if col < 0 or col >= gw:
-                    continue
-                c = _index(col, row, sw, gh)
-                if c < own:  # each pair once: owned by the grain earlier in grid order
-                    continue
-                for b in range(first_of[c], last_of[c]):
-                    j = sorted_slots[b]
-                    if c == own and b <= a:
-                        continue
-                    gj = grain[j]
-                    dx, dy = x[j] - xi, y[j] - yi
-                    reach = ri + radius[gj]
-                    d2 = dx * dx + dy * dy
-                    if d2 >= reach * reach:
-                        continue
-                    if m < cap:
-                        d = math.sqrt(d2)
-                        if d > 0.0:
-                            nx[m], ny[m] = dx / d, dy / d
-                        else:
-                            nx[m], ny[m] = 0.0, -1.0
-                        dist[m] = d - reach
-                        owner[m], other[m] = i, j
-                        key[m] = gi * partners + gj
-                    m += 1
-        # walls: the normal points from the grain to the wall
-        for wall, depth, wx, wy in (
-            (0, xi - ri, -1.0, 0.0),
-            (1, width - xi - ri, 1.0, 0.0),
-            (2, yi - ri, 0.0, -1.0),
-            (3, height - yi - ri, 0.0, 1.0),
-        ):
-            if depth < 0.0:
-                if m < cap:
-                    nx[m], ny[m], dist[m] = wx, wy, depth
-                    owner[m], other[m] = i, -1
-                    key[m] = gi * partners + n_grains + wall
-                m += 1
-        # the settled pile's blocks under the grain (where the pile has risen)
-        k0 = max(math.floor((xi - ri - floor_x0) / floor_dx) - 1, 0)
-        k1 = min(math.floor((xi + ri - floor_x0) / floor_dx) + 1, segments - 1)
-        for k in range(k0, k1 + 1):
-            ya, yb = floor_y[k], floor_y[k + 1]
-            if (ya >= height and yb >= height) or yi + ri <= min(ya, yb):
-                continue  # no block yet, or the disc is wholly above the block's top
-            xa = floor_x0 + k * floor_dx
-            gap, cnx, cny = _disc_block(xi, yi, ri, xa, ya, xa + floor_dx, yb, skin)
-            if gap >= 0.0:
-                continue
-            if m < cap:
-                nx[m], ny[m], dist[m] = cnx, cny, gap
-                owner[m], other[m] = i, -1
-                key[m] = gi * partners + n_grains + 4 + k
-            m += 1
-        count[gi] = m - first[gi]
-    while strip < strip_start.shape[0] - 1:
-        strip += 1
-        strip_start[strip] = m
-    return m
-
-
-@_jit
-def _disc_block(cx, cy, r, xa, ya, xb, yb, skin):
-    """Contact of a disc with the block whose top runs from ``(xa, ya)`` to ``(xb, yb)``
-    and whose sides reach ``skin`` px below its lower knot (the pymunk engine's blocks):
-    ``(gap, nx, ny)``, the normal from the disc towards the block, the gap negative when
-    they overlap. Outside, the closest point of the block's outline; inside, the side the
-    disc's centre is nearest to."""
-    bottom = max(ya, yb) + skin
-    px = (xa, xb, xb, xa)
-    py = (ya, yb, bottom, bottom)
-    inside = True
-    best, bx, by = np.inf, 0.0, 0.0  # closest point of the outline
-    shallow, ox, oy = np.inf, 0.0, 0.0  # nearest side from inside, its outward normal
-    for e in range(4):
-        x0, y0 = px[e], py[e]
-        x1, y1 = px[(e + 1) % 4], py[(e + 1) % 4]
-        sx, sy = x1 - x0, y1 - y0
-        length = math.sqrt(sx * sx + sy * sy)
-        if length == 0.0:
-            continue
-        # the corners run clockwise on screen (y down): outward is (sy, -sx)
-        ux, uy = sy / length, -sx / length
-        side = (cx - x0) * ux + (cy - y0) * uy
-        if side > 0.0:
-            inside = False
-        elif -side < shallow:
-            shallow, ox, oy = -side, ux, uy
-        t = min(max(((cx - x0) * sx + (cy - y0) * sy) / (length * length), 0.0), 1.0)
-        qx, qy = x0 + t * sx, y0 + t * sy
-        d2 = (qx - cx) ** 2 + (qy - cy) ** 2
-        if d2 < best:
-            best, bx, by = d2, qx, qy
-    if inside:
-        return -shallow - r, -ox, -oy
-    d = math.sqrt(best)
-    if d == 0.0:
-        return -r, 0.0, 1.0
-    return d - r, (bx - cx) / d, (by - cy) / d
-
-
-@_jit
+@jit
 def _prestep(
     owner, other, nx, ny, dist, vx, vy, inv_mass, grain, slop, fix, restitution,
     mass, bias, bounce, jn, jt, jb,
@@ -605,7 +394,7 @@ def _prestep(
         jn[m] = jt[m] = jb[m] = 0.0
 
 
-@_jit
+@jit
 def _find_old(key, owner, old_key, old_first, old_count, old_stamp, old_step):
     """Where contact ``key`` of grain ``owner`` was last step, or -1."""
     if old_stamp[owner] != old_step:
@@ -616,7 +405,7 @@ def _find_old(key, owner, old_key, old_first, old_count, old_stamp, old_step):
     return -1
 
 
-@_jit
+@jit
 def _warm_start(
     key, jn, jt, owner, other, nx, ny, vx, vy, inv_mass, grain, partners,
     old_key, old_jn, old_jt, old_first, old_count, old_stamp, old_step,
@@ -699,4 +488,4 @@ def _solve(
 
 
 _solve_parallel = numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")(_solve)
-_solve_serial = _jit(_solve)
+_solve_serial = jit(_solve)
