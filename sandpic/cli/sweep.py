@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import os
 import sys
 import time
@@ -91,8 +92,14 @@ def run_plan(args: argparse.Namespace) -> int:
     return 0
 
 
+#: Exit status of a sweep whose scheduler went away mid-sweep (what is stored is kept).
+SCHEDULER_LOST = 3
+
+
 def run_sweep(args: argparse.Namespace) -> int:
-    """Run the sweep's missing runs; exit status 1 if any failed."""
+    """Run the sweep's missing runs; exit status 1 if any failed, :data:`SCHEDULER_LOST`
+    if the scheduler went away mid-sweep."""
+    from sandpic.sweep.runner import SchedulerLost
     from sandpic.sweep.runner import run_plan as execute_plan
 
     plan = plan_sweep(load_sweep(args.sweep))  # every check before anything is written
@@ -109,16 +116,23 @@ def run_sweep(args: argparse.Namespace) -> int:
         raise SceneError(f"--retries: must be >= 0, got {args.retries}")
     store = _results_out(args.out if args.out is not None else f"results/{plan.sweep.name}")
     _check_plan_matches(store, plan)
-    outcome = execute_plan(
-        plan,
-        store,
-        workers=args.workers,
-        scheduler=args.scheduler,
-        retries=args.retries,
-        timeout=args.timeout,
-        memory_mib=args.memory_limit,
-        report=None if args.quiet else _Reporter(),
-    )
+    # the client's own log of a lost scheduler ("Failed to reconnect ...") would come
+    # before the one line that says what is stored and how to go on
+    logging.getLogger("distributed.client").setLevel(logging.CRITICAL)
+    try:
+        outcome = execute_plan(
+            plan,
+            store,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            retries=args.retries,
+            timeout=args.timeout,
+            memory_mib=args.memory_limit,
+            report=None if args.quiet else _Reporter(),
+        )
+    except SchedulerLost as exc:
+        print(f"sandpic: error: {args.sweep}: {exc}", file=sys.stderr)
+        return SCHEDULER_LOST
     print(
         f"{store.name}: {outcome.skipped + outcome.done} of {outcome.planned} runs stored, "
         f"{outcome.failed} failed; dataset {store.dataset_name}",

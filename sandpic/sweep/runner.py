@@ -20,7 +20,10 @@ this process stores it (:meth:`Store.receive`). The progress line and ``delivery
 records and the consolidated dataset, brought up to date with the runs that ended every
 ``refresh`` seconds (less often when that takes over a tenth of the time) and at the
 end. A sweep that would not fit on the results folder's disk is refused before anything
-runs (:meth:`Store.check_room`).
+runs (:meth:`Store.check_room`). A scheduler lost mid-sweep (killed, or out of reach for
+longer than the client's reconnection) ends the sweep with :class:`SchedulerLost`, once
+what is stored is laid out in the dataset: a rerun against a new scheduler runs only what
+is missing (workers that outlived their scheduler may still have stored a few).
 """
 
 from __future__ import annotations
@@ -35,6 +38,7 @@ from typing import Any
 
 import dask
 from distributed import Client, Future, LocalCluster, as_completed
+from distributed.comm import CommClosedError
 from distributed.scheduler import KilledWorker
 
 from sandpic.scene import SceneError
@@ -42,7 +46,7 @@ from sandpic.sweep.plan import Plan, Run
 from sandpic.sweep.store import CORRUPT, DONE, Shipped, Store, Stored
 from sandpic.sweep.task import execute
 
-__all__ = ["Outcome", "delivery_text", "run_plan"]
+__all__ = ["Outcome", "SchedulerLost", "delivery_text", "run_plan"]
 
 #: Seconds to reach a scheduler given by address before giving up.
 CONNECT_TIMEOUT = 10
@@ -61,6 +65,11 @@ LOST = (
 ENDED = frozenset({"finished", "error", "cancelled"})
 #: ``report(line, final)``: progress and messages for the user.
 Report = Callable[[str, bool], None]
+
+
+class SchedulerLost(RuntimeError):
+    """The sweep's scheduler went away mid-sweep; the message is one line for the user:
+    what is stored, and how to go on."""
 
 
 @dataclass(frozen=True)
@@ -128,6 +137,10 @@ def run_plan(
                 store.write_delivery(progress.written, progress.shipped)
                 store.write_dataset(known=known)
             raise
+        except (CommClosedError, OSError, TimeoutError) as exc:
+            if client.status == "running" and not isinstance(exc, CommClosedError):
+                raise  # not the scheduler's connection
+            raise _lost(scheduler, plan, store, progress, known, exc) from None
         finally:
             store.probe_path(token).unlink(missing_ok=True)
         store.write_delivery(progress.written, progress.shipped)
@@ -243,6 +256,30 @@ def _collect(
             store.write_dataset(known=known)
             known.clear()  # in the dataset's index now
             next_refresh = time.monotonic() + max(refresh, 9 * (time.monotonic() - began))
+
+
+def _lost(
+    scheduler: str | None,
+    plan: Plan,
+    store: Store,
+    progress: _Progress,
+    known: dict[str, Stored],
+    exc: BaseException,
+) -> SchedulerLost:
+    """The sweep's end when its scheduler went away: what is stored laid out in the
+    dataset, and the one line that says so."""
+    with suppress(SceneError, OSError):  # a URL out of reach too: the scheduler is the news
+        store.write_delivery(progress.written, progress.shipped)
+        store.write_dataset(known=known)
+    stored = int((store.table([r.id for r in plan.runs]).state == DONE).sum())
+    where = f"at {scheduler}" if scheduler else "of the embedded cluster"
+    why = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    return SchedulerLost(
+        f"lost the scheduler {where} mid-sweep ({type(exc).__name__}: {why}); "
+        f"{stored} of {len(plan.runs)} runs stored in {store.name}, every one kept: start "
+        "a scheduler and run the same command again to run the "
+        f"{len(plan.runs) - stored} missing"
+    )
 
 
 def _reason(exc: BaseException) -> str:

@@ -525,3 +525,37 @@ def test_ctrl_c_during_a_sweep_then_resume(sweep: Path, tmp_path: Path) -> None:
     after = {p.name: p.stat().st_mtime_ns for p in store.runs.glob("*.h5")}
     assert {k: v for k, v in after.items() if k in before} == before
     assert sorted(p.name for p in store.runs.iterdir()) == sorted(f"{i}.h5" for i in status)
+
+
+def test_the_scheduler_killed_mid_sweep_then_a_new_one(sweep: Path, tmp_path: Path) -> None:
+    """The sweep ends with one line that says what is stored and how to go on, exit status
+    3; every stored run is kept, and a rerun against a new scheduler runs only the rest."""
+    store = Store(tmp_path / "out")
+    (tmp_path / "first").mkdir()
+    first = DaskCluster(tmp_path / "first", workers=2)
+    try:
+        process = start_sweep(sweep, store.root, first.address)
+        wait_for_runs(store, 2)
+        first.scheduler.send_signal(signal.SIGKILL)
+        _, err = process.communicate(timeout=300)
+    finally:
+        first.close()  # the workers, which outlive their scheduler for a while
+    assert process.returncode == 3, err
+    line = err.strip()
+    assert "\n" not in line and "Traceback" not in err, err
+    assert line.startswith(f"sandpic: error: {sweep}: lost the scheduler at tcp://")
+    assert "runs stored in" in line and "run the same command again" in line
+    settle(store)
+    assert every_visible_file_is_whole(store)
+    kept = {p.name: p.stat().st_mtime_ns for p in store.runs.glob("*.h5")}
+    assert 2 <= len(kept) < 6
+    (tmp_path / "second").mkdir()
+    second = DaskCluster(tmp_path / "second", workers=2)
+    try:
+        rerun = start_sweep(sweep, store.root, second.address)
+        _, err = rerun.communicate(timeout=600)
+    finally:
+        second.close()
+    assert rerun.returncode == 0, err
+    assert {s for s, _ in store.status().values()} == {"done"} and len(store.status()) == 6
+    assert {p: store.runs.joinpath(p).stat().st_mtime_ns for p in kept} == kept  # not redone
