@@ -7,17 +7,17 @@ one run on one machine:
 - ``alone``: ``benchmarks/bench_ab.py`` in a process of its own, one numba thread;
 - ``trim``: the same with ``MALLOC_TRIM_THRESHOLD_=65536`` in its environment, as Dask's
   nanny starts every worker by default (``distributed.nanny.pre-spawn-environ``);
-- ``embedded-1``: ``sandpic sweep run --workers 1`` of a sweep of the case's runs (the
-  embedded cluster gives its one worker ``cores`` numba threads);
-- ``embedded-2``: the same sweep on ``--workers 2`` (one thread each): its throughput
-  against ``embedded-1``'s;
-- ``local``: the sweep on a ``cluster/local.sh`` cluster of one worker (``dask worker``
-  started by hand, with ``cluster/dask.yaml``).
+- ``embedded-1``: ``sandpic sweep run --workers 1`` of a one-run sweep (the embedded
+  cluster gives its one worker ``cores`` numba threads);
+- ``embedded-2``: a two-run sweep (two seeds) on ``--workers 2`` (one thread each): its
+  throughput (runs over the sweep's wall time) against ``embedded-1``'s;
+- ``local``: the one-run sweep on a ``cluster/local.sh`` cluster of one worker (``dask
+  worker`` started by hand, with ``cluster/dask.yaml``).
 
 A way's time is each run's deposit time (``deposit_time`` of the run file for a sweep), and
 for ``alone`` and ``trim`` the process's user and system CPU seconds and peak memory. The
-cases: ``fig14``, the paper's Fig. 14 at full size under ``three_layer`` on numba (seeds 14
-and 15 in the sweeps, 14 alone); ``short``, the study scene under ``three_layer`` (about
+cases: ``fig14``, the paper's Fig. 14 at full size under ``three_layer`` on numba (seed 14;
+14 and 15 in ``embedded-2``); ``short``, the study scene under ``three_layer`` (about
 2 s). Keep the other core quiet while it runs. Writes ``benchmarks/results/alone_sweep.json``
 and ``.md``::
 
@@ -91,22 +91,23 @@ def alone(code: Path, case: str, work: Path, trim: bool) -> dict[str, Any]:
     }
 
 
-def _sweep_file(case: str, work: Path) -> Path:
+def _sweep_file(case: str, work: Path, runs: int) -> Path:
     scene, values, seeds = CASES[case]
     lines = [f'scene = "{ROOT / scene}"', "[set]"]
     lines += [f'"{k}" = {json.dumps(v)}' for k, v in values.items()]
-    lines += ["[grid]", f"seed = {json.dumps(seeds)}"]
-    path = work / f"{case}.toml"
+    lines += ["[grid]", f"seed = {json.dumps(seeds[:runs])}"]
+    path = work / f"{case}-{runs}.toml"
     path.write_text("\n".join(lines) + "\n")
     return path
 
 
-def in_sweep(code: Path, case: str, work: Path, args: list[str]) -> dict[str, Any]:
-    """The case's sweep through ``sandpic sweep run ARGS``: each run's deposit time."""
+def in_sweep(code: Path, case: str, work: Path, args: list[str], runs: int = 1) -> dict[str, Any]:
+    """The case's sweep of its first ``runs`` seeds through ``sandpic sweep run ARGS``:
+    each run's deposit time, and the sweep's wall time."""
     out = work / f"results-{time.monotonic_ns()}"
     start = time.perf_counter()
     subprocess.run(
-        [sys.executable, "-m", "sandpic", "sweep", "run", str(_sweep_file(case, work)),
+        [sys.executable, "-m", "sandpic", "sweep", "run", str(_sweep_file(case, work, runs)),
          "--out", str(out), "-q", *args],
         env=_env(code), check=True, capture_output=True, text=True, cwd=work,
     )  # fmt: skip
@@ -153,7 +154,8 @@ def measure(code: Path, case: str, way: str, work: Path) -> dict[str, Any]:
         return alone(code, case, work, trim=way == "trim")
     if way == "local":
         return on_local_cluster(code, case, work)
-    return in_sweep(code, case, work, ["--workers", way.split("-")[1]])
+    workers = int(way.split("-")[1])
+    return in_sweep(code, case, work, ["--workers", str(workers)], runs=workers)
 
 
 def table(rows: list[dict[str, Any]]) -> str:

@@ -276,7 +276,8 @@ def write(report: dict[str, Any], name: str) -> None:
                 if e is None:
                     continue
                 s = r["settings"]
-                x = s["physics.substeps"]
+                shift = {10: 1.0, 30: 1.08, 100: 1.16}.get(s["physics.iterations"], 1.24)
+                x = s["physics.substeps"] * shift  # side by side at one step
                 marker = {10: "o", 30: "s", 100: "^"}.get(s["physics.iterations"], "x")
                 colour = (
                     "C0" if s["physics.overlap_fix"] == 0.3 and s["physics.slop"] == 0.05 else "C3"
@@ -290,10 +291,15 @@ def write(report: dict[str, Any], name: str) -> None:
                     color="grey", alpha=0.2, label="finest +- half its seed sd",
                 )  # fmt: skip
             ax.set_xscale("log", base=2)
-            ax.set_xlabel("substeps (o 10, s 30, ^ 100 iterations; red: overlap_fix/slop halved)")
+            ax.set_xlabel("substeps")
             ax.set_ylabel(n)
             ax.set_title(kinds[k], fontsize=9)
-    fig.suptitle(f"numba full, {report['sweep']}: mean over seeds, bars one seed sd", fontsize=9)
+    fig.suptitle(
+        f"numba full, {report['sweep']}: mean over seeds, bars one seed sd; circles 10, "
+        "squares 30, triangles 100 iterations; red: overlap_fix or slop halved; grey: the "
+        "finest +- half its seed sd",
+        fontsize=8,
+    )
     fig.tight_layout()
     fig.savefig(RESULTS / f"{name}.png", dpi=90)
     plt.close(fig)
