@@ -94,12 +94,14 @@ def run_plan(args: argparse.Namespace) -> int:
 
 #: Exit status of a sweep whose scheduler went away mid-sweep (what is stored is kept).
 SCHEDULER_LOST = 3
+#: Exit status of a sweep whose results folder's disk filled mid-sweep (likewise).
+DISK_FULL = 4
 
 
 def run_sweep(args: argparse.Namespace) -> int:
     """Run the sweep's missing runs; exit status 1 if any failed, :data:`SCHEDULER_LOST`
-    if the scheduler went away mid-sweep."""
-    from sandpic.sweep.runner import SchedulerLost
+    if the scheduler went away mid-sweep, :data:`DISK_FULL` if the disk filled."""
+    from sandpic.sweep.runner import DiskFull, SchedulerLost
     from sandpic.sweep.runner import run_plan as execute_plan
 
     plan = plan_sweep(load_sweep(args.sweep))  # every check before anything is written
@@ -133,6 +135,9 @@ def run_sweep(args: argparse.Namespace) -> int:
     except SchedulerLost as exc:
         print(f"sandpic: error: {args.sweep}: {exc}", file=sys.stderr)
         return SCHEDULER_LOST
+    except DiskFull as exc:
+        print(f"sandpic: error: {args.sweep}: {exc}", file=sys.stderr)
+        return DISK_FULL
     print(
         f"{store.name}: {outcome.skipped + outcome.done} of {outcome.planned} runs stored, "
         f"{outcome.failed} failed; dataset {store.dataset_name}",

@@ -23,11 +23,16 @@ end. A sweep that would not fit on the results folder's disk is refused before a
 runs (:meth:`Store.check_room`). A scheduler lost mid-sweep (killed, or out of reach for
 longer than the client's reconnection) ends the sweep with :class:`SchedulerLost`, once
 what is stored is laid out in the dataset: a rerun against a new scheduler runs only what
-is missing (workers that outlived their scheduler may still have stored a few).
+is missing (workers that outlived their scheduler may still have stored a few). A disk
+that fills mid-sweep (a worker, or this process, cannot write) ends it likewise, with
+:class:`DiskFull`: the runs in flight are cancelled, no file is left half-written under its
+name (every file is written under a temporary name and renamed), the last dataset stays
+whole, and a rerun once there is room runs only what is missing.
 """
 
 from __future__ import annotations
 
+import errno
 import math
 import os
 import time
@@ -46,7 +51,7 @@ from sandpic.sweep.plan import Plan, Run
 from sandpic.sweep.store import CORRUPT, DONE, Shipped, Store, Stored
 from sandpic.sweep.task import execute
 
-__all__ = ["Outcome", "SchedulerLost", "delivery_text", "run_plan"]
+__all__ = ["DiskFull", "Outcome", "SchedulerLost", "delivery_text", "run_plan"]
 
 #: Seconds to reach a scheduler given by address before giving up.
 CONNECT_TIMEOUT = 10
@@ -69,6 +74,11 @@ Report = Callable[[str, bool], None]
 
 class SchedulerLost(RuntimeError):
     """The sweep's scheduler went away mid-sweep; the message is one line for the user:
+    what is stored, and how to go on."""
+
+
+class DiskFull(RuntimeError):
+    """The results folder's disk filled mid-sweep; the message is one line for the user:
     what is stored, and how to go on."""
 
 
@@ -113,6 +123,34 @@ def run_plan(
         store.write_dataset()
         return Outcome(len(plan.runs), skipped, 0, 0)
     store.check_room(plan, todo)
+    try:
+        return _run(plan, store, todo, skipped, workers, scheduler, retries, timeout,
+                    memory_mib, refresh, window, say, ship)  # fmt: skip
+    except OSError as exc:
+        if not _no_space(exc):
+            raise
+        if scheduler is None:  # the embedded cluster is gone: no worker writes any more
+            with suppress(OSError):
+                store.remove_leftovers(r.id for r in todo)
+        raise _full(plan, store, exc) from None
+
+
+def _run(
+    plan: Plan,
+    store: Store,
+    todo: list[Run],
+    skipped: int,
+    workers: int | None,
+    scheduler: str | None,
+    retries: int,
+    timeout: float | None,
+    memory_mib: float | None,
+    refresh: float,
+    window: int,
+    say: Report,
+    ship: bool,
+) -> Outcome:
+    """:func:`run_plan` once the runs to do are known."""
     with _client(workers, scheduler) as client:  # connected: now the folder is written
         store.write_plan(plan)
         say(f"Dask dashboard: {client.dashboard_link}", True)
@@ -138,6 +176,11 @@ def run_plan(
                 store.write_dataset(known=known)
             raise
         except (CommClosedError, OSError, TimeoutError) as exc:
+            if _no_space(exc):  # stop what still runs; what is stored is laid out below
+                submit.cancel()
+                with suppress(OSError, SceneError):
+                    store.write_dataset(known=known)
+                raise
             if client.status == "running" and not isinstance(exc, CommClosedError):
                 raise  # not the scheduler's connection
             raise _lost(scheduler, plan, store, progress, known, exc) from None
@@ -177,6 +220,11 @@ class _Submitter:
         self.next = 0
         self.in_flight: dict[Future, Run] = {}
         self.ended = as_completed()
+
+    def cancel(self) -> None:
+        """Cancel every run in flight."""
+        self.client.cancel(list(self.in_flight))
+        self.in_flight.clear()
 
     def top_up(self) -> None:
         """Submit the next batches while no more than a batch is in flight."""
@@ -247,7 +295,10 @@ def _collect(
                 progress.shipped += stored.shipped
                 progress.written += not stored.shipped
         else:
-            store.write_failure(run.id, _reason(future.exception()))
+            exc = future.exception()
+            if _no_space(exc):  # no room for its file, nor for the others': stop
+                raise OSError(errno.ENOSPC, f"a worker could not write run {run.id}: {exc}")
+            store.write_failure(run.id, _reason(exc))
             progress.failed += 1
         future.release()
         progress.show()
@@ -279,6 +330,26 @@ def _lost(
         f"{stored} of {len(plan.runs)} runs stored in {store.name}, every one kept: start "
         "a scheduler and run the same command again to run the "
         f"{len(plan.runs) - stored} missing"
+    )
+
+
+def _no_space(exc: BaseException | None) -> bool:
+    """Whether ``exc`` says a disk is full (also as HDF5's own error text, in which h5py
+    does not always keep the errno)."""
+    if isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT):
+        return True
+    text = str(exc) if exc is not None else ""
+    return "No space left on device" in text or "Disk quota exceeded" in text
+
+
+def _full(plan: Plan, store: Store, exc: OSError) -> DiskFull:
+    """The sweep's end when the results folder's disk is full: the one line that says what
+    is stored and how to go on."""
+    stored = int((store.table([r.id for r in plan.runs]).state == DONE).sum())
+    return DiskFull(
+        f"the disk of {store.name} is full ({os.strerror(errno.ENOSPC)}): {stored} of "
+        f"{len(plan.runs)} runs stored, every one kept and none half-written; make room "
+        f"there and run the same command again to run the {len(plan.runs) - stored} missing"
     )
 
 

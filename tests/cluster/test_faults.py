@@ -559,3 +559,62 @@ def test_the_scheduler_killed_mid_sweep_then_a_new_one(sweep: Path, tmp_path: Pa
     assert rerun.returncode == 0, err
     assert {s for s, _ in store.status().values()} == {"done"} and len(store.status()) == 6
     assert {p: store.runs.joinpath(p).stat().st_mtime_ns for p in kept} == kept  # not redone
+
+
+@pytest.fixture
+def small_disk(tmp_path: Path) -> Iterator[Path]:
+    """A 12 MiB tmpfs, mounted for the test (as root, as ./test runs in CI)."""
+    if os.geteuid() != 0:
+        pytest.fail("a disk to fill needs root to mount a tmpfs (./test runs as root in CI)")
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", "size=12m", "sandpic-test", str(disk)], check=True
+    )
+    yield disk
+    subprocess.run(["umount", "-l", str(disk)], check=True)
+
+
+def fill(disk: Path) -> Path:
+    """Write a file on ``disk`` until it is full; returns it."""
+    filler = disk / "filler"
+    with filler.open("wb") as f:
+        with contextlib.suppress(OSError):
+            while True:
+                f.write(b"\0" * (1 << 20))
+                f.flush()
+    return filler
+
+
+def test_the_disk_filled_mid_sweep_then_room_made(
+    small_disk: Path, sweep: Path, tmp_path: Path
+) -> None:
+    """The sweep stops in one line of its own, exit status 4: the runs stored are kept and
+    whole, none is left half-written under its name, and a rerun once there is room runs
+    only the rest; the dataset is rebuilt from the run files."""
+    sweep.write_text(SWEEP.replace("[1, 2, 3, 4, 5, 6]", str(list(range(1, 13)))))
+    store = Store(small_disk / "out")
+    process = start_sweep(sweep, store.root, None)
+    wait_for_runs(store, 2)
+    filler = fill(small_disk)
+    _, err = process.communicate(timeout=300)
+    assert process.returncode == 4, err
+    ours = [line for line in err.splitlines() if line.startswith("sandpic")]
+    assert len(ours) == 1 and "Traceback (most recent call last)" not in err.split(ours[0])[1]
+    assert (
+        f"the disk of {store.root} is full" in ours[0] and "run the same command again" in ours[0]
+    )
+    assert every_visible_file_is_whole(store)
+    kept = {p.name: p.stat().st_mtime_ns for p in store.runs.glob("*.h5")}
+    assert 2 <= len(kept) < 12 and not list(store.runs.glob(".*.tmp"))
+    if store.dataset.exists():
+        with xr.open_dataset(store.dataset, engine="h5netcdf") as ds:
+            ds.load()
+    filler.unlink()
+    rerun = start_sweep(sweep, store.root, None)
+    _, err = rerun.communicate(timeout=600)
+    assert rerun.returncode == 0, err
+    assert len(store.status()) == 12 and {s for s, _ in store.status().values()} == {"done"}
+    assert {p: store.runs.joinpath(p).stat().st_mtime_ns for p in kept} == kept
+    rebuilt = sandpic("sweep", "consolidate", str(store.root), cwd=tmp_path)
+    assert rebuilt.returncode == 0, rebuilt.stderr
