@@ -12,7 +12,7 @@ one run on one machine:
 - ``embedded-2``: a two-run sweep (two seeds) on ``--workers 2`` (one thread each): its
   throughput (runs over the sweep's wall time) against ``embedded-1``'s;
 - ``local``: the one-run sweep on a ``cluster/local.sh`` cluster of one worker (``dask
-  worker`` started by hand, with ``cluster/dask.yaml``).
+  worker`` started by hand), the checkout's own script and its ``cluster/dask.yaml``.
 
 A way's time is each run's deposit time (``deposit_time`` of the run file for a sweep), and
 for ``alone`` and ``trim`` the process's user and system CPU seconds and peak memory. The
@@ -125,7 +125,7 @@ def on_local_cluster(code: Path, case: str, work: Path) -> dict[str, Any]:
     state = work / f"local-{port}"
     env = _env(code, SCHEDULER_PORT=str(port), DASHBOARD_PORT=str(_free_port()))
     env["PATH"] = f"{Path(sys.executable).parent}:{env['PATH']}"
-    local = str(ROOT / "cluster/local.sh")
+    local = str(code / "cluster/local.sh")  # the checkout's own, with its cluster/dask.yaml
     subprocess.run([local, "start", "1", str(state)], env=env, check=True, capture_output=True)
     try:
         _wait_for_worker(f"tcp://127.0.0.1:{port}")
