@@ -107,7 +107,13 @@ def analyse(store: Store, seeds: list[int] | None = None, reference: int = 0) ->
         points = kind_axis["values"]
         differ = [i for i in range(len(points[0])) if len({str(p[i]) for p in points}) > 1]
         names_of_kinds = [" ".join(str(p[i]) for i in differ) for p in points]
-    return {"sweep": doc["sweep"], "kinds": len(kinds), "kind_names": names_of_kinds, "rows": rows}
+    return {
+        "sweep": doc["sweep"],
+        "kinds": len(kinds),
+        "kind_names": names_of_kinds,
+        "reference": ref,
+        "rows": rows,
+    }
 
 
 def _mean_errors(runs: dict[int, xr.Dataset], reference: dict[int, xr.Dataset]) -> dict[str, float]:
@@ -156,7 +162,7 @@ def write(report: dict[str, Any], out: Path, name: str = "speed_error") -> None:
 
     out.mkdir(parents=True, exist_ok=True)
     (out / f"{name}.json").write_text(json.dumps(report, indent=1) + "\n")
-    reference = report["rows"][0]["variant"]
+    reference = next(r for r in report["rows"] if r["index"] == report["reference"])["variant"]
     kinds = report["kind_names"]
     lines = [
         "| variant | deposit s | speed-up | mean error / spread | worst | "
@@ -210,8 +216,11 @@ def main() -> None:
         "--seeds", type=int, nargs="+", help="compare each variant's runs at these seeds only"
     )
     parser.add_argument("--name", default="speed_error", help="stem of the files written")
+    parser.add_argument(
+        "--reference", type=int, default=0, help="index of the reference on the variant axis"
+    )
     args = parser.parse_args()
-    report = analyse(Store(args.results), args.seeds)
+    report = analyse(Store(args.results), args.seeds, reference=args.reference)
     report["seeds"] = args.seeds
     report["command"] = "PYTHONPATH=. python " + " ".join(sys.argv)
     write(report, args.out, args.name)
