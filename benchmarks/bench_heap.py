@@ -3,8 +3,9 @@ contact law's flank angle and packing against a soft-contact code.
 
 The heap (``benchmarks/lammps/heap.in`` for LAMMPS, :func:`engine_heap` for ours): 2,500
 discs, 75 % of diameter 1 px and 25 % of 0.5 px (by number, classes drawn by the seed's
-``rng``), fall at the terminal speed from a source 4 px wide, 55-65 px above the floor of a
-300 px window, about 5 grains per time unit ``sqrt(d / g)``, and pile on the floor;
+``rng``), fall at the terminal speed from a source 4 px wide and 10 px high, ``--source`` (55)
+px above the floor of a 300 px window 25 px higher than that, about 5 grains per time unit
+``sqrt(d / g)``, and pile on the floor;
 Coulomb friction ``friction`` between grains and with the floor, restitution 0.1, no
 rotation, masses by area. Then they settle for 50 time units. In LAMMPS the contacts are
 soft (Hooke with history, normal stiffness ``kn`` in ``m g / d``); in sandpic's engines
@@ -51,17 +52,18 @@ from sandpic.scene_file import apply_overrides
 RESULTS = Path(__file__).parent / "results"
 LAMMPS_INPUT = Path(__file__).parent / "lammps" / "heap.in"
 GRAINS = 2500
-WIDTH, HEIGHT = 300, 80
-#: The source: x within 2 px of the middle, 55-65 px above the floor; the grains' rate,
+WIDTH = 300
+#: The source: x within 2 px of the middle, ``source`` to 10 px higher above the floor (55 by
+#: default; the window 25 px higher than that); the grains' rate,
 #: per time unit sqrt(d / g), as LAMMPS' fix pour makes it (heap.in: fraction 0.18).
-SOURCE_X, SOURCE_Y = (148.0, 152.0), (55.0, 65.0)
+SOURCE_X, SOURCE = (148.0, 152.0), 55.0
 RATE = 0.18 * 4 * math.sqrt(20.0) / (math.pi * (0.75 * 0.25 + 0.25 * 0.0625))
 SETTLE = 50.0  # time units
 
 
-def heap_scene(friction: float, sets: list[str]) -> Any:
+def heap_scene(friction: float, sets: list[str], source: float = SOURCE) -> Any:
     raw: dict[str, Any] = {
-        "window": {"width": WIDTH, "height": HEIGHT, "init_height": 10},
+        "window": {"width": WIDTH, "height": int(source) + 25, "init_height": 10},
         "grains": {"density": [1.0, 1.0, 1.0, 1.0]},
         "physics": {"model": "full", "friction": friction, "restitution": 0.1},
     }
@@ -69,12 +71,13 @@ def heap_scene(friction: float, sets: list[str]) -> Any:
 
 
 def engine_heap(
-    engine: str, friction: float, seed: int, sets: list[str]
+    engine: str, friction: float, seed: int, sets: list[str], source: float = SOURCE
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """The heap in one of sandpic's engines: the final ``(x, height above the floor,
     radius)`` of every disc."""
     rng = np.random.default_rng(seed)
-    scene = heap_scene(friction, [*sets, f"physics.engine={engine}"])
+    scene = heap_scene(friction, [*sets, f"physics.engine={engine}"], source)
+    height = float(scene.window.height)
     steps = stepping(scene)
     radius = np.where(rng.random(GRAINS) < 0.75, 0.5, 0.25)
     world = make_engine(scene, steps, radius, np.pi * radius**2)
@@ -82,7 +85,7 @@ def engine_heap(
     per_step = RATE / tau
     added, t = 0, 0
     x0 = rng.uniform(*SOURCE_X, GRAINS)
-    y0 = np.full(GRAINS, HEIGHT - SOURCE_Y[1])  # the source's top, in window y
+    y0 = np.full(GRAINS, height - source - 10.0)  # the source's top, in window y
     while added < GRAINS:
         due = min(GRAINS, math.floor((t + 1) * per_step))
         if due > added:
@@ -93,17 +96,18 @@ def engine_heap(
         t += 1
     world.step(round(SETTLE * tau))
     g, x, y, _, _ = world.state()
-    return x, HEIGHT - y, radius[g]
+    return x, height - y, radius[g]
 
 
 def lammps_heap(
-    friction: float, seed: int, kn: float, work: Path
+    friction: float, seed: int, kn: float, work: Path, source: float = SOURCE
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """The heap in LAMMPS (``heap.in``): the final ``(x, height, radius)`` of every disc."""
     out = work / f"heap-{friction}-{seed}-{kn}.dump"
     subprocess.run(
         ["lmp", "-in", str(LAMMPS_INPUT), "-var", "friction", str(friction), "-var", "seed",
-         str(seed), "-var", "kn", str(kn), "-var", "out", str(out), "-log", "none",
+         str(seed), "-var", "kn", str(kn), "-var", "out", str(out), "-var", "source",
+         str(source), "-log", "none",
          "-screen", "none"],
         check=True, cwd=work,
     )  # fmt: skip
@@ -139,16 +143,18 @@ def measure(
     }
 
 
-def one(task: tuple[str, float | None, float, int, list[str]]) -> tuple[dict[str, Any], Any]:
+def one(
+    task: tuple[str, float | None, float, int, list[str], float],
+) -> tuple[dict[str, Any], Any]:
     """One heap: its row of measures, and the heap."""
-    way, kn, friction, seed, sets = task
+    way, kn, friction, seed, sets, source = task
     start = time.perf_counter()
     if way == "lammps":
         assert kn is not None
         with tempfile.TemporaryDirectory() as tmp:
-            heap = lammps_heap(friction, seed, kn, Path(tmp))
+            heap = lammps_heap(friction, seed, kn, Path(tmp), source)
     else:
-        heap = engine_heap(way, friction, seed, sets)
+        heap = engine_heap(way, friction, seed, sets, source)
     row = {"way": way, "kn": kn, "friction": friction, "seed": seed, **measure(*heap),
            "seconds": time.perf_counter() - start}  # fmt: skip
     return row, heap
@@ -163,6 +169,9 @@ def main() -> None:
     parser.add_argument("--set", action="append", default=[], help="a scene key=value")
     parser.add_argument("--name", default="heap")
     parser.add_argument("--jobs", type=int, default=1, help="heaps poured at once")
+    parser.add_argument(
+        "--source", type=float, default=SOURCE, help="the source's height above the floor, px"
+    )
     args = parser.parse_args()
     if "lammps" in args.engines and shutil.which("lmp") is None:
         sys.exit("bench_heap.py: lammps needs LAMMPS' lmp on PATH (Debian: apt-get install lammps)")
@@ -172,7 +181,7 @@ def main() -> None:
     )
     ways += [(e, None) for e in args.engines if e != "lammps"]
     tasks = [
-        (way, kn, friction, seed, args.set)
+        (way, kn, friction, seed, args.set, args.source)
         for friction in args.friction
         for way, kn in ways
         for seed in args.seeds
@@ -221,7 +230,7 @@ def draw(heaps: dict[tuple[str, float | None, float], Any], path: Path) -> None:
                                       edgecolors="none")
                 )  # fmt: skip
             ax.set_xlim(60, 240)
-            ax.set_ylim(0, 60)
+            ax.set_ylim(0, max(60.0, float(h.max()) + 5.0) if (w, kn, f) in heaps else 60.0)
             ax.set_aspect("equal")
             ax.set_xticks([])
             ax.set_yticks([])
