@@ -184,3 +184,25 @@ def test_a_100000_point_plan_is_whole_and_round_trips(tmp_path: Path) -> None:
     doc = store.read_plan()
     assert [r["id"] for r in doc["runs"]] == [r.id for r in plan.runs]
     assert doc["runs"][777]["values"] == plan.runs[777].values
+
+
+def test_estimates_follow_the_convergence_study() -> None:
+    """The estimate's ratio between a setting of substeps and iterations and today's is
+    within 1.25 of what the committed convergence study measured for numba ``full``."""
+    study = json.loads((RESULTS / "convergence.json").read_text())
+    rows = [r for r in study["rows"] if r["settings"]["physics.overlap_fix"] == 0.3]
+    rows = [r for r in rows if r["settings"]["physics.slop"] == 0.05]
+    today = next(r for r in rows if r["settings"]["physics.substeps"] == 1
+                 and r["settings"]["physics.iterations"] == 10)  # fmt: skip
+
+    def estimate(settings: dict[str, int]) -> float:
+        physics = {"model": "full", "engine": "numba",
+                   "substeps": settings["physics.substeps"],
+                   "iterations": settings["physics.iterations"]}  # fmt: skip
+        return estimate_seconds(parse_scene({"window": {"width": 250}, "physics": physics}))
+
+    assert len(rows) >= 8
+    for r in rows:
+        measured = r["deposit_s"] / today["deposit_s"]
+        estimated = estimate(r["settings"]) / estimate(today["settings"])
+        assert 1 / 1.25 < estimated / measured < 1.25, (r["settings"], estimated, measured)
