@@ -215,9 +215,9 @@ def _land(
     handed over, so that a cell's whole stream entered the solver in mid-air (Fig. 17:
     29,000 bodies falling at the terminal speed 200 steps after the first landing)."""
     g, x, y, _, vy = engine.state(by_grain=False)
-    c = terminal if isinstance(terminal, np.ndarray) else np.full(1, terminal)
+    per_grain = isinstance(terminal, np.ndarray)
     top = settled_top.copy()
-    _raise_by_slowed(top, g, x, y, vy, radius, c, c.shape[0] > 1, H)
+    _raise_by_slowed(top, g, x, y, vy, radius, np.atleast_1d(terminal), per_grain, H)
     fx, fy, fvy, fvx = flights.at(t)
     near = np.empty(fx.shape[0], np.bool_)
     if not _near_pile(fx, fy, flights.grain, radius, top, H, near):

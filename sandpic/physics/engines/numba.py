@@ -290,12 +290,13 @@ class NumbaEngine:
         self._slot_of[self._grain] = self._ramp[:kept]
 
 
-class _Contacts:
+class _Contacts(Buffers):
     """The contacts of one step, in the order they are solved: ``owner`` and ``other`` are
     slots (``other < 0``: a wall or a block of the settled pile), ``key`` is
     ``owner grain * partners + partner`` (a grain, or ``n + `` a wall or block), and the
     contacts a grain owns are ``first[g] .. first[g] + count[g]`` when ``stamp[g]`` is the
-    step's number (the arrays by grain are never cleared). Grown, never shrunk."""
+    step's number (the arrays by grain are never cleared). Grown, never shrunk
+    (:class:`~sandpic.physics.buffers.Buffers`)."""
 
     _FLOATS = ("nx", "ny", "dist", "mass", "bias", "bounce", "jn", "jt", "jb")
     _INTS = ("owner", "other", "key")
@@ -313,26 +314,13 @@ class _Contacts:
     key: NDArray[np.int64]
 
     def __init__(self, grains: int, capacity: int) -> None:
-        self.capacity, self.size = 0, 0
+        dtypes = {**dict.fromkeys(self._FLOATS, np.float64), **dict.fromkeys(self._INTS, np.int64)}
+        super().__init__(0, **dtypes)
+        self.size = 0
         self.first = np.zeros(grains, np.int64)
         self.count = np.zeros(grains, np.int64)
         self.stamp = np.full(grains, -2, np.int64)
-        for name in self._FLOATS:
-            setattr(self, name, np.zeros(0))
-        for name in self._INTS:
-            setattr(self, name, np.zeros(0, np.int64))
         self.reserve(capacity)
-
-    def reserve(self, capacity: int) -> None:
-        """Room for ``capacity`` contacts (the contents are not kept)."""
-        if capacity <= self.capacity:
-            return
-        capacity = max(capacity, 2 * self.capacity)
-        for name in self._FLOATS:
-            setattr(self, name, np.zeros(capacity))
-        for name in self._INTS:
-            setattr(self, name, np.zeros(capacity, np.int64))
-        self.capacity = capacity
 
 
 #: The arrays of the grains in the solver, by slot (:class:`NumbaEngine`).
