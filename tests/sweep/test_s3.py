@@ -22,7 +22,9 @@ from tests.s3server import BUCKET, bucket, objects
 def test_a_sweep_into_s3_killed_and_resumed_from_an_empty_copy(
     s3: dict[str, str], tmp_path: Path
 ) -> None:
-    (tmp_path / "scene.toml").write_text(SCENE)
+    # Runs of about 2 s: once two are stored, the four left need at least two run times
+    # more, so the kill below finds the sweep mid-way however fast the bucket is listed.
+    (tmp_path / "scene.toml").write_text(SCENE + "substeps = 20\n")
     sweep = tmp_path / "sweep.toml"
     sweep.write_text(SWEEP)
     url = f"s3://{BUCKET}/six"
