@@ -1,11 +1,24 @@
-"""Fig. 9's flank angles from a finished ``sweeps/fig9-reference.toml`` sweep: per friction
-(and per any other axis but the seed), the mean, range and standard deviation over seeds of
-the flank angle (:func:`benchmarks.bench_physics.slope_angles`: the median slope between 20 %
-and 80 % of the pile's height), and whether the flanks rise with friction beyond the seed
-spread (each step up larger than the larger of the two seed deviations). Writes
-``benchmarks/results/<name>.json`` and ``.md``::
+"""Fig. 9's claims from a finished sweep: the pile's flanks against friction
+(``sweeps/fig9-reference.toml``) or against the grains' size (``sweeps/grain-size.toml``).
 
-    PYTHONPATH=. python benchmarks/bench_fig9.py results/fig9-reference [--name fig9-reference]
+For each value of ``--axis`` (``physics.friction`` unless told), and each setting of the
+sweep's other axes but the seed, four measures of the final surface (the top of the pile
+in each 1 px column), each as the mean, range and standard deviation over seeds:
+
+- ``band``: the median slope between 20 % and 80 % of the pile's height
+  (:func:`benchmarks.bench_physics.slope_angles`);
+- ``mean``: the mean slope over 8 px (:func:`sandpic.metrics.slope_angle`, the studies'
+  ``slope``);
+- ``steep75``, ``steep90``, ``steep95``: the 75th, 90th and 95th percentile of that 8 px
+  slope over the columns: the angle of the steepest flanks, however little of the width
+  they take.
+
+A pile that rises with the axis "beyond the spread" does so at each step up of the axis by
+more than the larger of the two seed deviations. Writes ``benchmarks/results/<name>.json``
+and ``.md``::
+
+    PYTHONPATH=. python benchmarks/bench_fig9.py results/fig9-reference [--name NAME]
+        [--axis physics.friction]
 """
 
 from __future__ import annotations
@@ -19,77 +32,116 @@ from typing import Any
 
 import numpy as np
 import xarray as xr
+from numpy.typing import NDArray
 
 from benchmarks.bench_physics import slope_angles
+from sandpic.metrics import SLOPE_SPAN, slope_angle
 from sandpic.sweep.store import Store
 
 RESULTS = Path(__file__).parent / "results"
+STEEP = {"steep75": 75.0, "steep90": 90.0, "steep95": 95.0}
+MEASURES = ["band", "mean", *STEEP]
 
 
-def read(store: Store) -> dict[str, Any]:
-    """Each run's flank angle, grouped by its values other than seed and friction."""
+def measures(surface: NDArray[np.float64]) -> dict[str, float]:
+    """Every measure of one final surface, degrees.
+
+    Examples
+    --------
+    >>> m = measures(np.r_[np.zeros(80), np.arange(20.0), np.full(100, 19.0)])
+    >>> round(m["mean"], 1), round(m["steep95"], 1)  # a 45-degree cliff in a flat plain
+    (4.7, 45.0)
+    """
+    rise = np.abs(surface[SLOPE_SPAN:] - surface[:-SLOPE_SPAN]) / SLOPE_SPAN
+    angles = np.degrees(np.arctan(rise))
+    return {
+        "band": slope_angles(list(surface)),
+        "mean": slope_angle(surface),
+        **{name: float(np.percentile(angles, q)) for name, q in STEEP.items()},
+    }
+
+
+def _stats(values: list[float]) -> dict[str, Any]:
+    a = np.asarray(values)
+    return {
+        "mean": float(a.mean()),
+        "min": float(a.min()),
+        "max": float(a.max()),
+        "sd": float(a.std(ddof=1)) if a.size > 1 else float("nan"),
+        "seeds": int(a.size),
+        "values": a.tolist(),
+    }
+
+
+def _label(value: Any) -> str:
+    return json.dumps(value) if isinstance(value, list) else f"{value:g}"
+
+
+def read(store: Store, axis: str) -> dict[str, Any]:
+    """Each setting's measures by the axis' value, over the seeds."""
     doc = store.read_plan()
-    groups: dict[str, dict[float, list[float]]] = defaultdict(lambda: defaultdict(list))
+    groups: dict[str, dict[str, list[dict[str, float]]]] = defaultdict(lambda: defaultdict(list))
     times: dict[str, list[float]] = defaultdict(list)
     for run in doc["runs"]:
         if store.read_run(run["id"]) is None:
             continue
         values = run["values"]
-        other = {k: v for k, v in values.items() if k not in ("seed", "physics.friction")}
+        other = {k: v for k, v in values.items() if k not in ("seed", axis)}
         key = json.dumps(other, sort_keys=True)
         with xr.open_dataset(store.run_path(run["id"]), engine="h5netcdf") as ds:
-            groups[key][float(values["physics.friction"])].append(
-                slope_angles(list(ds.surface.values))
-            )
+            groups[key][json.dumps(values[axis])].append(measures(ds.surface.values))
             times[key].append(float(ds.deposit_time))
     rows = []
-    for key, by_friction in sorted(groups.items()):
-        stats = {}
-        for f in sorted(by_friction):
-            a = np.asarray(by_friction[f])
-            stats[f] = {
-                "mean": float(a.mean()),
-                "min": float(a.min()),
-                "max": float(a.max()),
-                "sd": float(a.std(ddof=1)) if a.size > 1 else float("nan"),
-                "seeds": int(a.size),
-                "values": a.tolist(),
-            }
-        fs = sorted(stats)
-        rises = [
-            stats[b]["mean"] - stats[a]["mean"] > max(stats[a]["sd"], stats[b]["sd"])
-            for a, b in itertools.pairwise(fs)
-        ]
+    for key, by_value in sorted(groups.items()):
+        order = sorted(by_value, key=lambda v: np.mean(json.loads(v)))
+        stats = {
+            m: {_label(json.loads(v)): _stats([r[m] for r in by_value[v]]) for v in order}
+            for m in MEASURES
+        }
+        rises = {
+            m: [
+                s[b]["mean"] - s[a]["mean"] > max(s[a]["sd"], s[b]["sd"])
+                for a, b in itertools.pairwise(s)
+            ]
+            for m, s in stats.items()
+        }
         rows.append(
             {
                 "values": json.loads(key),
-                "by_friction": stats,
+                "by_value": stats,
                 "rises": rises,
                 "deposit_s": float(np.mean(times[key])),
             }
         )
-    return {"sweep": doc["sweep"], "rows": rows}
+    return {"sweep": doc["sweep"], "axis": axis, "measures": MEASURES, "rows": rows}
 
 
 def table(report: dict[str, Any]) -> str:
-    fs = sorted({f for r in report["rows"] for f in r["by_friction"]})
+    axis = report["axis"]
     lines = [
-        f"# Fig. 9 on `{report['sweep']}`: flank angle (deg), mean (range; seed sd)",
+        f"# `{report['sweep']}`: the surface's slope (deg) against `{axis}`, mean (range; seed sd)",
         "",
-        "| setting | "
-        + " | ".join(f"friction {f:g}" for f in fs)
-        + " | rises beyond the spread | deposit s |",
-        "| --- |" + " --- |" * len(fs) + " --- | --- |",
+        "band: median slope between 20 and 80 % of the height; mean: mean 8 px slope; "
+        "steepN: its Nth percentile over the columns. Rises: each step up of the axis "
+        "beyond the larger seed deviation.",
     ]
     for r in report["rows"]:
         name = ", ".join(f"{k.removeprefix('physics.')}={v}" for k, v in r["values"].items())
-        cells = [
-            f"{s['mean']:.1f} ({s['min']:.1f}-{s['max']:.1f}; {s['sd']:.1f})"
-            for f in fs
-            for s in [r["by_friction"][f]]
+        labels = list(next(iter(r["by_value"].values())))
+        lines += [
+            "",
+            f"## {name or 'as swept'} (deposit {r['deposit_s']:.1f} s a run)",
+            "",
+            f"| measure | {' | '.join(f'{axis} {v}' for v in labels)} | rises |",
+            "| --- |" + " --- |" * len(labels) + " --- |",
         ]
-        rises = " / ".join("yes" if x else "no" for x in r["rises"])
-        lines.append(f"| {name} | " + " | ".join(cells) + f" | {rises} | {r['deposit_s']:.1f} |")
+        for m in report["measures"]:
+            cells = [
+                f"{s['mean']:.1f} ({s['min']:.1f}-{s['max']:.1f}; {s['sd']:.1f})"
+                for s in r["by_value"][m].values()
+            ]
+            rises = " / ".join("yes" if x else "no" for x in r["rises"][m])
+            lines.append(f"| {m} | " + " | ".join(cells) + f" | {rises} |")
     return "\n".join(lines) + "\n"
 
 
@@ -97,8 +149,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("results", type=Path)
     parser.add_argument("--name")
+    parser.add_argument("--axis", default="physics.friction")
     args = parser.parse_args()
-    report = read(Store(args.results))
+    report = read(Store(args.results), args.axis)
     name = args.name or args.results.name
     (RESULTS / f"{name}.json").write_text(json.dumps(report, indent=1, default=str) + "\n")
     (RESULTS / f"{name}.md").write_text(table(report))
