@@ -96,12 +96,16 @@ def run_plan(args: argparse.Namespace) -> int:
 SCHEDULER_LOST = 3
 #: Exit status of a sweep whose results folder's disk filled mid-sweep (likewise).
 DISK_FULL = 4
+#: Exit status of a sweep whose results URL went out of reach mid-sweep and stayed so (what
+#: is stored is kept in the local copy, to be sent by the next run).
+URL_LOST = 5
 
 
 def run_sweep(args: argparse.Namespace) -> int:
     """Run the sweep's missing runs; exit status 1 if any failed, :data:`SCHEDULER_LOST`
-    if the scheduler went away mid-sweep, :data:`DISK_FULL` if the disk filled."""
-    from sandpic.sweep.runner import DiskFull, SchedulerLost
+    if the scheduler went away mid-sweep, :data:`DISK_FULL` if the disk filled,
+    :data:`URL_LOST` if the results' URL went out of reach."""
+    from sandpic.sweep.runner import DiskFull, SchedulerLost, URLLost
     from sandpic.sweep.runner import run_plan as execute_plan
 
     plan = plan_sweep(load_sweep(args.sweep))  # every check before anything is written
@@ -138,6 +142,9 @@ def run_sweep(args: argparse.Namespace) -> int:
     except DiskFull as exc:
         print(f"sandpic: error: {args.sweep}: {exc}", file=sys.stderr)
         return DISK_FULL
+    except URLLost as exc:
+        print(f"sandpic: error: {args.sweep}: {exc}", file=sys.stderr)
+        return URL_LOST
     print(
         f"{store.name}: {outcome.skipped + outcome.done} of {outcome.planned} runs stored, "
         f"{outcome.failed} failed; dataset {store.dataset_name}",
@@ -148,11 +155,12 @@ def run_sweep(args: argparse.Namespace) -> int:
 
 def _results_out(where: str) -> Store:
     """The store ``--out`` names: a folder this process can write, or the local copy of
-    the results folder at an fsspec URL (:mod:`sandpic.sweep.remote`)."""
+    the results folder at an fsspec URL (:mod:`sandpic.sweep.remote`), what it holds that
+    the URL lacks sent first."""
     from sandpic.sweep.remote import is_url, open_store
 
     if is_url(where):
-        store: Store = open_store(where)
+        store: Store = open_store(where, sweep=True)
         return store
     out = Path(where)
     if out.exists() and not out.is_dir():

@@ -27,7 +27,11 @@ is missing (workers that outlived their scheduler may still have stored a few). 
 that fills mid-sweep (a worker, or this process, cannot write) ends it likewise, with
 :class:`DiskFull`: the runs in flight are cancelled, no file is left half-written under its
 name (every file is written under a temporary name and renamed), the last dataset stays
-whole, and a rerun once there is room runs only what is missing.
+whole, and a rerun once there is room runs only what is missing. Results at a URL whose
+service goes out of reach mid-sweep (:mod:`sandpic.sweep.remote`) go on into its local
+copy, and the files not sent are sent once more at the end; if the URL still cannot be
+written, the sweep ends with :class:`URLLost` once every run has ended: the next ``sweep
+run`` sends what the URL lacks and runs none of it again.
 """
 
 from __future__ import annotations
@@ -51,7 +55,7 @@ from sandpic.sweep.plan import Plan, Run
 from sandpic.sweep.store import CORRUPT, DONE, Shipped, Store, Stored
 from sandpic.sweep.task import execute
 
-__all__ = ["DiskFull", "Outcome", "SchedulerLost", "delivery_text", "run_plan"]
+__all__ = ["DiskFull", "Outcome", "SchedulerLost", "URLLost", "delivery_text", "run_plan"]
 
 #: Seconds to reach a scheduler given by address before giving up.
 CONNECT_TIMEOUT = 10
@@ -80,6 +84,12 @@ class SchedulerLost(RuntimeError):
 class DiskFull(RuntimeError):
     """The results folder's disk filled mid-sweep; the message is one line for the user:
     what is stored, and how to go on."""
+
+
+class URLLost(RuntimeError):
+    """The URL of the results went out of reach mid-sweep, and was still out of reach at
+    its end; the message is one line for the user: what is stored in the local copy, what
+    of it the URL lacks, and how to go on."""
 
 
 @dataclass(frozen=True)
@@ -121,11 +131,12 @@ def run_plan(
     if not todo:
         store.write_plan(plan)
         store.write_dataset()
-        return Outcome(len(plan.runs), skipped, 0, 0)
+        return _sent(plan, store, Outcome(len(plan.runs), skipped, 0, 0))
     store.check_room(plan, todo)
     try:
-        return _run(plan, store, todo, skipped, workers, scheduler, retries, timeout,
-                    memory_mib, refresh, window, say, ship)  # fmt: skip
+        outcome = _run(plan, store, todo, skipped, workers, scheduler, retries, timeout,
+                       memory_mib, refresh, window, say, ship)  # fmt: skip
+        return _sent(plan, store, outcome)
     except OSError as exc:
         if not _no_space(exc):
             raise
@@ -283,8 +294,12 @@ def _collect(
     """Record each run as it ends (its report into ``known``); bring the dataset up to
     date now and then."""
     next_refresh = time.monotonic() + refresh
+    lost = None
     for future, run, result in submit:
         stored = store.receive(result) if isinstance(result, (Stored, Shipped)) else None
+        if store.mirror is not None and store.mirror.lost not in (None, lost):
+            lost = store.mirror.lost
+            progress.say(f"{lost}; the sweep goes on into the local copy {store.root}", True)
         if isinstance(result, Stored) and stored is None:  # written where we do not see
             store.write_failure(run.id, LOST.format(folder=store.runs))
             progress.failed += 1
@@ -330,6 +345,28 @@ def _lost(
         f"{stored} of {len(plan.runs)} runs stored in {store.name}, every one kept: start "
         "a scheduler and run the same command again to run the "
         f"{len(plan.runs) - stored} missing"
+    )
+
+
+def _sent(plan: Plan, store: Store, outcome: Outcome) -> Outcome:
+    """``outcome``, once what the local copy of a URL holds is at the URL too (one more
+    try, if the URL went out of reach mid-sweep); else :class:`URLLost`."""
+    mirror = store.mirror
+    if mirror is None or mirror.lost is None:
+        return outcome
+    mirror.send_unsent()
+    if mirror.lost is None:
+        return outcome
+    stored = int((store.table([r.id for r in plan.runs]).state == DONE).sum())
+    missing = len(plan.runs) - stored
+    unsent = mirror.unsent_runs()
+    why = mirror.lost.removeprefix(f"{mirror.url}: ")
+    raise URLLost(
+        f"lost {mirror.url} mid-sweep ({why}); {stored} of {len(plan.runs)} runs stored in "
+        f"its local copy {store.root}, {unsent} of them not sent there yet, every one kept: "
+        f"run the same command again once {mirror.url} can be reached to send what it "
+        "lacks (no stored run is run again)"
+        + (f" and run the {missing} missing" if missing else "")
     )
 
 

@@ -137,19 +137,29 @@ def test_the_command_line_takes_a_file_url_end_to_end(sweep_file: Path, tmp_path
     assert again.returncode == 0 and "4 of 4 runs already stored" in again.stderr
 
 
-def test_a_copy_changed_after_its_last_update_is_brought_back(
+def test_a_copy_changed_after_its_last_update_is_kept_and_sent_by_the_next_sweep(
     sweep_file: Path, scheduler: str, memory: fsspec.AbstractFileSystem
 ) -> None:
-    """A write to the copy that never reached the URL (its process killed before) is
-    undone by the next update: the copy's file is the URL's again."""
+    """A write to the copy that never reached the URL (its process killed before, or the
+    URL out of reach) is kept by the next update, and sent by the next sweep's; where the
+    URL's file changed since too (another machine's), the URL's is taken."""
     url = "memory://bucket/stale"
     store = open_store(url)
     run_plan(plan_sweep(load_sweep(sweep_file)), store, scheduler=scheduler)
     store.close()
     there = memory.cat_file("/bucket/stale/sweep.h5")
     store.dataset.write_bytes(b"a dataset that was never sent")
-    open_store(url).close()
-    assert store.dataset.read_bytes() == there
+    open_store(url).close()  # a reader's update: kept, not sent
+    assert store.dataset.read_bytes() == b"a dataset that was never sent"
+    assert memory.cat_file("/bucket/stale/sweep.h5") == there
+    open_store(url, sweep=True).close()
+    assert memory.cat_file("/bucket/stale/sweep.h5") == b"a dataset that was never sent"
+
+    store.plan_file.write_bytes(b"never sent")
+    memory.pipe_file("/bucket/stale/plan.json", b"changed there")
+    open_store(url, sweep=True).close()
+    assert store.plan_file.read_bytes() == b"changed there"
+    assert memory.cat_file("/bucket/stale/plan.json") == b"changed there"
 
 
 def test_a_copy_in_use_is_not_updated_under_its_user(
@@ -167,8 +177,10 @@ def test_a_copy_in_use_is_not_updated_under_its_user(
     assert unsent.exists() and reader.status() == store.status()
     reader.close()
     store.close()
-    open_store(url)  # nobody uses it now: brought up to date
-    assert not unsent.exists()
+    open_store(url).close()  # nobody uses it now: brought up to date, the file kept
+    assert unsent.exists() and not memory.exists(f"/bucket/busy/runs/{unsent.name}")
+    open_store(url, sweep=True).close()  # a sweep's: sent
+    assert memory.cat_file(f"/bucket/busy/runs/{unsent.name}") == unsent.read_bytes()
 
 
 def test_a_run_file_the_sweep_does_not_see_is_not_counted_stored(tmp_path: Path) -> None:

@@ -47,6 +47,8 @@ class Remote(Protocol):
     it (:class:`sandpic.sweep.remote.Mirror` is one)."""
 
     url: str
+    #: Why the URL could not be written mid-sweep (one line), once it could not.
+    lost: str | None
 
     def put(self, path: Path) -> None:
         """Send the local copy's file ``path`` to the URL, whole."""
@@ -56,6 +58,12 @@ class Remote(Protocol):
 
     def close(self) -> None:
         """Leave the local copy: another process may bring it up to date now."""
+
+    def send_unsent(self) -> None:
+        """Send the files of the copy that the URL does not hold as they are."""
+
+    def unsent_runs(self) -> int:
+        """How many run files the copy holds that the URL does not."""
 
 
 class Store:
@@ -93,7 +101,9 @@ class Store:
         (:class:`Shipped`) is written here under a temporary name and renamed, its
         failure record cleared; the report of one it wrote (:class:`Stored`) is kept if
         that file is here, as the worker left it; else None (the worker wrote where this
-        process does not see it)."""
+        process does not see it). Either is then sent to the URL of a local copy; where
+        another machine had stored the run there first, its file replaces this one, and
+        the report returned, of the file as it was, no longer matches the file."""
         if isinstance(result, Stored):
             path = self.run_path(result.run_id)
             try:
@@ -108,9 +118,9 @@ class Store:
         path = self.run_path(result.run_id)
         write_atomic(path, lambda tmp: tmp.write_bytes(result.data))
         self.error_path(result.run_id).unlink(missing_ok=True)
+        st = os.stat(path)  # before it is sent: another writer's may replace it
         self._wrote(path)
         self._removed(self.error_path(result.run_id))
-        st = os.stat(path)
         summary = replace(result.summary, path=path)
         key = (st.st_ino, st.st_size, st.st_mtime_ns)
         return Stored(result.run_id, key, summary, result.image, shipped=True)
