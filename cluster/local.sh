@@ -25,8 +25,8 @@ start)
         > "$state/scheduler.log" 2>&1 &
     echo $! > "$state/scheduler.pid"
     for i in $(seq 1 "$workers"); do
-        dask worker "tcp://127.0.0.1:$port" --host 127.0.0.1 --nthreads 1 \
-            --memory-limit "${MEMORY_LIMIT:-2GiB}" --name "local-$i" \
+        dask worker "tcp://127.0.0.1:$port" --host 127.0.0.1 --dashboard-address 127.0.0.1:0 \
+            --nthreads 1 --memory-limit "${MEMORY_LIMIT:-2GiB}" --name "local-$i" \
             > "$state/worker-$i.log" 2>&1 &
         echo $! > "$state/worker-$i.pid"
     done

@@ -2,8 +2,8 @@
 # encrypted and authenticated by certificates of one certificate authority.
 # Make the files with tls/make-certs.sh, copy them to every machine (same paths), then
 #   export DASK_CONFIG=cluster/tls/dask-tls.yaml
-#   dask scheduler --host 0.0.0.0 --protocol tls
-#   dask worker tls://SCHEDULER_HOST:8786 --nthreads 1
+#   dask scheduler --host 0.0.0.0 --protocol tls --dashboard-address 127.0.0.1:8787
+#   dask worker tls://SCHEDULER_HOST:8786 --nthreads 1 --dashboard-address 127.0.0.1:0
 #   sandpic sweep run FILE --scheduler tls://SCHEDULER_HOST:8786
 distributed:
   comm:

@@ -15,6 +15,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import dask
 import numpy as np
 import psutil
 import pytest
@@ -49,9 +50,11 @@ DASK = str(Path(sys.executable).parent / "dask")
 
 
 class DaskCluster:
-    """A scheduler and ``workers`` worker processes (no nanny: a killed worker stays dead),
-    with ``env`` added to their environment, ``worker_args`` to each worker's command and
-    ``worker_prefix`` before it (a command that runs the worker)."""
+    """A scheduler and ``workers`` worker processes (no nanny: a killed worker stays dead;
+    ``nanny``: each under a nanny, as ``dask worker`` starts them by default), listening on
+    127.0.0.1 only (their dashboards too), with ``env`` added to their environment,
+    ``worker_args`` to each worker's command and ``worker_prefix`` before it (a command that
+    runs the worker); ``protocol``: the scheduler's (``tls``: with the TLS config in ``env``)."""
 
     def __init__(
         self,
@@ -61,13 +64,19 @@ class DaskCluster:
         env: dict[str, str] | None = None,
         worker_args: tuple[str, ...] = (),
         worker_prefix: tuple[str, ...] = (),
+        protocol: str = "tcp",
+        nanny: bool = False,
     ) -> None:
         self.env = {**os.environ, "DASK_CONFIG": str(CLUSTER / "dask.yaml"), **(env or {})}
+        #: What a client of this process needs to connect (the TLS config's keys, dotted).
+        self.client_config = dict(_dotted(_config(self.env))) if protocol == "tls" else {}
         file = folder / "scheduler.json"
         self.scheduler = self._start(
             [
                 DASK,
                 "scheduler",
+                "--protocol",
+                protocol,
                 "--host",
                 "127.0.0.1",
                 "--port",
@@ -84,10 +93,10 @@ class DaskCluster:
             assert time.monotonic() < deadline, "the scheduler did not start"
             time.sleep(0.2)
         self.address = json.loads(file.read_text())["address"]
-        assert self.address.startswith("tcp://127.0.0.1:")
+        assert self.address.startswith(f"{protocol}://127.0.0.1:")
         self.workers: list[subprocess.Popen[bytes]] = []
         try:
-            self._start_workers(folder, workers, worker_args, worker_prefix)
+            self._start_workers(folder, workers, worker_args, worker_prefix, nanny)
         except BaseException:  # a worker that does not start: stop what did
             self.close()
             raise
@@ -98,6 +107,7 @@ class DaskCluster:
         workers: int,
         worker_args: tuple[str, ...],
         worker_prefix: tuple[str, ...],
+        nanny: bool,
     ) -> None:
         self.workers = [
             self._start(
@@ -108,9 +118,11 @@ class DaskCluster:
                     self.address,
                     "--host",
                     "127.0.0.1",
+                    "--dashboard-address",
+                    "127.0.0.1:0",
                     "--nthreads",
                     "1",
-                    "--no-nanny",
+                    "--nanny" if nanny else "--no-nanny",
                     "--name",
                     f"w{i}",
                     *worker_args,
@@ -129,8 +141,13 @@ class DaskCluster:
     def wait_for_workers(self, n: int) -> None:
         from distributed import Client
 
-        with Client(self.address, timeout=30) as client:
+        with dask.config.set(self.client_config), Client(self.address, timeout=30) as client:
             client.wait_for_workers(n, timeout=60)
+
+    def pids(self) -> list[int]:
+        """The scheduler's, the workers' and every process they started."""
+        top = [self.scheduler.pid, *(w.pid for w in self.workers)]
+        return top + [p.pid for pid in top for p in _descendants(pid)]
 
     def close(self) -> None:
         """SIGTERM to every process; one still running after a few seconds (a worker
@@ -150,6 +167,24 @@ class DaskCluster:
                         child.kill()
                 p.kill()
                 p.wait()
+
+
+def _config(env: dict[str, str]) -> dict[str, Any]:
+    """The Dask configuration that the files of ``env``'s ``DASK_CONFIG`` give."""
+    import yaml
+
+    path = env.get("DASK_CONFIG")
+    return yaml.safe_load(Path(path).read_text()) if path else {}
+
+
+def _dotted(tree: dict[str, Any], prefix: str = "") -> Iterator[tuple[str, Any]]:
+    """The leaves of a configuration tree by their dotted keys (``dask.config.set`` sets
+    each, where a nested dict would replace the whole of its first key)."""
+    for key, value in tree.items():
+        if isinstance(value, dict) and value:
+            yield from _dotted(value, f"{prefix}{key}.")
+        else:
+            yield f"{prefix}{key}", value
 
 
 def _descendants(pid: int) -> list[psutil.Process]:

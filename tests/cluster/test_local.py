@@ -9,7 +9,10 @@ import sys
 import time
 from pathlib import Path
 
+import psutil
+
 from sandpic.sweep.store import Store
+from tests.cluster.test_tls import listening
 from tests.helpers import sandpic
 from tests.sweep.conftest import TINY
 
@@ -55,6 +58,14 @@ def test_local_cluster_runs_a_sweep(tmp_path: Path) -> None:
         assert [s for s, _ in status.values()] == ["done", "done"]
         log = (state / "scheduler.log").read_text()
         assert "tcp://127.0.0.1:" in log and "0.0.0.0" not in log
+        # what listens, as the kernel has it (a log's "127.0.0.1" was once a dashboard on
+        # every address): the scheduler, its dashboard, the worker's nanny, the worker and
+        # its dashboard, on the loopback only
+        pids = [int((state / f"{n}.pid").read_text()) for n in ("scheduler", "worker-1")]
+        found = {pid: listening(pid) for pid in pids}
+        found.update({c.pid: listening(c.pid) for c in psutil.Process(pids[1]).children()})
+        assert sum(map(len, found.values())) == 5, found
+        assert {ip for a in found.values() for ip, _ in a} == {"127.0.0.1"}, found
     finally:
         stopped = subprocess.run([str(LOCAL), "stop", str(state)], env=env, capture_output=True)
         assert stopped.returncode == 0
