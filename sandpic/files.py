@@ -1,13 +1,15 @@
-"""Writing a file so that readers see all of it or none of it."""
+"""Writing a file so that readers see all of it or none of it, and telling a write that
+failed for want of room."""
 
 from __future__ import annotations
 
+import errno
 import os
 import threading
 from collections.abc import Callable
 from pathlib import Path
 
-__all__ = ["write_atomic"]
+__all__ = ["no_space", "write_atomic"]
 
 
 def write_atomic(path: Path, write: Callable[[Path], object]) -> Path:
@@ -21,3 +23,12 @@ def write_atomic(path: Path, write: Callable[[Path], object]) -> Path:
     finally:
         tmp.unlink(missing_ok=True)
     return path
+
+
+def no_space(exc: BaseException | None) -> bool:
+    """Whether ``exc`` says a disk is full (also as HDF5's own error text, in which h5py
+    does not always keep the errno)."""
+    if isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT):
+        return True
+    text = str(exc) if exc is not None else ""
+    return "No space left on device" in text or "Disk quota exceeded" in text

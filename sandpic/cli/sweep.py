@@ -105,6 +105,7 @@ def run_sweep(args: argparse.Namespace) -> int:
     """Run the sweep's missing runs; exit status 1 if any failed, :data:`SCHEDULER_LOST`
     if the scheduler went away mid-sweep, :data:`DISK_FULL` if the disk filled,
     :data:`URL_LOST` if the results' URL went out of reach."""
+    from sandpic.sweep.quiet import quiet_no_space
     from sandpic.sweep.runner import DiskFull, SchedulerLost, URLLost
     from sandpic.sweep.runner import run_plan as execute_plan
 
@@ -123,8 +124,10 @@ def run_sweep(args: argparse.Namespace) -> int:
     store = _results_out(args.out if args.out is not None else f"results/{plan.sweep.name}")
     _check_plan_matches(store, plan)
     # the client's own log of a lost scheduler ("Failed to reconnect ...") would come
-    # before the one line that says what is stored and how to go on
+    # before the one line that says what is stored and how to go on, and so would h5py's
+    # tracebacks of a write that found the disk full
     logging.getLogger("distributed.client").setLevel(logging.CRITICAL)
+    quiet_no_space()
     try:
         outcome = execute_plan(
             plan,

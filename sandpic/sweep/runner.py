@@ -50,8 +50,10 @@ from distributed import Client, Future, LocalCluster, as_completed
 from distributed.comm import CommClosedError
 from distributed.scheduler import KilledWorker
 
+from sandpic.files import no_space
 from sandpic.scene import SceneError
 from sandpic.sweep.plan import Plan, Run
+from sandpic.sweep.quiet import QuietWorkers
 from sandpic.sweep.store import CORRUPT, DONE, Shipped, Store, Stored
 from sandpic.sweep.task import execute
 
@@ -138,7 +140,7 @@ def run_plan(
                        memory_mib, refresh, window, say, ship)  # fmt: skip
         return _sent(plan, store, outcome)
     except OSError as exc:
-        if not _no_space(exc):
+        if not no_space(exc):
             raise
         if scheduler is None:  # the embedded cluster is gone: no worker writes any more
             with suppress(OSError):
@@ -187,7 +189,7 @@ def _run(
                 store.write_dataset(known=known)
             raise
         except (CommClosedError, OSError, TimeoutError) as exc:
-            if _no_space(exc):  # stop what still runs; what is stored is laid out below
+            if no_space(exc):  # stop what still runs; what is stored is laid out below
                 submit.cancel()
                 with suppress(OSError, SceneError):
                     store.write_dataset(known=known)
@@ -311,7 +313,7 @@ def _collect(
                 progress.written += not stored.shipped
         else:
             exc = future.exception()
-            if _no_space(exc):  # no room for its file, nor for the others': stop
+            if no_space(exc):  # no room for its file, nor for the others': stop
                 raise OSError(errno.ENOSPC, f"a worker could not write run {run.id}: {exc}")
             store.write_failure(run.id, _reason(exc))
             progress.failed += 1
@@ -370,15 +372,6 @@ def _sent(plan: Plan, store: Store, outcome: Outcome) -> Outcome:
     )
 
 
-def _no_space(exc: BaseException | None) -> bool:
-    """Whether ``exc`` says a disk is full (also as HDF5's own error text, in which h5py
-    does not always keep the errno)."""
-    if isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT):
-        return True
-    text = str(exc) if exc is not None else ""
-    return "No space left on device" in text or "Disk quota exceeded" in text
-
-
 def _full(plan: Plan, store: Store, exc: OSError) -> DiskFull:
     """The sweep's end when the results folder's disk is full: the one line that says what
     is stored and how to go on."""
@@ -435,6 +428,7 @@ def _client(workers: int | None, scheduler: str | None) -> Iterator[Client]:
         ) as cluster,
         Client(cluster) as client,
     ):
+        client.register_plugin(QuietWorkers())  # their output is this process's terminal
         yield client
 
 

@@ -634,11 +634,9 @@ def test_the_disk_filled_mid_sweep_then_room_made(
     filler = fill(small_disk)
     _, err = process.communicate(timeout=300)
     assert process.returncode == 4, err
-    ours = [line for line in err.splitlines() if line.startswith("sandpic")]
-    assert len(ours) == 1 and "Traceback (most recent call last)" not in err.split(ours[0])[1]
-    assert (
-        f"the disk of {store.root} is full" in ours[0] and "run the same command again" in ours[0]
-    )
+    line = err.strip()  # the workers' logs and h5py's tracebacks of the failed writes too
+    assert "\n" not in line and line.startswith(f"sandpic: error: {sweep}: "), err
+    assert f"the disk of {store.root} is full" in line and "run the same command again" in line
     assert every_visible_file_is_whole(store)
     kept = {p.name: p.stat().st_mtime_ns for p in store.runs.glob("*.h5")}
     assert 2 <= len(kept) < 12 and not list(store.runs.glob(".*.tmp"))
