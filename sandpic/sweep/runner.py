@@ -136,74 +136,53 @@ def run_plan(
         return _sent(plan, store, Outcome(len(plan.runs), skipped, 0, 0))
     store.check_room(plan, todo)
     try:
-        outcome = _run(plan, store, todo, skipped, workers, scheduler, retries, timeout,
-                       memory_mib, refresh, window, say, ship)  # fmt: skip
-        return _sent(plan, store, outcome)
-    except OSError as exc:
+        with _client(workers, scheduler) as client:  # connected: now the folder is written
+            store.write_plan(plan)
+            say(f"Dask dashboard: {client.dashboard_link}", True)
+            token = store.open_probe()
+            submit = _Submitter(
+                client,
+                store,
+                todo,
+                window=window,
+                retries=retries,
+                timeout=timeout,
+                memory_mib=memory_mib,
+                keep=plan.sweep.keep,
+                probe="" if ship else token,  # no probe file has an empty token
+            )
+            progress = _Progress(len(todo), say, _Running(client))
+            known: dict[str, Stored] = {}
+            try:
+                _collect(submit, store, progress, refresh, known)
+            except KeyboardInterrupt:  # keep what is stored, laid out, for the next run
+                with suppress(SceneError):  # a URL out of reach: the interrupt is the news
+                    store.write_delivery(progress.written, progress.shipped)
+                    store.write_dataset(known=known)
+                raise
+            except (CommClosedError, OSError, TimeoutError) as exc:
+                if no_space(exc):  # stop what still runs; what is stored is laid out below
+                    submit.cancel()
+                    with suppress(OSError, SceneError):
+                        store.write_dataset(known=known)
+                    raise
+                if client.status == "running" and not isinstance(exc, CommClosedError):
+                    raise  # not the scheduler's connection
+                raise _lost(scheduler, plan, store, progress, known, exc) from None
+            finally:
+                store.probe_path(token).unlink(missing_ok=True)
+            store.write_delivery(progress.written, progress.shipped)
+            progress.show(final=True)
+        store.remove_leftovers(r.id for r in todo)
+        store.write_dataset(known=known)
+    except OSError as exc:  # a worker's run, or this process, found no room
         if not no_space(exc):
             raise
         if scheduler is None:  # the embedded cluster is gone: no worker writes any more
             with suppress(OSError):
                 store.remove_leftovers(r.id for r in todo)
         raise _full(plan, store, exc) from None
-
-
-def _run(
-    plan: Plan,
-    store: Store,
-    todo: list[Run],
-    skipped: int,
-    workers: int | None,
-    scheduler: str | None,
-    retries: int,
-    timeout: float | None,
-    memory_mib: float | None,
-    refresh: float,
-    window: int,
-    say: Report,
-    ship: bool,
-) -> Outcome:
-    """:func:`run_plan` once the runs to do are known."""
-    with _client(workers, scheduler) as client:  # connected: now the folder is written
-        store.write_plan(plan)
-        say(f"Dask dashboard: {client.dashboard_link}", True)
-        token = store.open_probe()
-        submit = _Submitter(
-            client,
-            store,
-            todo,
-            window=window,
-            retries=retries,
-            timeout=timeout,
-            memory_mib=memory_mib,
-            keep=plan.sweep.keep,
-            probe="" if ship else token,  # no probe file has an empty token
-        )
-        progress = _Progress(len(todo), say, _Running(client))
-        known: dict[str, Stored] = {}
-        try:
-            _collect(submit, store, progress, refresh, known)
-        except KeyboardInterrupt:  # keep what is stored, laid out, for the next run
-            with suppress(SceneError):  # a URL out of reach: the interrupt is the news
-                store.write_delivery(progress.written, progress.shipped)
-                store.write_dataset(known=known)
-            raise
-        except (CommClosedError, OSError, TimeoutError) as exc:
-            if no_space(exc):  # stop what still runs; what is stored is laid out below
-                submit.cancel()
-                with suppress(OSError, SceneError):
-                    store.write_dataset(known=known)
-                raise
-            if client.status == "running" and not isinstance(exc, CommClosedError):
-                raise  # not the scheduler's connection
-            raise _lost(scheduler, plan, store, progress, known, exc) from None
-        finally:
-            store.probe_path(token).unlink(missing_ok=True)
-        store.write_delivery(progress.written, progress.shipped)
-        progress.show(final=True)
-    store.remove_leftovers(r.id for r in todo)
-    store.write_dataset(known=known)
-    return Outcome(len(plan.runs), skipped, progress.done, progress.failed)
+    return _sent(plan, store, Outcome(len(plan.runs), skipped, progress.done, progress.failed))
 
 
 class _Submitter:
