@@ -16,7 +16,8 @@ running the sweep. Every file is written to a temporary name of its writer's in 
 folder and renamed when complete, so a reader sees a whole file or none, and no HDF5
 file is ever open for writing in two processes. A store may be the local copy of a
 results folder at a URL (:mod:`sandpic.sweep.remote`): each file it writes or removes is
-then written or removed there too. Files here
+then written or removed there too (a sweep's store holds in the copy what it cannot send,
+for the next sweep to send). Files here
 are data: JSON and HDF5, never unpickled or evaluated; a run id is 16 hex digits, so it
 cannot name a path outside the folder.
 
