@@ -27,7 +27,11 @@ is missing (workers that outlived their scheduler may still have stored a few). 
 that fills mid-sweep (a worker, or this process, cannot write) ends it likewise, with
 :class:`DiskFull`: the runs in flight are cancelled, no file is left half-written under its
 name (every file is written under a temporary name and renamed), the last dataset stays
-whole, and a rerun once there is room runs only what is missing.
+whole, and a rerun once there is room runs only what is missing. Results at a URL whose
+service goes out of reach mid-sweep (:mod:`sandpic.sweep.remote`) go on into its local
+copy, and the files not sent are sent once more at the end; if the URL still cannot be
+written, the sweep ends with :class:`URLLost` once every run has ended: the next ``sweep
+run`` sends what the URL lacks and runs none of it again.
 """
 
 from __future__ import annotations
@@ -46,12 +50,14 @@ from distributed import Client, Future, LocalCluster, as_completed
 from distributed.comm import CommClosedError
 from distributed.scheduler import KilledWorker
 
+from sandpic.files import no_space
 from sandpic.scene import SceneError
 from sandpic.sweep.plan import Plan, Run
+from sandpic.sweep.quiet import QuietWorkers
 from sandpic.sweep.store import CORRUPT, DONE, Shipped, Store, Stored
 from sandpic.sweep.task import execute
 
-__all__ = ["DiskFull", "Outcome", "SchedulerLost", "delivery_text", "run_plan"]
+__all__ = ["DiskFull", "Outcome", "SchedulerLost", "URLLost", "delivery_text", "run_plan"]
 
 #: Seconds to reach a scheduler given by address before giving up.
 CONNECT_TIMEOUT = 10
@@ -80,6 +86,12 @@ class SchedulerLost(RuntimeError):
 class DiskFull(RuntimeError):
     """The results folder's disk filled mid-sweep; the message is one line for the user:
     what is stored, and how to go on."""
+
+
+class URLLost(RuntimeError):
+    """The URL of the results went out of reach mid-sweep, and was still out of reach at
+    its end; the message is one line for the user: what is stored in the local copy, what
+    of it the URL lacks, and how to go on."""
 
 
 @dataclass(frozen=True)
@@ -121,76 +133,56 @@ def run_plan(
     if not todo:
         store.write_plan(plan)
         store.write_dataset()
-        return Outcome(len(plan.runs), skipped, 0, 0)
+        return _sent(plan, store, Outcome(len(plan.runs), skipped, 0, 0))
     store.check_room(plan, todo)
     try:
-        return _run(plan, store, todo, skipped, workers, scheduler, retries, timeout,
-                    memory_mib, refresh, window, say, ship)  # fmt: skip
-    except OSError as exc:
-        if not _no_space(exc):
+        with _client(workers, scheduler) as client:  # connected: now the folder is written
+            store.write_plan(plan)
+            say(f"Dask dashboard: {client.dashboard_link}", True)
+            token = store.open_probe()
+            submit = _Submitter(
+                client,
+                store,
+                todo,
+                window=window,
+                retries=retries,
+                timeout=timeout,
+                memory_mib=memory_mib,
+                keep=plan.sweep.keep,
+                probe="" if ship else token,  # no probe file has an empty token
+            )
+            progress = _Progress(len(todo), say, _Running(client))
+            known: dict[str, Stored] = {}
+            try:
+                _collect(submit, store, progress, refresh, known)
+            except KeyboardInterrupt:  # keep what is stored, laid out, for the next run
+                with suppress(SceneError):  # a URL out of reach: the interrupt is the news
+                    store.write_delivery(progress.written, progress.shipped)
+                    store.write_dataset(known=known)
+                raise
+            except (CommClosedError, OSError, TimeoutError) as exc:
+                if no_space(exc):  # stop what still runs; what is stored is laid out below
+                    submit.cancel()
+                    with suppress(OSError, SceneError):
+                        store.write_dataset(known=known)
+                    raise
+                if client.status == "running" and not isinstance(exc, CommClosedError):
+                    raise  # not the scheduler's connection
+                raise _lost(scheduler, plan, store, progress, known, exc) from None
+            finally:
+                store.probe_path(token).unlink(missing_ok=True)
+            store.write_delivery(progress.written, progress.shipped)
+            progress.show(final=True)
+        store.remove_leftovers(r.id for r in todo)
+        store.write_dataset(known=known)
+    except OSError as exc:  # a worker's run, or this process, found no room
+        if not no_space(exc):
             raise
         if scheduler is None:  # the embedded cluster is gone: no worker writes any more
             with suppress(OSError):
                 store.remove_leftovers(r.id for r in todo)
         raise _full(plan, store, exc) from None
-
-
-def _run(
-    plan: Plan,
-    store: Store,
-    todo: list[Run],
-    skipped: int,
-    workers: int | None,
-    scheduler: str | None,
-    retries: int,
-    timeout: float | None,
-    memory_mib: float | None,
-    refresh: float,
-    window: int,
-    say: Report,
-    ship: bool,
-) -> Outcome:
-    """:func:`run_plan` once the runs to do are known."""
-    with _client(workers, scheduler) as client:  # connected: now the folder is written
-        store.write_plan(plan)
-        say(f"Dask dashboard: {client.dashboard_link}", True)
-        token = store.open_probe()
-        submit = _Submitter(
-            client,
-            store,
-            todo,
-            window=window,
-            retries=retries,
-            timeout=timeout,
-            memory_mib=memory_mib,
-            keep=plan.sweep.keep,
-            probe="" if ship else token,  # no probe file has an empty token
-        )
-        progress = _Progress(len(todo), say, _Running(client))
-        known: dict[str, Stored] = {}
-        try:
-            _collect(submit, store, progress, refresh, known)
-        except KeyboardInterrupt:  # keep what is stored, laid out, for the next run
-            with suppress(SceneError):  # a URL out of reach: the interrupt is the news
-                store.write_delivery(progress.written, progress.shipped)
-                store.write_dataset(known=known)
-            raise
-        except (CommClosedError, OSError, TimeoutError) as exc:
-            if _no_space(exc):  # stop what still runs; what is stored is laid out below
-                submit.cancel()
-                with suppress(OSError, SceneError):
-                    store.write_dataset(known=known)
-                raise
-            if client.status == "running" and not isinstance(exc, CommClosedError):
-                raise  # not the scheduler's connection
-            raise _lost(scheduler, plan, store, progress, known, exc) from None
-        finally:
-            store.probe_path(token).unlink(missing_ok=True)
-        store.write_delivery(progress.written, progress.shipped)
-        progress.show(final=True)
-    store.remove_leftovers(r.id for r in todo)
-    store.write_dataset(known=known)
-    return Outcome(len(plan.runs), skipped, progress.done, progress.failed)
+    return _sent(plan, store, Outcome(len(plan.runs), skipped, progress.done, progress.failed))
 
 
 class _Submitter:
@@ -283,8 +275,12 @@ def _collect(
     """Record each run as it ends (its report into ``known``); bring the dataset up to
     date now and then."""
     next_refresh = time.monotonic() + refresh
+    lost = None
     for future, run, result in submit:
         stored = store.receive(result) if isinstance(result, (Stored, Shipped)) else None
+        if store.mirror is not None and store.mirror.lost not in (None, lost):
+            lost = store.mirror.lost
+            progress.say(f"{lost}; the sweep goes on into the local copy {store.root}", True)
         if isinstance(result, Stored) and stored is None:  # written where we do not see
             store.write_failure(run.id, LOST.format(folder=store.runs))
             progress.failed += 1
@@ -296,7 +292,7 @@ def _collect(
                 progress.written += not stored.shipped
         else:
             exc = future.exception()
-            if _no_space(exc):  # no room for its file, nor for the others': stop
+            if no_space(exc):  # no room for its file, nor for the others': stop
                 raise OSError(errno.ENOSPC, f"a worker could not write run {run.id}: {exc}")
             store.write_failure(run.id, _reason(exc))
             progress.failed += 1
@@ -333,13 +329,26 @@ def _lost(
     )
 
 
-def _no_space(exc: BaseException | None) -> bool:
-    """Whether ``exc`` says a disk is full (also as HDF5's own error text, in which h5py
-    does not always keep the errno)."""
-    if isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT):
-        return True
-    text = str(exc) if exc is not None else ""
-    return "No space left on device" in text or "Disk quota exceeded" in text
+def _sent(plan: Plan, store: Store, outcome: Outcome) -> Outcome:
+    """``outcome``, once what the local copy of a URL holds is at the URL too (one more
+    try, if the URL went out of reach mid-sweep); else :class:`URLLost`."""
+    mirror = store.mirror
+    if mirror is None or mirror.lost is None:
+        return outcome
+    mirror.send_unsent()
+    if mirror.lost is None:
+        return outcome
+    stored = int((store.table([r.id for r in plan.runs]).state == DONE).sum())
+    missing = len(plan.runs) - stored
+    unsent = mirror.unsent_runs()
+    why = mirror.lost.removeprefix(f"{mirror.url}: ")
+    raise URLLost(
+        f"lost {mirror.url} mid-sweep ({why}); {stored} of {len(plan.runs)} runs stored in "
+        f"its local copy {store.root}, {unsent} of them not sent there yet, every one kept: "
+        f"run the same command again once {mirror.url} can be reached to send what it "
+        "lacks (no stored run is run again)"
+        + (f" and run the {missing} missing" if missing else "")
+    )
 
 
 def _full(plan: Plan, store: Store, exc: OSError) -> DiskFull:
@@ -398,6 +407,7 @@ def _client(workers: int | None, scheduler: str | None) -> Iterator[Client]:
         ) as cluster,
         Client(cluster) as client,
     ):
+        client.register_plugin(QuietWorkers())  # their output is this process's terminal
         yield client
 
 
