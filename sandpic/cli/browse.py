@@ -7,15 +7,11 @@ import json
 import math
 from typing import Any
 
+from sandpic.api.results import browse
 from sandpic.cli.table import metric_text, print_table
-from sandpic.scene import SceneError
-from sandpic.sweep.browse import case_hint, open_results, parse_filter, records, select
+from sandpic.sweep.browse import open_results
 from sandpic.sweep.spec import value_text
 from sandpic.sweep.store import METRICS
-
-#: Columns after the axis keys, in the table (``--json`` gives every field); then the
-#: key sorted by when it is not one of them, and ``error`` when a run shown has one.
-COLUMNS = ("status", "model", "wall_time", "grains")
 
 
 def add_parser(subparsers: Any) -> None:
@@ -37,23 +33,10 @@ def add_parser(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     store = open_results(args.results)
-    every = records(store)
-    axes = every.axis_keys
-    # the same keys in every record
-    known = every.keys() if every else ["id", *axes, *COLUMNS, "error", *METRICS]
-    filters = [parse_filter(text, known, rows=every, axes=axes) for text in args.where]
-    if args.sort is not None and args.sort not in known:
-        hint = case_hint(args.sort, known)
-        raise SceneError(f"--sort {args.sort}: unknown key{hint} (known: {', '.join(known)})")
-    rows = select(every, filters, args.sort, reverse=args.reverse)
+    rows, columns = browse(store, args.where, args.sort, reverse=args.reverse)
     if args.json:
         print(json.dumps(rows, indent=1))
         return 0
-    columns = ["id", *axes, *COLUMNS]
-    if args.sort is not None and args.sort not in columns:
-        columns.append(args.sort)  # what the rows are in the order of is shown
-    if "error" not in columns and any(row.get("error") for row in rows):
-        columns.append("error")
     print_table(columns, [[_cell(k, row.get(k)) for k in columns] for row in rows])
     print(f"{len(rows)} run{'' if len(rows) == 1 else 's'}")
     return 0

@@ -8,8 +8,6 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from sandpic.scene import SceneError
-
 
 def add_parser(subparsers: Any) -> None:
     """Register the ``catalog`` subcommand."""
@@ -34,27 +32,12 @@ def add_parser(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from sandpic.sweep.browse import open_results, parse_filter, records, select
-    from sandpic.sweep.catalog import BOOK, layout, write_catalog
+    from sandpic.api.results import make_catalog
+    from sandpic.sweep.catalog import BOOK
 
-    store = open_results(args.results)
-    if args.output.exists() and not args.output.is_dir():
-        raise SceneError(f"{args.output}: -o: is not a folder")
-    if args.output.resolve().is_relative_to(store.root.resolve()):
-        raise SceneError(f"{args.output}: -o: must be outside the results folder {store.root}")
-    every = records(store)
-    known = every.keys()
-    axes = {axis["name"]: tuple(axis["keys"]) for axis in store.read_plan()["axes"]}
-    keys = [k for names in axes.values() for k in names]
-    filters = [parse_filter(text, known, rows=every, axes=keys) for text in args.where]
-    rows = select(every, filters)
-    if not rows:
-        raise SceneError(f"{args.results}: no run matches {' '.join(args.where)}")
-    grid = layout(rows, axes, row=args.rows, col=args.cols)
-    try:
-        made = write_catalog(store, rows, grid, args.output, pdf=args.pdf)
-    except OSError as exc:
-        raise SceneError(f"cannot write output: {exc}") from None
+    made, grid = make_catalog(
+        args.results, args.output, rows=args.rows, cols=args.cols, where=args.where, pdf=args.pdf
+    )
     sheets = "contact-sheet.png" if made["sheets"] == 1 else f"{made['sheets']} contact sheets"
     book = f", {BOOK} ({made['pages']} pages)" if args.pdf else ""
     print(

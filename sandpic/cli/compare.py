@@ -11,9 +11,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from sandpic.cli.show import add_results_option, open_run
+from sandpic.cli.show import add_results_option
 from sandpic.cli.table import metric_text, print_table
-from sandpic.scene import SceneError
 
 
 def add_parser(subparsers: Any) -> None:
@@ -31,29 +30,10 @@ def add_parser(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from sandpic.sweep.browse import results_folders
-    from sandpic.sweep.compare import at_flip, compare
+    from sandpic.api.results import compare_runs
     from sandpic.sweep.spec import value_text
 
-    if args.output.exists() and not args.output.is_dir():
-        raise SceneError(f"{args.output}: -o: is not a folder")
-    for root in results_folders(args.results):  # reading never writes into a results folder
-        if args.output.resolve().is_relative_to(root.resolve()):
-            raise SceneError(f"{args.output}: -o: must be outside the results folder {root}")
-    a, b = open_run(args.a, args.results), open_run(args.b, args.results)
-    if args.flip is not None:
-        for ds in (a, b):
-            count = ds.sizes.get("flip", 1)
-            if not 1 <= args.flip <= count:
-                raise SceneError(
-                    f"--flip {args.flip}: run {ds.attrs['run_id']} has "
-                    f"{count} flip{'s' if count > 1 else ''}"
-                )
-        a, b = at_flip(a, args.flip), at_flip(b, args.flip)
-    try:
-        report = compare(a, b, args.output)
-    except OSError as exc:
-        raise SceneError(f"cannot write output: {exc}") from None
+    report = compare_runs(args.a, args.b, args.output, results=args.results, flip=args.flip)
     for warning in report["warnings"]:
         print(f"sandpic: warning: {warning}", file=sys.stderr)
     names = "side-by-side.png, difference.png, profiles.png, report.json"

@@ -8,12 +8,9 @@ import argparse
 import json
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from sandpic.scene import SceneError
-
-if TYPE_CHECKING:
-    import xarray as xr
 
 
 def add_parser(subparsers: Any) -> None:
@@ -44,25 +41,8 @@ def add_results_option(p: argparse.ArgumentParser) -> None:
     )
 
 
-def open_run(prefix: str, given: list[str]) -> xr.Dataset:
-    """The stored run an id prefix names, loaded (the file is closed again); a file that is
-    not a whole run file of that id (truncated, or another run's) is refused."""
-    import xarray as xr
-
-    from sandpic.sweep.browse import find_run, results_folders
-
-    store, run_id = find_run(prefix, results_folders(given))
-    path = store.run_path(run_id)
-    if store.read_run(run_id) is None:
-        raise SceneError(f"{path}: unreadable run file: not a whole run file of run {run_id}")
-    try:
-        with xr.open_dataset(path, engine="h5netcdf") as ds:
-            return ds.load()
-    except (OSError, ValueError) as exc:
-        raise SceneError(f"{path}: unreadable run file: {exc}") from None
-
-
 def run(args: argparse.Namespace) -> int:
+    from sandpic.api.results import open_run
     from sandpic.flip import flip_path
     from sandpic.frames import HOLD_MS, write_animation
     from sandpic.render import save_png

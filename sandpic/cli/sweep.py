@@ -6,20 +6,14 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import os
 import sys
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
+from sandpic.api.plans import plan_sweep
 from sandpic.cli.table import print_table
-from sandpic.scene import SceneError
-from sandpic.sweep.plan import plan_sweep
-from sandpic.sweep.spec import load_sweep, palette_name
-from sandpic.sweep.store import Store, disk_bytes, size_text
-
-if TYPE_CHECKING:
-    from sandpic.sweep.plan import Plan
+from sandpic.sweep.spec import palette_name
 
 #: Runs ``sweep plan`` lists without ``--all``.
 SHOWN = 40
@@ -66,8 +60,8 @@ def add_parser(subparsers: Any) -> None:
 def run_plan(args: argparse.Namespace) -> int:
     """Print the runs of a sweep with their ids and estimated cost (the first and last
     :data:`SHOWN` halves of a larger sweep, unless ``--all``)."""
-    plan = plan_sweep(load_sweep(args.sweep))
-    keys = [k for axis in plan.sweep.axes for k in axis.keys]
+    plan = plan_sweep(args.sweep)
+    keys = plan.keys
     runs = list(plan.runs)
     hidden = 0 if args.all or len(runs) <= SHOWN else len(runs) - SHOWN
     if hidden:
@@ -81,14 +75,7 @@ def run_plan(args: argparse.Namespace) -> int:
             SHOWN // 2, [f"... {hidden:,} more runs (--all lists them)"] + [""] * (len(keys) + 2)
         )
     print_table(["id", *keys, "grains", "est. s"], rows)
-    cores = os.cpu_count() or 1
-    files, dataset = disk_bytes(plan.runs, plan.sweep.keep)
-    print(
-        f"{len(plan.runs)} runs; estimated {plan.estimate:,.0f} CPU-seconds "
-        f"(~{plan.estimate / cores / 60:.1f} min on {cores} workers); disk up to "
-        f"{size_text(files + dataset)} (keep = {json.dumps(plan.sweep.keep)}: run files "
-        f"{size_text(files)}, sweep.h5 {size_text(dataset)})"
-    )
+    print(plan.summary())
     return 0
 
 
@@ -99,69 +86,34 @@ DISK_FULL = 4
 
 
 def run_sweep(args: argparse.Namespace) -> int:
-    """Run the sweep's missing runs; exit status 1 if any failed, :data:`SCHEDULER_LOST`
-    if the scheduler went away mid-sweep, :data:`DISK_FULL` if the disk filled."""
+    """Run the sweep's missing runs (:func:`sandpic.api.running.execute`); exit status 1
+    if any failed, :data:`SCHEDULER_LOST` if the scheduler went away mid-sweep,
+    :data:`DISK_FULL` if the disk filled."""
+    from sandpic.api.running import LineReporter, execute, outcome_line
     from sandpic.sweep.runner import DiskFull, SchedulerLost
-    from sandpic.sweep.runner import run_plan as execute_plan
 
-    plan = plan_sweep(load_sweep(args.sweep))  # every check before anything is written
-    if args.workers is not None and args.workers < 1:
-        raise SceneError(f"--workers: must be >= 1, got {args.workers}")
-    if args.workers is not None and args.scheduler is not None:
-        raise SceneError(
-            "--workers: the embedded cluster's size; a --scheduler has its own workers"
-        )
-    for flag, value in (("--timeout", args.timeout), ("--memory-limit", args.memory_limit)):
-        if value is not None and not value > 0:
-            raise SceneError(f"{flag}: must be > 0, got {value:g}")
-    if args.retries < 0:
-        raise SceneError(f"--retries: must be >= 0, got {args.retries}")
-    store = _results_out(args.out if args.out is not None else f"results/{plan.sweep.name}")
-    _check_plan_matches(store, plan)
     # the client's own log of a lost scheduler ("Failed to reconnect ...") would come
     # before the one line that says what is stored and how to go on
     logging.getLogger("distributed.client").setLevel(logging.CRITICAL)
     try:
-        outcome = execute_plan(
-            plan,
-            store,
+        store, outcome = execute(
+            args.sweep,
+            out=args.out,
+            client=args.scheduler,
             workers=args.workers,
-            scheduler=args.scheduler,
             retries=args.retries,
             timeout=args.timeout,
-            memory_mib=args.memory_limit,
-            report=None if args.quiet else _Reporter(),
+            memory_limit=args.memory_limit,
+            report=None if args.quiet else LineReporter(),
         )
     except SchedulerLost as exc:
-        print(f"sandpic: error: {args.sweep}: {exc}", file=sys.stderr)
+        print(f"sandpic: error: {exc}", file=sys.stderr)
         return SCHEDULER_LOST
     except DiskFull as exc:
-        print(f"sandpic: error: {args.sweep}: {exc}", file=sys.stderr)
+        print(f"sandpic: error: {exc}", file=sys.stderr)
         return DISK_FULL
-    print(
-        f"{store.name}: {outcome.skipped + outcome.done} of {outcome.planned} runs stored, "
-        f"{outcome.failed} failed; dataset {store.dataset_name}",
-        file=sys.stderr,
-    )
+    print(outcome_line(store, outcome), file=sys.stderr)
     return 1 if outcome.failed else 0
-
-
-def _results_out(where: str) -> Store:
-    """The store ``--out`` names: a folder this process can write, or the local copy of
-    the results folder at an fsspec URL (:mod:`sandpic.sweep.remote`)."""
-    from sandpic.sweep.remote import is_url, open_store
-
-    if is_url(where):
-        store: Store = open_store(where)
-        return store
-    out = Path(where)
-    if out.exists() and not out.is_dir():
-        raise SceneError(f"{out}: --out: is not a folder")
-    made = next(p for p in (out, *out.absolute().parents) if p.exists())  # what exists of it
-    if not made.is_dir() or not os.access(made, os.W_OK):
-        problem = "is not a folder" if not made.is_dir() else "is not writable"
-        raise SceneError(f"{out}: --out: cannot write output: {made} {problem}")
-    return Store(out)
 
 
 def run_status(args: argparse.Namespace) -> int:
@@ -206,35 +158,3 @@ def run_consolidate(args: argparse.Namespace) -> int:
 def _value(v: Any) -> str:
     """An axis value in a table: JSON, or a palette of RGB lists by its short name."""
     return palette_name(v) or json.dumps(v)
-
-
-def _check_plan_matches(store: Store, plan: Plan) -> None:
-    """A results folder belongs to one sweep file: refuse to mix another one's runs in."""
-    if not store.plan_file.exists():
-        return
-    recorded = store.read_plan()["sweep"]
-    if store.mirror is not None:  # results at a URL: the same sweep file, wherever it is now
-        same = Path(recorded).name == plan.sweep.path.name
-    else:
-        same = Path(recorded).resolve() == plan.sweep.path.resolve()
-    if not same:
-        raise SceneError(f"{store.name}: --out: holds the results of another sweep ({recorded})")
-
-
-class _Reporter:
-    """Progress lines to standard error: redrawn on a terminal, every few seconds otherwise."""
-
-    def __init__(self) -> None:
-        self.tty = sys.stderr.isatty()
-        self.last = 0.0
-
-    def __call__(self, line: str, final: bool) -> None:
-        now = time.monotonic()
-        if self.tty:
-            sys.stderr.write("\r" + line + ("\n" if final else ""))
-        elif final or now - self.last >= 5.0:
-            sys.stderr.write(line + "\n")
-        else:
-            return
-        self.last = now
-        sys.stderr.flush()

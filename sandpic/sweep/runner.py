@@ -47,6 +47,7 @@ from distributed.comm import CommClosedError
 from distributed.scheduler import KilledWorker
 
 from sandpic.scene import SceneError
+from sandpic.sweep.errors import SweepError
 from sandpic.sweep.plan import Plan, Run
 from sandpic.sweep.store import CORRUPT, DONE, Shipped, Store, Stored
 from sandpic.sweep.task import execute
@@ -70,14 +71,17 @@ LOST = (
 ENDED = frozenset({"finished", "error", "cancelled"})
 #: ``report(line, final)``: progress and messages for the user.
 Report = Callable[[str, bool], None]
+#: ``tally(done, failed, total)``: runs done and failed of the runs to run, for a progress
+#: bar; given, it is called where the progress line would be reported.
+Tally = Callable[[int, int, int], None]
 
 
-class SchedulerLost(RuntimeError):
+class SchedulerLost(SweepError):
     """The sweep's scheduler went away mid-sweep; the message is one line for the user:
     what is stored, and how to go on."""
 
 
-class DiskFull(RuntimeError):
+class DiskFull(SweepError):
     """The results folder's disk filled mid-sweep; the message is one line for the user:
     what is stored, and how to go on."""
 
@@ -98,17 +102,21 @@ def run_plan(
     *,
     workers: int | None = None,
     scheduler: str | None = None,
+    client: Client | None = None,
     retries: int = 1,
     timeout: float | None = None,
     memory_mib: float | None = None,
     refresh: float = 30.0,
     window: int = WINDOW,
     report: Report | None = None,
+    tally: Tally | None = None,
     ship: bool = False,
 ) -> Outcome:
     """Run every planned run that the store does not hold yet, at most ``window`` of
-    them handed to the scheduler at a time. ``ship``: every worker ships its run files
-    back, even one that shares the folder (to measure what shipping costs)."""
+    them handed to the scheduler at a time: on the cluster of ``client`` (left open), of
+    the scheduler at ``scheduler``, or of an embedded one of ``workers`` processes.
+    ``ship``: every worker ships its run files back, even one that shares the folder (to
+    measure what shipping costs)."""
     say = report or (lambda line, final: None)
     table = store.table([r.id for r in plan.runs])
     todo = [r for r, state in zip(plan.runs, table.state, strict=True) if state != DONE]
@@ -124,12 +132,13 @@ def run_plan(
         return Outcome(len(plan.runs), skipped, 0, 0)
     store.check_room(plan, todo)
     try:
-        return _run(plan, store, todo, skipped, workers, scheduler, retries, timeout,
-                    memory_mib, refresh, window, say, ship)  # fmt: skip
+        return _run(plan, store, todo, skipped, workers, scheduler, client, retries,
+                    timeout, memory_mib, refresh, window, say, tally, ship)  # fmt: skip
     except OSError as exc:
         if not _no_space(exc):
             raise
-        if scheduler is None:  # the embedded cluster is gone: no worker writes any more
+        if scheduler is None and client is None:  # the embedded cluster is gone: no
+            # worker writes any more
             with suppress(OSError):
                 store.remove_leftovers(r.id for r in todo)
         raise _full(plan, store, exc) from None
@@ -142,16 +151,18 @@ def _run(
     skipped: int,
     workers: int | None,
     scheduler: str | None,
+    given: Client | None,
     retries: int,
     timeout: float | None,
     memory_mib: float | None,
     refresh: float,
     window: int,
     say: Report,
+    tally: Tally | None,
     ship: bool,
 ) -> Outcome:
     """:func:`run_plan` once the runs to do are known."""
-    with _client(workers, scheduler) as client:  # connected: now the folder is written
+    with _client(workers, scheduler, given) as client:  # connected: now the folder is written
         store.write_plan(plan)
         say(f"Dask dashboard: {client.dashboard_link}", True)
         token = store.open_probe()
@@ -166,7 +177,7 @@ def _run(
             keep=plan.sweep.keep,
             probe="" if ship else token,  # no probe file has an empty token
         )
-        progress = _Progress(len(todo), say, _Running(client))
+        progress = _Progress(len(todo), say, _Running(client), tally)
         known: dict[str, Stored] = {}
         try:
             _collect(submit, store, progress, refresh, known)
@@ -183,7 +194,8 @@ def _run(
                 raise
             if client.status == "running" and not isinstance(exc, CommClosedError):
                 raise  # not the scheduler's connection
-            raise _lost(scheduler, plan, store, progress, known, exc) from None
+            address = scheduler if given is None else _address(given)
+            raise _lost(address, plan, store, progress, known, exc) from None
         finally:
             store.probe_path(token).unlink(missing_ok=True)
         store.write_delivery(progress.written, progress.shipped)
@@ -363,9 +375,22 @@ def _reason(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}"
 
 
+def _address(client: Client) -> str | None:
+    """The address of the scheduler of a client given by the caller, for messages."""
+    with suppress(Exception):  # a client whose scheduler has gone may not know it
+        return str(client.scheduler.address)
+    return None
+
+
 @contextmanager
-def _client(workers: int | None, scheduler: str | None) -> Iterator[Client]:
-    """A client of the scheduler at ``scheduler``, or of an embedded cluster."""
+def _client(
+    workers: int | None, scheduler: str | None, given: Client | None = None
+) -> Iterator[Client]:
+    """The client ``given`` (left open), a client of the scheduler at ``scheduler``, or
+    of an embedded cluster."""
+    if given is not None:
+        yield given
+        return
     if scheduler is not None:
         try:
             client = Client(scheduler, timeout=CONNECT_TIMEOUT)
@@ -423,14 +448,19 @@ class _Running:
 class _Progress:
     """Runs done, failed, running and remaining, and the time left at the rate so far."""
 
-    def __init__(self, total: int, say: Report, running: _Running) -> None:
-        self.total, self.say, self.running = total, say, running
+    def __init__(
+        self, total: int, say: Report, running: _Running, tally: Tally | None = None
+    ) -> None:
+        self.total, self.say, self.running, self.tally = total, say, running, tally
         self.done = self.failed = 0
         self.written = self.shipped = 0  # run files written by the workers, shipped back
         self.start = time.monotonic()
 
     def show(self, *, final: bool = False) -> None:
         finished = self.done + self.failed
+        if self.tally is not None:
+            self.tally(self.done, self.failed, self.total)
+            return
         running = 0 if final else min(self.running(), self.total - finished)
         elapsed = time.monotonic() - self.start
         left = elapsed / finished * (self.total - finished) if finished else float("nan")

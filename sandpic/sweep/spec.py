@@ -62,6 +62,7 @@ __all__ = [
     "palette_name",
     "rgb_colours",
     "sample_points",
+    "sweep_of",
     "value_text",
 ]
 
@@ -197,6 +198,14 @@ def load_sweep(path: str | Path) -> Sweep:
         raw = read_scene_file(path)
     except SceneError as exc:
         raise SceneError(str(exc).replace(f"{label}: ", f"{label}: sweep file ", 1)) from None
+    return sweep_of(raw, path)
+
+
+def sweep_of(raw: dict[str, Any], path: Path, extra: dict[str, Any] | None = None) -> Sweep:
+    """Check a sweep given as the tables of a sweep file (:func:`load_sweep` reads them),
+    ``path`` naming it in messages and its ``scene`` relative to ``path``'s folder;
+    ``extra`` adds values to its ``set`` (by dotted key, over those of the same key)."""
+    label = str(path)
 
     def fail(where: str, problem: str) -> SceneError:
         return SceneError(f"{label}: {where}: {problem}")
@@ -215,6 +224,7 @@ def load_sweep(path: str | Path) -> Sweep:
     if not isinstance(description, str):
         raise fail("description", f"must be a string, got {description!r}")
     fixed = _flatten(_table(raw.get("set", {}), "set", fail), "set", fail, leaf=_any)
+    fixed.update(_flatten(dict(extra or {}), "set", fail, leaf=_any))
     axes: list[Axis] = []
     grid = _flatten(_table(raw.get("grid", {}), "grid", fail), "grid", fail, leaf=_values)
     for key, values in grid.items():

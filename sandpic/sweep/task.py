@@ -30,13 +30,13 @@ import numpy as np
 import psutil
 import xarray as xr
 
-import sandpic
 from sandpic.pipeline import run_scene
 from sandpic.scene import scene_tree
 from sandpic.scene_file import resolve_scene
 from sandpic.sweep.allocator import unpin
 from sandpic.sweep.plan import file_digest, run_id
 from sandpic.sweep.store import Shipped, Store, Stored, describe, ship
+from sandpic.version import PACKAGE, __version__
 
 __all__ = ["LIBRARIES", "compute", "execute", "provenance", "sees"]
 
@@ -211,7 +211,7 @@ def _described(path: Path, base: Path) -> dict[str, str]:
 def provenance() -> dict[str, str]:
     """Version, commit, libraries and host of this process (the same for all its runs)."""
     return {
-        "sandpic_version": sandpic.__version__,
+        "sandpic_version": __version__,
         "git_commit": _git_commit(),
         "libraries": json.dumps({name: _version(name) for name in LIBRARIES}),
         "python": platform.python_version(),
@@ -229,7 +229,7 @@ def _version(name: str) -> str:
 def _git_commit() -> str:
     """Commit of the sandpic checkout in use, ``+dirty`` with uncommitted changes;
     ``unknown`` outside a git checkout."""
-    where = Path(sandpic.__file__).parent
+    where = Path(PACKAGE)
     try:
         head = subprocess.run(
             ["git", "rev-parse", "HEAD"], cwd=where, capture_output=True, text=True, timeout=10
