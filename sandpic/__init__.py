@@ -57,7 +57,7 @@ _LAZY = {
     "SandpicAccessor": "sandpic.api.accessor",
     "SweepPlan": "sandpic.api.plans",
     "plan_sweep": "sandpic.api.plans",
-    "open_results": "sandpic.api.results",
+    "open_results": "sandpic.api.dataset",
     "run_sweep": "sandpic.api.running",
 }
 

@@ -3,7 +3,7 @@
 The public names (re-exported as ``sandpic.plan_sweep`` and so on, documented in
 ``docs/python.md``): :func:`~sandpic.api.plans.plan_sweep` and
 :class:`~sandpic.api.plans.SweepPlan`, :func:`~sandpic.api.running.run_sweep`,
-:func:`~sandpic.api.results.open_results`, and the ``ds.sandpic`` accessor,
+:func:`~sandpic.api.dataset.open_results`, and the ``ds.sandpic`` accessor,
 :class:`~sandpic.api.accessor.SandpicAccessor`, with the
 :class:`~sandpic.api.accessor.Comparison` it returns. The command line
 (:mod:`sandpic.cli`) is a layer over these modules: the same checks, the same one-line
@@ -18,8 +18,8 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from sandpic.api.accessor import Comparison, SandpicAccessor
+    from sandpic.api.dataset import open_results
     from sandpic.api.plans import SweepPlan, plan_sweep
-    from sandpic.api.results import open_results
     from sandpic.api.running import run_sweep
 
 __all__ = ["Comparison", "SandpicAccessor", "SweepPlan", "open_results", "plan_sweep", "run_sweep"]
@@ -30,7 +30,7 @@ MODULES = {
     "SandpicAccessor": "sandpic.api.accessor",
     "SweepPlan": "sandpic.api.plans",
     "plan_sweep": "sandpic.api.plans",
-    "open_results": "sandpic.api.results",
+    "open_results": "sandpic.api.dataset",
     "run_sweep": "sandpic.api.running",
 }
 

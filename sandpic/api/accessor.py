@@ -31,6 +31,7 @@ from PIL import Image
 from sandpic.api.results import browse, compare_runs, make_catalog, store_of, where_texts
 from sandpic.scene import SceneError
 from sandpic.sweep.spec import palette_name
+from sandpic.sweep.store import METRICS
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -133,13 +134,20 @@ class SandpicAccessor:
         -------
         pandas.DataFrame
             Indexed by run id: the axis values (palettes by their short name),
-            ``status``, ``error``, ``model`` and the metrics (NaN where not stored).
+            ``status``, ``error``, ``model`` and the metrics (NaN where not stored), and
+            the key sorted by when it is none of them (a value every run shares).
         """
         import pandas as pd
 
-        rows, _ = browse(self._store(), where_texts(where), sort, reverse=reverse, ids=self._ids())
-        frame = pd.DataFrame([{k: _cell(v) for k, v in r.items()} for r in rows])
-        return frame.set_index("id") if rows else frame
+        store = self._store()
+        rows, _ = browse(store, where_texts(where), sort, reverse=reverse, ids=self._ids())
+        axes = [k for axis in store.plan_runs().axes for k in axis["keys"]]
+        sorted_by = [sort] if sort else []
+        fields = list(
+            dict.fromkeys(["id", *axes, "status", "error", "model", *METRICS, *sorted_by])
+        )
+        frame = pd.DataFrame([{k: _cell(r.get(k)) for k in fields} for r in rows], columns=fields)
+        return frame.set_index("id")
 
     def picture(self, run: RunRef | None = None, /) -> Image.Image:
         """One run's picture.

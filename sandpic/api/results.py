@@ -1,14 +1,12 @@
-"""Reading a sweep's results from Python: :func:`open_results`, and what ``browse``,
-``compare`` and ``catalog`` do, shared by the command line and the ``ds.sandpic``
-accessor (:mod:`sandpic.api.accessor`) so that both check their input alike and refuse
-it with the same one line (:class:`~sandpic.scene.SceneError`). Nothing here writes into
-a results folder.
+"""Reading a sweep's results: what ``browse``, ``compare`` and ``catalog`` do, shared by
+the command line and the ``ds.sandpic`` accessor (:mod:`sandpic.api.accessor`) so that
+both check their input alike and refuse it with the same one line
+(:class:`~sandpic.scene.SceneError`). Nothing here writes into a results folder.
 """
 
 from __future__ import annotations
 
 import json
-import os
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -28,7 +26,6 @@ __all__ = [
     "browse",
     "compare_runs",
     "make_catalog",
-    "open_results",
     "open_run",
     "store_of",
     "where_texts",
@@ -37,43 +34,6 @@ __all__ = [
 #: Columns after the axis keys in the browse table (``--json`` and the DataFrame give
 #: every field).
 COLUMNS = ("status", "model", "wall_time", "grains")
-
-
-def open_results(results: str | os.PathLike[str], /) -> xr.Dataset:
-    """Open a sweep's consolidated dataset, lazily.
-
-    Parameters
-    ----------
-    results : str or path
-        A results folder, its ``sweep.h5``, or an fsspec URL (``s3://bucket/prefix``:
-        its local copy is brought up to date first, as ``sandpic browse URL`` does).
-
-    Returns
-    -------
-    xarray.Dataset
-        One dimension per sweep axis, with ``image``, ``surface``, ``status``, ``error``,
-        ``model``, ``run_id`` and the metrics on them; dask arrays chunked as stored (one
-        chunk per run's picture), so that selecting one run reads one chunk. Its
-        ``ds.sandpic`` accessor (:class:`sandpic.api.accessor.SandpicAccessor`) browses,
-        pictures, compares and catalogs its runs.
-
-    Raises
-    ------
-    SceneError
-        Not a results folder (or one with no dataset yet), in the one line the command
-        line prints.
-
-    Examples
-    --------
-    >>> import sandpic
-    >>> sandpic.open_results("sweeps/demo.toml")
-    Traceback (most recent call last):
-    sandpic.scene.SceneError: sweeps/demo.toml: is a sweep file, not a results folder; sandpic sweep run sweeps/demo.toml writes its results to results/demo (or --out DIR), then browse that folder
-    """  # noqa: E501
-    import sandpic.api.accessor  # noqa: F401  (ds.sandpic)
-
-    store = open_store(os.fspath(results))
-    return store.open_dataset()
 
 
 def store_of(ds: xr.Dataset) -> Store:

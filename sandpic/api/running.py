@@ -86,7 +86,7 @@ def run_sweep(
     SweepError
         The scheduler went away or the disk filled mid-sweep; every run stored is kept.
     """
-    from sandpic.api.results import open_results
+    from sandpic.api.dataset import open_results
 
     say: Callable[[str, bool], None] | None = None
     tally = None
@@ -258,7 +258,9 @@ class _NotebookBar:
     @classmethod
     def make(cls) -> _NotebookBar | None:
         """A bar, in a Jupyter kernel with tqdm installed; else None."""
-        if "ipykernel" not in sys.modules:
+        get_ipython = getattr(sys.modules.get("IPython"), "get_ipython", None)
+        shell = get_ipython() if get_ipython is not None else None
+        if getattr(shell, "kernel", None) is None:  # not in a Jupyter kernel
             return None
         try:
             with warnings.catch_warnings():  # no ipywidgets: the text bar, without a warning

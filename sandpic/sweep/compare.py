@@ -269,12 +269,10 @@ def _description(labels: dict[str, list[str]]) -> str:
 def _plot_profiles(
     sa: NDArray[np.float64], sb: NDArray[np.float64], labels: dict[str, list[str]], path: Path
 ) -> None:
-    import matplotlib
+    from matplotlib.figure import Figure  # not pyplot: no backend chosen, no figure kept
 
-    matplotlib.use("Agg")
-    from matplotlib import pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(8, 3), dpi=100)
+    fig = Figure(figsize=(8, 3), dpi=100)
+    ax = fig.subplots()
     for side, profile in (("a", sa), ("b", sb)):
         ax.plot(profile, label=", ".join(_shortened(labels[side])), lw=1)
     ax.set_xlabel("column (px)")
@@ -282,7 +280,6 @@ def _plot_profiles(
     ax.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, metadata={"Description": _description(labels)})
-    plt.close(fig)
 
 
 def _ratio(a: xr.Dataset, b: xr.Dataset, name: str) -> float | None:
