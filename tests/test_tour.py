@@ -36,6 +36,10 @@ def test_the_tour_runs_top_to_bottom(tmp_path: Path, capsys: pytest.CaptureFixtu
     shown = {c.source.splitlines()[0]: [o.get("data", {}) for o in c.outputs] for c in code}
     plan = next(v for k, v in shown.items() if k.startswith("plan = "))
     assert "<table>" in plan[0]["text/html"] and "6 runs" in plan[0]["text/html"]
+    ran = next(c for c in code if c.source.startswith("ds = sandpic.run_sweep"))
+    text = "".join(o.get("text", "") for o in ran.outputs if o.output_type == "stream")
+    assert "6/6" in text and "run/s" in text  # tqdm's bar, in a kernel
+    assert "6 of 6 runs already stored; 0 to run" in text  # the second call resumed
     grid = shown["ds.sandpic"][0]["text/html"]
     assert grid.count("<img") == 6 and "6 done" in grid
     pictures = [c for c in code if any("image/png" in o.get("data", {}) for o in c.outputs)]

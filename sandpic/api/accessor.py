@@ -274,10 +274,19 @@ class SandpicAccessor:
     # ------------------------------------------------------------------ display
 
     def __repr__(self) -> str:
-        ids = self._ids()
-        return f"<sandpic results {self._store().name}: {len(ids)} runs>"
+        try:
+            return f"<sandpic results {self._store().name}: {len(self._ids())} runs>"
+        except SceneError as exc:
+            return f"<sandpic accessor: {exc}>"
 
-    def _repr_html_(self) -> str:
+    def _repr_html_(self) -> str | None:
+        try:
+            return self._thumbnails()
+        except SceneError:  # not a sweep's dataset: the plain repr says why
+            return None
+
+    def _thumbnails(self) -> str:
+        """The runs' thumbnails on the grid of their axes (at most :data:`SHOWN`)."""
         store = self._store()
         grid = self._grid(None, None, None)
         cells = [c for row in grid.cells for c in row if c is not None]

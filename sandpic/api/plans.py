@@ -46,9 +46,9 @@ class SweepPlan:
     plan : sandpic.sweep.plan.Plan
         The runs in the order of the sweep's grid (the last axis varies fastest).
     tables : dict or None
-        The sweep's tables when it was given as a dict, its ``set`` with the values
-        given beside it (written out as the results folder's ``sweep.toml`` when it
-        runs); None for a sweep file.
+        The sweep's tables when it was given as a dict or with values to set, its
+        ``set`` holding them (written out as the results folder's ``sweep.toml`` when it
+        runs, the sweep file the folder records); None for a sweep file as it is.
     """
 
     plan: Plan
@@ -168,7 +168,8 @@ def plan_sweep(sweep: str | os.PathLike[str] | Mapping[str, Any], /, **set: Any)
     **set
         Values every run shares, by scene key, over the sweep's own ``[set]``: a dotted
         key through a dict, ``**{"window.width": 120}``, or a top-level one,
-        ``seed=4``. A key may not also be an axis.
+        ``seed=4``. A key may not also be an axis. A sweep file with values set is
+        run as a dict is (:func:`sandpic.run_sweep` needs its ``out``).
 
     Returns
     -------
@@ -195,25 +196,26 @@ def plan_sweep(sweep: str | os.PathLike[str] | Mapping[str, Any], /, **set: Any)
     sandpic.scene.SceneError: <sweep dict>: grid.physics.friction[0]: physics.friction: must be >= 0.0, got -1
     """  # noqa: E501
     if isinstance(sweep, Mapping):
-        tables = _plain(sweep)
-        spec = sweep_of(tables, Path(DICT_LABEL), set)
-        if spec.fixed:  # the set values, given and in the dict, as one table
-            tables["set"] = dict(spec.fixed)
-        return SweepPlan(expand(spec), tables)
-    if isinstance(sweep, str | os.PathLike):
+        path, tables = Path(DICT_LABEL), _plain(sweep, Path.cwd())
+    elif isinstance(sweep, str | os.PathLike):
         spec = load_sweep(os.fspath(sweep))
-        if set:
-            spec = sweep_of(_read(spec.path), spec.path, set)
-        return SweepPlan(expand(spec))
-    raise SceneError(f"plan_sweep: a sweep file or a dict, got {type(sweep).__name__}")
+        if not set:
+            return SweepPlan(expand(spec))
+        path, tables = spec.path, _plain(_read(spec.path), spec.path.parent)
+    else:
+        raise SceneError(f"plan_sweep: a sweep file or a dict, got {type(sweep).__name__}")
+    spec = sweep_of(tables, path, set)
+    if spec.fixed:  # the set values, of the tables and given, as one table
+        tables["set"] = dict(spec.fixed)
+    return SweepPlan(expand(spec), tables)
 
 
-def _plain(tables: Mapping[str, Any]) -> dict[str, Any]:
-    """A sweep dict as plain dicts, its ``scene`` made absolute (from the current folder)."""
+def _plain(tables: Mapping[str, Any], base: Path) -> dict[str, Any]:
+    """A sweep's tables as plain dicts, its ``scene`` made absolute (from ``base``)."""
     out: dict[str, Any] = json.loads(json.dumps(dict(tables), default=_unknown))
     scene = tables.get("scene")
     if isinstance(scene, str | os.PathLike):
-        out["scene"] = str(Path(os.fspath(scene)).absolute())
+        out["scene"] = str((base / os.fspath(scene)).absolute())
     return out
 
 

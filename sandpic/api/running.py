@@ -55,8 +55,9 @@ def run_sweep(
         A plan (:func:`sandpic.plan_sweep`) or a sweep file.
     out : str or path, optional
         The results folder, or an fsspec URL (``s3://bucket/prefix``). Default
-        ``results/<sweep name>``; a sweep given as a dict needs one (its tables are
-        written there as ``sweep.toml``).
+        ``results/<sweep name>``; a sweep given as a dict or with values set
+        (:func:`sandpic.plan_sweep`) needs one: its tables are written there as
+        ``sweep.toml``, the sweep file the folder records.
     client : distributed.Client or str, optional
         A client of the cluster to run on (left open), or a scheduler's address. Default:
         an embedded ``LocalCluster`` of ``workers`` single-threaded processes, closed at
@@ -149,7 +150,10 @@ def execute(
     if retries < 0:
         raise SceneError(f"--retries: must be >= 0, got {retries}")
     if out is None and plan.tables is not None:
-        raise SceneError(f"{plan.path}: --out: a sweep given as a dict needs a results folder")
+        raise SceneError(
+            f"{plan.path}: --out: a sweep given as a dict or with values set needs a results "
+            "folder (out=...), which then holds it as sweep.toml"
+        )
     store = results_out(str(out) if out is not None else f"results/{plan.name}")
     if plan.tables is not None:  # the sweep file the results folder records
         plan = _written(plan, store)
@@ -173,8 +177,8 @@ def execute(
 
 
 def _written(plan: SweepPlan, store: Store) -> SweepPlan:
-    """A plan of a sweep given as a dict, planned again from its tables written into the
-    results folder as ``sweep.toml`` (the same runs and ids: an id is its scene's)."""
+    """A plan of a sweep given as tables, planned again from them written into the results
+    folder as ``sweep.toml`` (the same runs and ids: an id is its scene's)."""
     from sandpic.files import write_atomic
 
     assert plan.tables is not None

@@ -10,6 +10,7 @@ import os
 import socket
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -20,7 +21,9 @@ import xarray as xr
 from distributed import Client, LocalCluster
 
 import sandpic
-from sandpic.sweep.store import METRICS
+from sandpic.sweep.runner import SchedulerLost
+from sandpic.sweep.store import METRICS, Store
+from tests.cluster.test_faults import SCENE, SWEEP, DaskCluster, wait_for_runs
 from tests.cluster.test_local import LOCAL, free_port
 from tests.helpers import sandpic as command
 from tests.sweep.conftest import TINY
@@ -89,8 +92,13 @@ def test_a_sweep_given_as_a_dict_runs_as_its_file_would(
     written = tmp_path / "dict" / "sweep.toml"
     assert sandpic.plan_sweep(written).ids == plan.ids  # the folder records a sweep file
     assert list(ds.status.values) == ["done", "done"]
-    with pytest.raises(sandpic.SceneError, match="a sweep given as a dict needs"):
+    with pytest.raises(sandpic.SceneError, match="a sweep given as a dict or with values set"):
         sandpic.run_sweep(plan)
+    with_set = sandpic.plan_sweep(sweep_file, **{"physics.restitution": 0.2})  # as tables
+    assert with_set.path == sweep_file and with_set.tables is not None
+    assert with_set.tables["set"] == {"physics.restitution": 0.2}
+    assert with_set.tables["scene"] == str(sweep_file.parent / "tiny.toml")
+    assert set(with_set.ids).isdisjoint(from_file.ids) and len(with_set) == len(from_file)
 
 
 @pytest.mark.parametrize(
@@ -162,3 +170,33 @@ def test_run_sweep_on_the_scheduler_of_cluster_local_sh(tmp_path: Path) -> None:
     finally:
         stopped = subprocess.run([str(LOCAL), "stop", str(state)], env=env, capture_output=True)
         assert stopped.returncode == 0
+
+
+def test_a_scheduler_lost_mid_sweep_raises_the_command_lines_sweep_error(tmp_path: Path) -> None:
+    """The scheduler of the caller's client killed mid-sweep: a SweepError whose message is
+    the command line's line (what is stored, how to go on), every stored run kept."""
+    (tmp_path / "scene.toml").write_text(SCENE)
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text(SWEEP)
+    out = tmp_path / "out"
+    (tmp_path / "cluster").mkdir()
+    cluster = DaskCluster(tmp_path / "cluster", workers=2)
+    killer = threading.Thread(
+        target=lambda: (wait_for_runs(Store(out), 2), cluster.scheduler.send_signal(9))
+    )
+    try:
+        # the client gives up reconnecting after its timeout: short, for a short test
+        with Client(cluster.address, timeout=5) as client:
+            killer.start()
+            with pytest.raises(sandpic.SweepError) as raised:
+                sandpic.run_sweep(sweep, out=out, client=client, progress=False)
+            killer.join()
+    finally:
+        cluster.close()
+    line = str(raised.value)
+    assert isinstance(raised.value, SchedulerLost) and "\n" not in line
+    assert line.startswith(f"{sweep}: lost the scheduler at {cluster.address} mid-sweep")
+    assert "runs stored in" in line and "run the same command again" in line
+    stored = Store(out).status()
+    assert {s for s, _ in stored.values()} <= {"done", "missing"}
+    assert sum(s == "done" for s, _ in stored.values()) >= 2
