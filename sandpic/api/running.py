@@ -28,7 +28,11 @@ if TYPE_CHECKING:
 
     from sandpic.sweep.runner import Outcome
 
-__all__ = ["LineReporter", "execute", "outcome_line", "run_sweep"]
+__all__ = ["TABLES_FILE", "LineReporter", "execute", "outcome_line", "run_sweep"]
+
+#: The sweep file a results folder holds for a sweep given as tables (a dict, or a file
+#: with values set): the sweep file its plan records.
+TABLES_FILE = "sweep.toml"
 
 
 def run_sweep(
@@ -57,7 +61,7 @@ def run_sweep(
         The results folder, or an fsspec URL (``s3://bucket/prefix``). Default
         ``results/<sweep name>``; a sweep given as a dict or with values set
         (:func:`sandpic.plan_sweep`) needs one: its tables are written there as
-        ``sweep.toml``, the sweep file the folder records.
+        ``sweep.toml`` (before the cluster starts), the sweep file the folder records.
     client : distributed.Client or str, optional
         A client of the cluster to run on (left open), or a scheduler's address. Default:
         an embedded ``LocalCluster`` of ``workers`` single-threaded processes, closed at
@@ -155,9 +159,10 @@ def execute(
             "folder (out=...), which then holds it as sweep.toml"
         )
     store = results_out(str(out) if out is not None else f"results/{plan.name}")
-    if plan.tables is not None:  # the sweep file the results folder records
+    if plan.tables is not None:  # the sweep file the results folder records: checked, then
+        check_plan_matches(store, store.root / TABLES_FILE)  # written before a cluster starts
         plan = _written(plan, store)
-    check_plan_matches(store, plan)
+    check_plan_matches(store, plan.path)
     try:
         outcome = run_plan(
             plan.plan,
@@ -183,10 +188,12 @@ def _written(plan: SweepPlan, store: Store) -> SweepPlan:
 
     assert plan.tables is not None
     text = sweep_toml(plan.tables)
-    path = store.root / "sweep.toml"
+    path = store.root / TABLES_FILE
     store.root.mkdir(parents=True, exist_ok=True)
     if not path.exists() or path.read_text(encoding="utf-8") != text:
         write_atomic(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+        if store.mirror is not None:  # beside the plan that names it, at the URL too
+            store.mirror.put(path)
     replanned = plan_sweep(path)
     if replanned.ids != plan.ids:  # the ids are the scenes': never, unless a file changed
         raise SceneError(f"{path}: planned other runs than the dict it was written from")
@@ -211,15 +218,15 @@ def results_out(where: str) -> Store:
     return Store(out)
 
 
-def check_plan_matches(store: Store, plan: SweepPlan) -> None:
+def check_plan_matches(store: Store, sweep: Path) -> None:
     """A results folder belongs to one sweep file: refuse to mix another one's runs in."""
     if not store.plan_file.exists():
         return
     recorded = store.read_plan()["sweep"]
     if store.mirror is not None:  # results at a URL: the same sweep file, wherever it is now
-        same = Path(recorded).name == plan.path.name
+        same = Path(recorded).name == sweep.name
     else:
-        same = Path(recorded).resolve() == plan.path.resolve()
+        same = Path(recorded).resolve() == sweep.resolve()
     if not same:
         raise SceneError(f"{store.name}: --out: holds the results of another sweep ({recorded})")
 

@@ -101,6 +101,16 @@ def test_a_sweep_given_as_a_dict_runs_as_its_file_would(
     assert set(with_set.ids).isdisjoint(from_file.ids) and len(with_set) == len(from_file)
 
 
+def test_a_dict_sweep_into_another_sweeps_folder_is_refused_and_left_alone(
+    results: Store, tmp_path: Path
+) -> None:
+    before = sorted(p.name for p in results.root.iterdir())
+    plan = sandpic.plan_sweep({"scene": str(tmp_path / "tiny.toml"), "grid": {"seed": [7, 8]}})
+    with pytest.raises(sandpic.SceneError, match="--out: holds the results of another sweep"):
+        sandpic.run_sweep(plan, out=results.root)
+    assert sorted(p.name for p in results.root.iterdir()) == before  # no sweep.toml
+
+
 @pytest.mark.parametrize(
     ("options", "flags"),
     [
