@@ -117,7 +117,8 @@ class SandpicAccessor:
         sort: str | None = None,
         reverse: bool = False,
     ) -> pd.DataFrame:
-        """The runs of this dataset as ``sandpic browse --json`` has them, one row each.
+        """The runs of this dataset as ``sandpic browse`` lists them, one row each, with
+        every metric (as ``--json`` has them).
 
         Parameters
         ----------
@@ -163,6 +164,11 @@ class SandpicAccessor:
         -------
         PIL.Image.Image
             The picture, RGB.
+
+        Raises
+        ------
+        SceneError
+            No such run in this dataset, or one not stored (failed, missing).
         """
         return Image.fromarray(self._picture(self._one(run)))
 

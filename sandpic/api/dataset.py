@@ -43,9 +43,9 @@ def open_results(results: str | os.PathLike[str], /) -> xr.Dataset:
     Examples
     --------
     >>> import sandpic
-    >>> sandpic.open_results("sweeps/demo.toml")
+    >>> sandpic.open_results("sweeps")
     Traceback (most recent call last):
-    sandpic.scene.SceneError: sweeps/demo.toml: is a sweep file, not a results folder; sandpic sweep run sweeps/demo.toml writes its results to results/demo (or --out DIR), then browse that folder
-    """  # noqa: E501
+    sandpic.scene.SceneError: sweeps: not a sweep results folder (no plan.json)
+    """
     store = open_store(os.fspath(results))
     return store.open_dataset()
