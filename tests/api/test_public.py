@@ -4,6 +4,7 @@ loads none of what the names load on first use."""
 
 from __future__ import annotations
 
+import ast
 import inspect
 import json
 import re
@@ -69,3 +70,19 @@ def test_importing_sandpic_loads_no_xarray_dask_or_physics() -> None:
     loaded = set(json.loads(done.stdout))
     assert not loaded & {"xarray", "dask", "distributed", "pandas", "numba", "pymunk"}
     assert "sandpic.api" not in loaded
+
+
+def test_type_checkers_see_every_public_name() -> None:
+    """``sandpic`` is marked typed (PEP 561), and each name it loads on first use is also
+    imported under ``TYPE_CHECKING``, so that a user's type checker knows its type."""
+    assert (Path(sandpic.__file__).parent / "py.typed").is_file()
+    tree = ast.parse(Path(sandpic.__file__).read_text())
+    checked = {
+        alias.asname or alias.name
+        for node in ast.walk(tree)
+        if isinstance(node, ast.If) and ast.unparse(node.test) == "TYPE_CHECKING"
+        for stmt in node.body
+        if isinstance(stmt, ast.ImportFrom)
+        for alias in stmt.names
+    }
+    assert set(sandpic._LAZY) == checked
