@@ -1,9 +1,10 @@
 """Fig. 9's claims from a finished sweep: the pile's flanks against friction
 (``sweeps/fig9-reference.toml``) or against the grains' size (``sweeps/grain-size.toml``).
 
-For each value of ``--axis`` (``physics.friction`` unless told), and each setting of the
-sweep's other axes but the seed, four measures of the final surface (the top of the pile
-in each 1 px column), each as the mean, range and standard deviation over seeds:
+For each value of ``--axis`` (``physics.friction`` unless told; the keys zipped with it go
+with it), and each setting of the sweep's other axes but the seed, five measures of the
+final surface (the top of the pile in each 1 px column), each as the mean, range and
+standard deviation over seeds:
 
 - ``band``: the median slope between 20 % and 80 % of the pile's height
   (:func:`benchmarks.bench_physics.slope_angles`);
@@ -77,16 +78,36 @@ def _label(value: Any) -> str:
     return json.dumps(value) if isinstance(value, list) else f"{value:g}"
 
 
+def zipped_with(runs: list[dict[str, Any]], axis: str) -> set[str]:
+    """The keys that change with ``axis`` and with it alone (a sweep's ``zip`` table): one
+    value of each for each of the axis'."""
+    by_axis: dict[str, dict[str, set[str]]] = defaultdict(lambda: defaultdict(set))
+    for run in runs:
+        values = run["values"]
+        for k, v in values.items():
+            by_axis[k][json.dumps(values[axis])].add(json.dumps(v))
+    axis_values = len(by_axis[axis])
+    return {
+        k
+        for k, seen in by_axis.items()
+        if k != axis
+        and all(len(v) == 1 for v in seen.values())
+        and len(set().union(*seen.values())) == axis_values > 1
+    }
+
+
 def read(store: Store, axis: str) -> dict[str, Any]:
-    """Each setting's measures by the axis' value, over the seeds."""
+    """Each setting's measures by the axis' value (and the keys zipped with it), over the
+    seeds."""
     doc = store.read_plan()
+    along = {axis, "seed", *zipped_with(doc["runs"], axis)}
     groups: dict[str, dict[str, list[dict[str, float]]]] = defaultdict(lambda: defaultdict(list))
     times: dict[str, list[float]] = defaultdict(list)
     for run in doc["runs"]:
         if store.read_run(run["id"]) is None:
             continue
         values = run["values"]
-        other = {k: v for k, v in values.items() if k not in ("seed", axis)}
+        other = {k: v for k, v in values.items() if k not in along}
         key = json.dumps(other, sort_keys=True)
         with xr.open_dataset(store.run_path(run["id"]), engine="h5netcdf") as ds:
             groups[key][json.dumps(values[axis])].append(measures(ds.surface.values))
@@ -113,7 +134,14 @@ def read(store: Store, axis: str) -> dict[str, Any]:
                 "deposit_s": float(np.mean(times[key])),
             }
         )
-    return {"sweep": doc["sweep"], "axis": axis, "measures": MEASURES, "rows": rows}
+    zipped = sorted(along - {axis, "seed"})
+    return {
+        "sweep": doc["sweep"],
+        "axis": axis,
+        "zipped": zipped,
+        "measures": MEASURES,
+        "rows": rows,
+    }
 
 
 def table(report: dict[str, Any]) -> str:
