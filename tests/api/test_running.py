@@ -6,12 +6,7 @@ command line's one line."""
 from __future__ import annotations
 
 import json
-import os
-import socket
-import subprocess
-import sys
 import threading
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -24,7 +19,7 @@ import sandpic
 from sandpic.sweep.runner import SchedulerLost
 from sandpic.sweep.store import METRICS, Store
 from tests.cluster.test_faults import SCENE, SWEEP, DaskCluster, wait_for_runs
-from tests.cluster.test_local import LOCAL, free_port
+from tests.cluster.test_local import LocalSh
 from tests.helpers import sandpic as command
 from tests.sweep.conftest import TINY
 
@@ -146,28 +141,8 @@ def test_a_bad_sweep_raises_the_command_lines_line(sweep_file: Path, tmp_path: P
 
 
 def test_run_sweep_on_the_scheduler_of_cluster_local_sh(tmp_path: Path) -> None:
-    port = free_port()
-    env = {
-        **os.environ,
-        "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}",
-        "SCHEDULER_PORT": str(port),
-        "DASHBOARD_PORT": str(free_port()),
-        "MEMORY_LIMIT": "1GiB",
-    }
-    state = tmp_path / "state"
-    started = subprocess.run(
-        [str(LOCAL), "start", "1", str(state)], env=env, capture_output=True, text=True
-    )
-    assert started.returncode == 0, started.stderr
-    try:
-        deadline = time.monotonic() + 60
-        while True:  # the scheduler listens on 127.0.0.1 only
-            try:
-                socket.create_connection(("127.0.0.1", port), timeout=1).close()
-                break
-            except OSError:
-                assert time.monotonic() < deadline, (state / "scheduler.log").read_text()
-                time.sleep(0.3)
+    with LocalSh(tmp_path / "state") as cluster:
+        port = cluster.port
         (tmp_path / "tiny.toml").write_text(TINY)
         (tmp_path / "s.toml").write_text('scene = "tiny.toml"\n[grid]\nseed = [1, 2]\n')
         with Client(f"tcp://127.0.0.1:{port}", timeout=30) as client:
@@ -177,9 +152,6 @@ def test_run_sweep_on_the_scheduler_of_cluster_local_sh(tmp_path: Path) -> None:
         assert list(ds.status.values) == ["done", "done"] and workers == {"local-1"}
         delivery = json.loads((tmp_path / "r" / "delivery.json").read_text())
         assert delivery["written_by_workers"] == 2  # local.sh's worker shares the folder
-    finally:
-        stopped = subprocess.run([str(LOCAL), "stop", str(state)], env=env, capture_output=True)
-        assert stopped.returncode == 0
 
 
 def test_a_scheduler_lost_mid_sweep_raises_the_command_lines_sweep_error(tmp_path: Path) -> None:

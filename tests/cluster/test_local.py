@@ -25,29 +25,45 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def test_local_cluster_runs_a_sweep(tmp_path: Path) -> None:
-    port = free_port()
-    env = {
-        **os.environ,
-        "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}",
-        "SCHEDULER_PORT": str(port),
-        "DASHBOARD_PORT": str(free_port()),
-        "MEMORY_LIMIT": "1GiB",
-    }
-    state = tmp_path / "state"
-    started = subprocess.run(
-        [str(LOCAL), "start", "1", str(state)], env=env, capture_output=True, text=True
-    )
-    assert started.returncode == 0, started.stderr
-    try:
+class LocalSh:
+    """``cluster/local.sh`` started with ``workers`` workers, its state in ``state``: the
+    scheduler's ``port`` reachable on 127.0.0.1 on entry, everything stopped on exit."""
+
+    def __init__(self, state: Path, workers: int = 1) -> None:
+        self.state, self.workers, self.port = state, workers, free_port()
+        self.env = {
+            **os.environ,
+            "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}",
+            "SCHEDULER_PORT": str(self.port),
+            "DASHBOARD_PORT": str(free_port()),
+            "MEMORY_LIMIT": "1GiB",
+        }
+
+    def __enter__(self) -> LocalSh:
+        command = [str(LOCAL), "start", str(self.workers), str(self.state)]
+        started = subprocess.run(command, env=self.env, capture_output=True, text=True)
+        assert started.returncode == 0, started.stderr
         deadline = time.monotonic() + 60
         while True:  # the scheduler listens on 127.0.0.1 only
             try:
-                socket.create_connection(("127.0.0.1", port), timeout=1).close()
-                break
+                socket.create_connection(("127.0.0.1", self.port), timeout=1).close()
+                return self
             except OSError:
-                assert time.monotonic() < deadline, (state / "scheduler.log").read_text()
+                if time.monotonic() > deadline:
+                    self.__exit__()
+                    raise AssertionError((self.state / "scheduler.log").read_text()) from None
                 time.sleep(0.3)
+
+    def __exit__(self, *exc: object) -> None:
+        command = [str(LOCAL), "stop", str(self.state)]
+        stopped = subprocess.run(command, env=self.env, capture_output=True)
+        assert stopped.returncode == 0
+
+
+def test_local_cluster_runs_a_sweep(tmp_path: Path) -> None:
+    state = tmp_path / "state"
+    with LocalSh(state) as cluster:
+        port = cluster.port
         (tmp_path / "tiny.toml").write_text(TINY)
         (tmp_path / "s.toml").write_text('scene = "tiny.toml"\n[grid]\nseed = [1, 2]\n')
         done = sandpic(
@@ -66,7 +82,4 @@ def test_local_cluster_runs_a_sweep(tmp_path: Path) -> None:
         found.update({c.pid: listening(c.pid) for c in psutil.Process(pids[1]).children()})
         assert sum(map(len, found.values())) == 5, found
         assert {ip for a in found.values() for ip, _ in a} == {"127.0.0.1"}, found
-    finally:
-        stopped = subprocess.run([str(LOCAL), "stop", str(state)], env=env, capture_output=True)
-        assert stopped.returncode == 0
     assert not list(state.glob("*.pid"))
