@@ -107,7 +107,11 @@ def run(
     vx = launch_velocity(scene, grains, cells, steps)
     n, order = len(grains), schedule.grain_order
     settled_top = np.zeros(W)  # column tops of the grains that left the solver
-    flights = Flights(gravity, terminal, W, p.restitution, radius) if model.flies else None
+    flights = (
+        Flights(gravity, terminal, W, p.restitution, radius, friction=p.friction)
+        if model.flies
+        else None
+    )
     released = t = last_landing = 0
     still_moving = int(p.rest_fraction * n)  # grains that may still move at the end
     every = scene.rendering.frame_cycles if record is not None else 0

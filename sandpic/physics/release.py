@@ -16,6 +16,10 @@ update the solver applies to a lone body (``v = min(v + G, c); y += v`` per step
 handed to the solver at landing is where the solver would have put it. A flight that reaches a
 side wall bounces off it with the scene's restitution, as a body does off the wall segment:
 held at the wall, a stream thrown at it would fall in one line of grains inside each other.
+The bounce brakes its fall as the wall's friction brakes a body's: the impact's normal
+impulse is ``(1 + e) |v_x|`` a unit of mass, and Coulomb friction takes up to ``friction``
+times that from the downward speed (no more than the grain has), after which it falls and
+gathers speed again.
 """
 
 from __future__ import annotations
@@ -88,8 +92,9 @@ class Flights:
     ``gravity`` and ``terminal`` one for all, or per grain, indexed by grain as ``radius``).
     Past a side wall (grain ``i`` touches them at ``radius[i]`` and ``width - radius[i]``;
     ``radius`` is indexed by grain, as ``grain`` is) the grain is reflected back by
-    ``restitution`` of the distance and moves away at ``-restitution * vx``; a grain that
-    would reach the other wall too stops at it.
+    ``restitution`` of the distance and moves away at ``-restitution * vx``, its downward
+    speed cut by ``friction * (1 + restitution) * |vx|`` (to 0 at least) at the step it
+    reached the wall; a grain that would reach the other wall too stops at it.
 
     Examples
     --------
@@ -108,9 +113,12 @@ class Flights:
         width: int,
         restitution: float,
         radius: NDArray[np.float64],
+        *,
+        friction: float = 0.0,
     ) -> None:
         self.gravity, self.terminal = gravity, terminal
         self.width, self.restitution, self.grain_radius = float(width), restitution, radius
+        self.friction = friction
         self._per_grain = isinstance(gravity, np.ndarray)
         self._g = np.atleast_1d(np.asarray(gravity, np.float64))
         self._c = np.atleast_1d(np.asarray(terminal, np.float64))
@@ -152,7 +160,7 @@ class Flights:
         _fly(
             start.grain[:n], start.x0[:n], start.y0[:n], start.vx[:n], start.t0[:n], step,
             self._g, self._c, self._per_grain, self.grain_radius, self.width,
-            self.restitution, x, y, vy, vx,
+            self.restitution, self.friction, x, y, vy, vx,
         )  # fmt: skip
         return x, y, vy, vx
 
@@ -167,23 +175,37 @@ class Flights:
 @numba.njit(cache=True, nogil=True)
 def _fly(
     grain: I8, x0: F8, y0: F8, vx0: F8, t0: I8, step: int, g_of: F8, c_of: F8,
-    per_grain: bool, radius: F8, width: float, e: float, x: F8, y: F8, vy: F8, vx: F8,
+    per_grain: bool, radius: F8, width: float, e: float, mu: float, x: F8, y: F8, vy: F8,
+    vx: F8,
 ) -> None:  # pragma: no cover - compiled  # fmt: skip
     """:meth:`Flights.at` into ``x, y, vy, vx``."""
     for i in range(grain.shape[0]):
         g = g_of[grain[i]] if per_grain else g_of[0]
         c = c_of[grain[i]] if per_grain else c_of[0]
         n = float(step - t0[i])
-        k = min(n, np.floor(c / g))
-        fallen = g * k * (k + 1) / 2 + c * (n - k)
         r = radius[grain[i]]
         left, right = r, width - r
         free = x0[i] + n * vx0[i]
         past = free - right if free > right else (free - left if free < left else 0.0)
         x[i] = min(max(free - (1.0 + e) * past, left), right)
         vx[i] = -e * vx0[i] if past != 0.0 else vx0[i]
-        y[i] = y0[i] + fallen
-        vy[i] = min(g * n, c)
+        if past == 0.0 or mu == 0.0:
+            y[i] = y0[i] + _fallen(n, 0.0, g, c)
+            vy[i] = min(g * n, c)
+            continue
+        wall = right if vx0[i] > 0.0 else left  # the step it passed the wall: the bounce
+        hit = np.floor((wall - x0[i]) / vx0[i]) + 1.0
+        v = max(min(g * hit, c) - mu * (1.0 + e) * abs(vx0[i]), 0.0)
+        y[i] = y0[i] + _fallen(hit, 0.0, g, c) + _fallen(n - hit, v, g, c)
+        vy[i] = min(v + g * (n - hit), c)
+
+
+@numba.njit(cache=True, nogil=True)
+def _fallen(n: float, v: float, g: float, c: float) -> float:  # pragma: no cover - compiled
+    """How far a grain at downward speed ``v`` falls in ``n`` steps, each adding ``g`` to
+    its speed (held to ``c``) and then moving it."""
+    k = min(n, max(np.floor((c - v) / g), 0.0))
+    return v * k + g * k * (k + 1) / 2 + c * (n - k)
 
 
 @numba.njit(cache=True, nogil=True)

@@ -12,8 +12,8 @@ Stated tolerances, and why:
   then moves, so each step it is ``G`` further down (0.56 px over a 70 px window's fall, at
   the defaults). ``Flights``' docstring calls its update exactly the solver's: it is not,
   by this one ordering (reported, not fixed). The tolerance is that lag and no more.
-- Walls: the closed form knows restitution, not friction: a bounce off a wall with
-  friction brakes the solver's fall (shown, as an expected failure, below).
+- Walls: a bounce off a wall with friction brakes the fall of both alike (the impact's
+  normal impulse times the friction, taken from the downward speed).
 """
 
 from __future__ import annotations
@@ -41,7 +41,10 @@ def both(x0: float, vx: float, steps: int, *, width: int = 60, **physics: object
     s = stepping(scene)
     world = make_engine(scene, s, np.array([R]), np.array([np.pi * R**2]), engine="pymunk")
     world.add(np.array([0]), np.array([x0]), np.array([Y0]), np.array([vx]), np.zeros(1))
-    flights = Flights(s.gravity, s.terminal, width, scene.physics.restitution, np.array([R]))
+    p = scene.physics
+    flights = Flights(
+        s.gravity, s.terminal, width, p.restitution, np.array([R]), friction=p.friction
+    )
     flights.launch(np.array([0]), np.array([x0]), np.array([Y0]), np.array([vx]), 0)
     for n in range(1, steps + 1):
         world.step()
@@ -83,18 +86,15 @@ def test_a_flight_off_a_wall_lands_where_the_solver_lands(x0: float, vx: float) 
     assert uy == pytest.approx(fvy, abs=1e-12)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="Flights ignore wall friction: off a wall at the default friction 0.4 the solver's "
-    "grain thrown at c falls 1.9 px less than the closed form by landing, beyond the G-a-step lag",
-)
-def test_a_flight_off_a_wall_with_friction_lands_where_the_solver_lands() -> None:
-    """The same as above at the scene's friction (0.4), with 0.5 px allowed for it beyond
-    the lag (measured: 1.90 px for this throw; 9.92 px at friction 1.5)."""
-    g = gravity()
-    *_, (n, (fx, fy, _, _), (x, y, _, _)) = both(30.0, 0.159, LAND)
+@pytest.mark.parametrize("friction", [0.4, 1.5])
+def test_a_flight_off_a_wall_with_friction_lands_where_the_solver_lands(friction: float) -> None:
+    """The same as above at friction 0.4 (the default) and 1.5: the wall's friction brakes
+    the fall of both alike. Down, within the lag and 0.1 px (the closed form ignoring the
+    wall's friction was 1.90 px and 9.92 px further down by landing)."""
+    g = gravity(friction=friction)
+    *_, (n, (fx, fy, _, _), (x, y, _, _)) = both(30.0, 0.159, LAND, friction=friction)
     assert abs(x - fx) <= 1.1 * 0.159
-    assert 0.0 <= fy - y <= g * n + 0.5
+    assert -0.1 <= fy - y <= g * n + 0.1
 
 
 def test_a_flight_stops_at_the_second_wall_where_the_solver_bounces_off_it_again() -> None:
