@@ -189,12 +189,12 @@ def _fly(
         past = free - right if free > right else (free - left if free < left else 0.0)
         x[i] = min(max(free - (1.0 + e) * past, left), right)
         vx[i] = -e * vx0[i] if past != 0.0 else vx0[i]
-        if past == 0.0 or mu == 0.0:
+        if past == 0.0 or mu == 0.0 or vx0[i] == 0.0:  # no bounce, or none that brakes
             y[i] = y0[i] + _fallen(n, 0.0, g, c)
             vy[i] = min(g * n, c)
             continue
         wall = right if vx0[i] > 0.0 else left  # the step it passed the wall: the bounce
-        hit = np.floor((wall - x0[i]) / vx0[i]) + 1.0
+        hit = min(max(np.floor((wall - x0[i]) / vx0[i]) + 1.0, 1.0), n)  # 1: started past it
         v = max(min(g * hit, c) - mu * (1.0 + e) * abs(vx0[i]), 0.0)
         y[i] = y0[i] + _fallen(hit, 0.0, g, c) + _fallen(n - hit, v, g, c)
         vy[i] = min(v + g * (n - hit), c)
