@@ -3,12 +3,18 @@ every grain in its cell."""
 
 from __future__ import annotations
 
+import importlib
+import pkgutil
 import subprocess
 import sys
+from collections import Counter
 
 import numpy as np
 import pytest
+from numba.core.caching import FunctionCache
+from numba.core.registry import CPUDispatcher
 
+import sandpic.physics
 from sandpic.physics.engines import numba_contacts as grid
 
 RUN = """
@@ -81,3 +87,17 @@ def test_grid_runs_hold_each_cell_and_clear_the_last_call() -> None:
         np.testing.assert_array_equal(last_of - first_of, held)  # empty cells: empty runs
         starts = np.cumsum(held) - held
         np.testing.assert_array_equal(first_of[held > 0], starts[held > 0])
+
+
+def test_no_two_cached_kernels_share_a_cache_entry() -> None:
+    """numba's disk cache names a compilation by its module and function name: two kernels
+    compiled from one function (a serial and a parallel build) would share an entry, and
+    whichever compiled first would run for both (the parallel solver on one thread)."""
+    kernels: dict[int, CPUDispatcher] = {}
+    for info in pkgutil.walk_packages(sandpic.physics.__path__, "sandpic.physics."):
+        for value in vars(importlib.import_module(info.name)).values():
+            if isinstance(value, CPUDispatcher) and isinstance(value._cache, FunctionCache):
+                kernels[id(value)] = value
+    names = Counter((k.py_func.__module__, k.py_func.__qualname__) for k in kernels.values())
+    assert len(kernels) > 10
+    assert [name for name, count in names.items() if count > 1] == []

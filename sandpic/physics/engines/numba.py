@@ -246,15 +246,18 @@ class NumbaEngine:
             new.ny[m], self._vx, self._vy, self._inv_mass, self._grain, self._partners,
             old.key, old.jn, old.jt, old.first, old.count, old.stamp, self.steps - 1,
         )  # fmt: skip
-        solve = (
-            _solve_parallel if numba.get_num_threads() > 1 and count > PARALLEL else _solve_serial
-        )
-        solve(
+        args = (
             new.owner[m], new.other[m], new.nx[m], new.ny[m], new.mass[m], new.bias[m],
             new.bounce[m], new.jn[m], new.jt[m], new.jb[m], self._vx, self._vy, self._bx,
             self._by, self._inv_mass, self._grain, self._friction, self._iterations,
             self._strip_start,
         )  # fmt: skip
+        if numba.get_num_threads() > 1 and count > PARALLEL:
+            chunk = numba.set_parallel_chunksize(1)  # strips one at a time
+            _solve_parallel(*args)
+            numba.set_parallel_chunksize(chunk)
+        else:
+            _solve_serial(*args)
         self._old, self._new = old, new
 
     def _sorted(self) -> NDArray[np.int64]:
@@ -422,58 +425,90 @@ def _warm_start(
             vy[j] += py * wj
 
 
-def _solve(
+@jit
+def _solve_strip(
+    start, end, owner, other, nx, ny, mass, bias, bounce, jn_acc, jt_acc, jb_acc, vx, vy,
+    bx, by, inv_mass, grain, friction,
+):  # fmt: skip
+    """One round of sequential impulses over contacts ``start .. end`` (one strip's), in
+    order. Each contact: the bias impulse that separates an overlap, the normal impulse
+    with restitution, Coulomb friction."""
+    for m in range(start, end):
+        i, j = owner[m], other[m]
+        n_x, n_y = nx[m], ny[m]
+        wi = inv_mass[grain[i]]
+        if j >= 0:
+            wj = inv_mass[grain[j]]
+            rvx, rvy = vx[j] - vx[i], vy[j] - vy[i]
+            rbx, rby = bx[j] - bx[i], by[j] - by[i]
+        else:
+            wj = 0.0
+            rvx, rvy = -vx[i], -vy[i]
+            rbx, rby = -bx[i], -by[i]
+        k = mass[m]
+        vbn = rbx * n_x + rby * n_y
+        vrn = rvx * n_x + rvy * n_y
+        vrt = -rvx * n_y + rvy * n_x
+        jb_old = jb_acc[m]
+        jb_acc[m] = max(jb_old + (bias[m] - vbn) * k, 0.0)
+        jn_old = jn_acc[m]
+        jn_acc[m] = max(jn_old - (bounce[m] + vrn) * k, 0.0)
+        jt_max = friction * jn_acc[m]
+        jt_old = jt_acc[m]
+        jt_acc[m] = min(max(jt_old - vrt * k, -jt_max), jt_max)
+        db = jb_acc[m] - jb_old
+        dn, dt = jn_acc[m] - jn_old, jt_acc[m] - jt_old
+        px = n_x * dn - n_y * dt
+        py = n_y * dn + n_x * dt
+        bx[i] -= n_x * db * wi
+        by[i] -= n_y * db * wi
+        vx[i] -= px * wi
+        vy[i] -= py * wi
+        if j >= 0:
+            bx[j] += n_x * db * wj
+            by[j] += n_y * db * wj
+            vx[j] += px * wj
+            vy[j] += py * wj
+
+
+@jit
+def _solve_serial(
     owner, other, nx, ny, mass, bias, bounce, jn_acc, jt_acc, jb_acc, vx, vy, bx, by,
     inv_mass, grain, friction, iterations, strip_start,
 ):  # fmt: skip
-    """Sequential impulses over the contacts, ``iterations`` times: the strips of one
-    parity at a time, in parallel (two strips apart, no grain is in both), each strip's
-    contacts in order, so the result does not depend on the number of threads. Each
-    contact: the bias impulse that separates an overlap, the normal impulse with
-    restitution, Coulomb friction. Compiled twice: :data:`_solve_parallel`, and
-    :data:`_solve_serial`, where ``prange`` is ``range`` (the same order, the same bytes)."""
+    """Sequential impulses over the contacts, ``iterations`` rounds, on one thread: in a
+    round the even strips, then the odd ones (:func:`_solve_strip`), in the order that
+    :func:`_solve_parallel` gives the same bytes in."""
+    strips = strip_start.shape[0] - 1
+    for _ in range(iterations):
+        for parity in range(2):
+            for s in range(parity, strips, 2):
+                _solve_strip(
+                    strip_start[s], strip_start[s + 1], owner, other, nx, ny, mass, bias,
+                    bounce, jn_acc, jt_acc, jb_acc, vx, vy, bx, by, inv_mass, grain, friction,
+                )  # fmt: skip
+
+
+@numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")
+def _solve_parallel(
+    owner, other, nx, ny, mass, bias, bounce, jn_acc, jt_acc, jb_acc, vx, vy, bx, by,
+    inv_mass, grain, friction, iterations, strip_start,
+):  # fmt: skip
+    """:func:`_solve_serial` on every thread: the strips of one parity are two strips
+    apart, so no grain is in two of them and they run at once, each in its own order; the
+    result does not depend on the number of threads, nor on which thread takes a strip.
+    Called with a chunk size of 1, strips are handed out one at a time (the contacts crowd
+    where the pile stands, so halves of the window would leave a thread idle). A function
+    of its own, not :func:`_solve_serial` compiled twice: numba's disk cache names a
+    compilation by the function's name, so the two would share one entry, and whichever
+    compiled first would run for both."""
     strips = strip_start.shape[0] - 1
     for _ in range(iterations):
         for parity in range(2):
             for t in numba.prange((strips - parity + 1) // 2):
                 s = 2 * t + parity
-                for m in range(strip_start[s], strip_start[s + 1]):
-                    i, j = owner[m], other[m]
-                    n_x, n_y = nx[m], ny[m]
-                    wi = inv_mass[grain[i]]
-                    if j >= 0:
-                        wj = inv_mass[grain[j]]
-                        rvx, rvy = vx[j] - vx[i], vy[j] - vy[i]
-                        rbx, rby = bx[j] - bx[i], by[j] - by[i]
-                    else:
-                        wj = 0.0
-                        rvx, rvy = -vx[i], -vy[i]
-                        rbx, rby = -bx[i], -by[i]
-                    k = mass[m]
-                    vbn = rbx * n_x + rby * n_y
-                    vrn = rvx * n_x + rvy * n_y
-                    vrt = -rvx * n_y + rvy * n_x
-                    jb_old = jb_acc[m]
-                    jb_acc[m] = max(jb_old + (bias[m] - vbn) * k, 0.0)
-                    jn_old = jn_acc[m]
-                    jn_acc[m] = max(jn_old - (bounce[m] + vrn) * k, 0.0)
-                    jt_max = friction * jn_acc[m]
-                    jt_old = jt_acc[m]
-                    jt_acc[m] = min(max(jt_old - vrt * k, -jt_max), jt_max)
-                    db = jb_acc[m] - jb_old
-                    dn, dt = jn_acc[m] - jn_old, jt_acc[m] - jt_old
-                    px = n_x * dn - n_y * dt
-                    py = n_y * dn + n_x * dt
-                    bx[i] -= n_x * db * wi
-                    by[i] -= n_y * db * wi
-                    vx[i] -= px * wi
-                    vy[i] -= py * wi
-                    if j >= 0:
-                        bx[j] += n_x * db * wj
-                        by[j] += n_y * db * wj
-                        vx[j] += px * wj
-                        vy[j] += py * wj
-
-
-_solve_parallel = numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")(_solve)
-_solve_serial = jit(_solve)
+                _solve_strip(
+                    strip_start[s], strip_start[s + 1], owner, other, nx, ny, mass,
+                    bias, bounce, jn_acc, jt_acc, jb_acc, vx, vy, bx, by, inv_mass,
+                    grain, friction,
+                )  # fmt: skip
