@@ -25,9 +25,15 @@ def initialize(scene: Scene, *, rng: np.random.Generator) -> GrainField:
     """Grains of the scene's initialization regions.
 
     Regions are taken in order; within a region, grains are row-major (one per
-    pixel, at the pixel centre, in window coordinates). Halftone level ``k``
+    pixel, in window coordinates). Halftone level ``k``
     gives class and colour ``k`` (S(k+1), C(k+1)), or ``3 - k`` with ``invert``.
     Tessellated regions draw from ``rng`` in region order; halftoned ones do not.
+
+    A grain starts at its pixel's row centre, and across the pixel at random: at
+    ``x + u * grains.jitter`` from the pixel's centre ``x``, ``u`` uniform on
+    [-0.5, 0.5) (one draw per grain, after the regions'), held inside the window by its
+    radius. Grains on one vertical line would land each on the last one's top, where a
+    disc that does not roll stays (``docs/physics.md``, "Towers and chains").
 
     Parameters
     ----------
@@ -57,8 +63,8 @@ def initialize(scene: Scene, *, rng: np.random.Generator) -> GrainField:
     >>> region = Region(0, 40, 0, 20, Initialization(), Segmentation())
     >>> scene = Scene(window=Window(40, 40, 20), regions=(region,))
     >>> grains = initialize(scene, rng=np.random.default_rng(0))
-    >>> len(grains), float(grains.x[0]), float(grains.y[-1])
-    (800, 0.5, 19.5)
+    >>> len(grains), float(grains.y[-1]), bool(0.5 <= grains.x[0] < 1.0)
+    (800, 19.5, True)
     """
     _check_regions(scene)
     x, y, cls = [], [], []
@@ -70,12 +76,24 @@ def initialize(scene: Scene, *, rng: np.random.Generator) -> GrainField:
     counts = [len(c) for c in cls]
     classes = np.concatenate(cls)
     return GrainField(
-        x=np.concatenate(x),
+        x=_jittered(scene, np.concatenate(x), classes, rng),
         y=np.concatenate(y),
         cls=classes,
         colour=classes.copy(),
         region=np.repeat(np.arange(len(counts), dtype=np.int16), counts),
     )
+
+
+def _jittered(
+    scene: Scene, x: NDArray[np.float64], cls: NDArray[np.uint8], rng: np.random.Generator
+) -> NDArray[np.float64]:
+    """``x`` moved across its pixel by ``grains.jitter`` (:func:`initialize`)."""
+    jitter = scene.grains.jitter
+    if not jitter:
+        return x
+    r = np.asarray(scene.diameter_px())[cls] / 2.0
+    moved = x + rng.uniform(-0.5, 0.5, x.shape[0]) * jitter
+    return np.clip(moved, r, scene.window.width - r)
 
 
 def _region_classes(scene: Scene, region: Region, rng: np.random.Generator) -> NDArray[np.uint8]:

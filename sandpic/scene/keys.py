@@ -106,6 +106,7 @@ _GRAINS = {
     "density": Key("float4", (above(0.0),)),
     "diameter_mm": Key("float4", (above(0.0),)),
     "fraction": Key("float4", (at_least(0.0),)),
+    "jitter": Key("float", UNIT),
 }
 _INITIALIZATION = {
     "method": Key("str", (one_of("tessellation", "halftone"),)),

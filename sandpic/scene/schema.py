@@ -58,11 +58,15 @@ class Window:
 
 @dataclass(frozen=True)
 class GrainClasses:
-    """The four grain classes S1..S4 (Sec. 4.1)."""
+    """The four grain classes S1..S4 (Sec. 4.1), and where in its pixel a grain starts:
+    ``jitter`` of the pixel's width around its centre, across at random (1: anywhere
+    across the pixel; 0: at the centre, every grain of a pixel column on one vertical
+    line; :func:`sandpic.initialize.initialize`)."""
 
     density: tuple[float, float, float, float] = (3.2, 3.2, 2.7, 2.7)
     diameter_mm: tuple[float, float, float, float] = (0.2, 0.2, 0.1, 0.1)
     fraction: tuple[float, float, float, float] = (3 / 8, 3 / 8, 1 / 8, 1 / 8)
+    jitter: float = 1.0
 
 
 @dataclass(frozen=True)

@@ -1,9 +1,11 @@
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 from PIL import Image
 
+from sandpic.grains import GrainField
 from sandpic.initialize import fill_cells, halftone, initialize, load_gray, tessellate
 from sandpic.scene import GrainClasses, Initialization, Region, Scene, Segmentation, Window
 
@@ -36,8 +38,8 @@ def test_one_grain_per_pixel_of_every_region(tmp_path: Path) -> None:
     scene = _two_regions(tmp_path)
     grains = initialize(scene, rng=np.random.default_rng(0))
     assert len(grains) == 120 * 70 + 80 * 40
-    i, j = grains.x - 0.5, grains.y - 0.5
-    assert np.array_equal(i, np.round(i)) and np.array_equal(j, np.round(j))  # pixel centres
+    i, j = np.floor(grains.x), grains.y - 0.5
+    assert np.array_equal(j, np.round(j))  # row centres; x anywhere in the pixel
     covered = np.zeros((WINDOW.init_height, WINDOW.width), dtype=int)
     np.add.at(covered, (j.astype(int), i.astype(int)), 1)
     expected = np.zeros_like(covered)
@@ -54,9 +56,9 @@ def test_layout_dtypes_and_region_index(tmp_path: Path) -> None:
     n0 = 120 * 70
     assert (grains.region[:n0] == 0).all() and (grains.region[n0:] == 1).all()
     # Row-major within each region.
-    assert np.array_equal(grains.x[:n0], np.tile(np.arange(120) + 0.5, 70))
+    assert np.array_equal(np.floor(grains.x[:n0]), np.tile(np.arange(120), 70))
     assert np.array_equal(grains.y[:n0], np.repeat(np.arange(70) + 0.5, 120))
-    assert np.array_equal(grains.x[n0:], np.tile(np.arange(120, 200) + 0.5, 40))
+    assert np.array_equal(np.floor(grains.x[n0:]), np.tile(np.arange(120, 200), 40))
     assert np.array_equal(grains.y[n0:], np.repeat(np.arange(10, 50) + 0.5, 80))
     assert grains.cls.max() <= 3
     assert np.array_equal(grains.cls, grains.colour)
@@ -136,3 +138,38 @@ def test_same_seed_same_bytes(tmp_path: Path) -> None:
 def test_bad_scene_raises(regions: tuple[Region, ...], match: str) -> None:
     with pytest.raises(ValueError, match=match):
         initialize(_scene(*regions), rng=np.random.default_rng(0))
+
+
+def _jittered(tmp_path: Path, jitter: float, seed: int = 0) -> tuple[Scene, GrainField]:
+    scene = replace(_two_regions(tmp_path), grains=GrainClasses(jitter=jitter))
+    return scene, initialize(scene, rng=np.random.default_rng(seed))
+
+
+def test_a_grain_starts_across_its_pixel_at_random_inside_the_window(tmp_path: Path) -> None:
+    """``grains.jitter`` 1: x is uniform across the pixel (held inside the window by the
+    grain's radius), so the grains of a pixel column are not on one vertical line;
+    ``jitter`` 0.5 keeps them within a quarter pixel of the centre."""
+    scene, grains = _jittered(tmp_path, 1.0)
+    r = np.asarray(scene.diameter_px())[grains.cls] / 2
+    offset = grains.x - (np.floor(grains.x) + 0.5)
+    inside = (grains.x > r + 1e-9) & (grains.x < scene.window.width - r - 1e-9)
+    assert (np.abs(offset) <= 0.5).all()
+    assert (grains.x >= r).all() and (grains.x <= scene.window.width - r).all()
+    assert np.quantile(np.abs(offset[inside]), 0.9) > 0.4  # spread across the pixel
+    assert np.unique(np.round(grains.x[np.floor(grains.x) == 50], 9)).size > 60  # 70 rows
+    _, half = _jittered(tmp_path, 0.5)
+    assert np.abs(half.x - (np.floor(half.x) + 0.5)).max() <= 0.25
+
+
+def test_jitter_0_starts_every_grain_at_its_pixel_centre_and_draws_nothing(
+    tmp_path: Path,
+) -> None:
+    """The same classes as with jitter (the draws come after the regions'), x at the
+    centres; the same seed gives the same positions."""
+    _, centred = _jittered(tmp_path, 0.0)
+    _, moved = _jittered(tmp_path, 1.0)
+    _, again = _jittered(tmp_path, 1.0)
+    assert np.array_equal(centred.x - 0.5, np.floor(centred.x))
+    assert np.array_equal(centred.cls, moved.cls)
+    assert np.array_equal(moved.x, again.x)
+    assert not np.array_equal(moved.x, _jittered(tmp_path, 1.0, seed=1)[1].x)

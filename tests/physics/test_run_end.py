@@ -30,6 +30,7 @@ CYCLE = 40
 def deposit(model: str, **physics: object) -> tuple[Scene, Deposit]:
     raw = small_scene(model=model, release_rate=1000, cycle=CYCLE, **physics)
     raw["window"] = {"width": 30, "height": 60, "init_height": 4}
+    raw["grains"] = {"jitter": 0.0}  # grains on a lattice bounce on their own, for long
     scene = parse_scene(raw)
     p = pipeline.prepare(scene)
     return scene, simulate(scene, p.grains, p.cells, p.schedule, rng=p.rng)

@@ -1,0 +1,42 @@
+"""No towers at the walls and no chains in the pile: the study's halftoned kind (small grains,
+0.5 px), where every body model stood grains one on another while they started on one
+vertical line per pixel column (``grains.jitter`` 0): wall columns 5.5 to 10.9 px above
+their neighbour, and 11 or 12 columns inside standing more than 2 px above both neighbours.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sandpic.pipeline import run_scene
+from sandpic.scene_file import load_scene
+
+#: Most a column may stand above its neighbour(s), px: two large grains.
+MOST = 2.0
+
+
+def surface(model: str, seed: int) -> np.ndarray:
+    sets = {
+        "window.width": "250",
+        "physics.engine": '"numba"',
+        "physics.model": f'"{model}"',
+        "seed": str(seed),
+        "initialization.method": '"halftone"',
+        "initialization.image": '"assets/fig16-desert.png"',
+        "segmentation.method": '"ellipses"',
+    }
+    scene = load_scene("sweeps/scenes/study.toml", [f"{k}={v}" for k, v in sets.items()])
+    return run_scene(scene).flips[-1].deposit.surface
+
+
+@pytest.mark.parametrize(("model", "seed"), [("three_layer", 1), ("bcre", 3), ("full", 1)])
+def test_no_wall_column_or_inner_column_stands_two_grains_above_its_neighbours(
+    model: str, seed: int
+) -> None:
+    """The seeds whose wall towers were highest (three_layer 10.9 px at the left wall,
+    bcre 5.5 px at the right, full 6.2 and 8.0 px)."""
+    h = surface(model, seed)
+    assert h[0] - h[1] <= MOST and h[-1] - h[-2] <= MOST
+    spikes = h[1:-1] - np.maximum(h[:-2], h[2:])
+    assert spikes.max() <= MOST
