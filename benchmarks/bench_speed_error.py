@@ -12,7 +12,9 @@ time against the mean error ratio, Pareto front marked, the spread at 1 and twic
     PYTHONPATH=. python benchmarks/bench_speed_error.py results/speed-vs-error
 
 ``--seeds 3`` compares each variant's runs at seed 3 alone (a model fitted on the other
-seeds: ``sweeps/speed-vs-error-surface-flow.toml``); ``--name`` names the files written.
+seeds: ``sweeps/speed-vs-error-surface-flow.toml``); ``--name`` names the files written;
+``--add RESULTS`` reads the variants of another sweep on the same kinds and seeds beside
+these, against this one's reference (``sweeps/speed-vs-error-sleep.toml``).
 """
 
 from __future__ import annotations
@@ -33,31 +35,31 @@ from sandpic.sweep.store import Store
 RESULTS = Path(__file__).parent / "results"
 
 
-def analyse(store: Store, seeds: list[int] | None = None, reference: int = 0) -> dict[str, Any]:
+def analyse(
+    store: Store,
+    seeds: list[int] | None = None,
+    reference: int = 0,
+    added: list[Store] | None = None,
+) -> dict[str, Any]:
     """The table of the module docstring, as data. With ``seeds``, each variant's runs at
     those seeds alone are compared (still against the reference's runs at the other
     seeds, and read against the spread of all the reference's runs). ``reference``: the
     index of the reference on the variant axis (the first by default); speed-ups are
-    against its deposit time."""
+    against its deposit time. ``added``: sweeps of more variants on the same kinds and
+    seeds (in the same order), read against this one's reference; their variants follow
+    this one's, numbered on."""
     doc = store.read_plan()
-    names = [a["name"] for a in doc["axes"]]
-    variant_axis = next(a for a in doc["axes"] if a["name"] == "variant")
-    at = {name: names.index(name) for name in ("variant", "kind", "seed") if name in names}
-    seed_axis = next(a for a in doc["axes"] if a["name"] == "seed")
-    seed_values = [int(v[0]) if isinstance(v, list) else int(v) for v in seed_axis["values"]]
-    runs: dict[tuple[int, int], dict[int, xr.Dataset]] = defaultdict(dict)
-    for run in doc["runs"]:
-        if store.read_run(run["id"]) is None:
-            continue
-        index = run["index"]
-        key = (index[at["variant"]], index[at["kind"]] if "kind" in at else 0)
-        with xr.open_dataset(store.run_path(run["id"]), engine="h5netcdf") as ds:
-            runs[key][index[at["seed"]]] = ds.load()
+    variants, runs, seed_values = _variants(store)
+    for other in added or []:
+        more, more_runs, _ = _variants(other)
+        for (v, kind), by_seed in more_runs.items():
+            runs[(v + len(variants), kind)] = by_seed
+        variants += more
     kinds = sorted({k for _, k in runs})
     ref = reference
     spread = {kind: _mean_errors(runs[(ref, kind)], runs[(ref, kind)]) for kind in kinds}
     rows: list[dict[str, Any]] = []
-    for v, point in enumerate(variant_axis["values"]):
+    for v, variant in enumerate(variants):
         per_kind = {}
         times = []
         for kind in kinds:
@@ -88,7 +90,7 @@ def analyse(store: Store, seeds: list[int] | None = None, reference: int = 0) ->
         rows.append(
             {
                 "index": v,
-                "variant": dict(zip(variant_axis["keys"], point, strict=True)),
+                "variant": variant,
                 "deposit_s": float(np.mean(times)),
                 "by_kind": per_kind,
                 "mean_ratio": float(np.mean(ratios)) if ratios else None,
@@ -109,11 +111,35 @@ def analyse(store: Store, seeds: list[int] | None = None, reference: int = 0) ->
         names_of_kinds = [" ".join(str(p[i]) for i in differ) for p in points]
     return {
         "sweep": doc["sweep"],
+        "added": [other.read_plan()["sweep"] for other in added or []],
         "kinds": len(kinds),
         "kind_names": names_of_kinds,
         "reference": ref,
         "rows": rows,
     }
+
+
+def _variants(
+    store: Store,
+) -> tuple[list[dict[str, Any]], dict[tuple[int, int], dict[int, xr.Dataset]], list[int]]:
+    """A sweep's variants (their keys and values), its finished runs by ``(variant, kind)``
+    and then seed index, and its seeds."""
+    doc = store.read_plan()
+    names = [a["name"] for a in doc["axes"]]
+    variant_axis = next(a for a in doc["axes"] if a["name"] == "variant")
+    at = {name: names.index(name) for name in ("variant", "kind", "seed") if name in names}
+    seed_axis = next(a for a in doc["axes"] if a["name"] == "seed")
+    seed_values = [int(v[0]) if isinstance(v, list) else int(v) for v in seed_axis["values"]]
+    runs: dict[tuple[int, int], dict[int, xr.Dataset]] = defaultdict(dict)
+    for run in doc["runs"]:
+        if store.read_run(run["id"]) is None:
+            continue
+        index = run["index"]
+        key = (index[at["variant"]], index[at["kind"]] if "kind" in at else 0)
+        with xr.open_dataset(store.run_path(run["id"]), engine="h5netcdf") as ds:
+            runs[key][index[at["seed"]]] = ds.load()
+    variants = [dict(zip(variant_axis["keys"], p, strict=True)) for p in variant_axis["values"]]
+    return variants, runs, seed_values
 
 
 def _mean_errors(runs: dict[int, xr.Dataset], reference: dict[int, xr.Dataset]) -> dict[str, float]:
@@ -219,8 +245,20 @@ def main() -> None:
     parser.add_argument(
         "--reference", type=int, default=0, help="index of the reference on the variant axis"
     )
+    parser.add_argument(
+        "--add",
+        type=Path,
+        action="append",
+        default=[],
+        help="results folder of a sweep of more variants on the same kinds and seeds",
+    )
     args = parser.parse_args()
-    report = analyse(Store(args.results), args.seeds, reference=args.reference)
+    report = analyse(
+        Store(args.results),
+        args.seeds,
+        reference=args.reference,
+        added=[Store(a) for a in args.add],
+    )
     report["seeds"] = args.seeds
     report["command"] = "PYTHONPATH=. python " + " ".join(sys.argv)
     write(report, args.out, args.name)

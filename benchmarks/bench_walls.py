@@ -1,9 +1,10 @@
-"""Towers at the walls, from a finished sweep with grain positions kept (``keep =
-"grains"``): for each run, how far each wall's column stands above its neighbour column
-(px; a large grain is 1 px wide), and, for a step over 2 px, how the tower's grains lie: the
-spread of the x of the grains in its top 8 px (touching the wall is x = r), and their
-vertical spacing. Per setting (every axis but the seed): the runs with a step over 2 px at
-either wall, the largest step, and the towers' spreads. Writes
+"""Towers at the walls and chains inside, from a finished sweep with grain positions kept
+(``keep = "grains"``): for each run, how far each wall's column stands above its neighbour
+column (px; a large grain is 1 px wide), and, for a step over 2 px, how the tower's grains
+lie: the spread of the x of the grains in its top 8 px (touching the wall is x = r), and
+their vertical spacing; and the chains, the inner columns that stand over 2 px above both
+neighbours. Per setting (every axis but the seed): the runs with a step over 2 px at
+either wall, the largest step, the towers' spreads, and the chains a run. Writes
 ``benchmarks/results/<name>.json`` and ``.md``::
 
     PYTHONPATH=. python benchmarks/bench_walls.py results/fig9-outlet [--name walls-fig9]
@@ -41,6 +42,7 @@ def towers(store: Store) -> dict[str, Any]:
             height = float(ds.sizes["y"]) if "y" in ds.sizes else float(ds.image.shape[0])
         width = h.shape[0]
         row: dict[str, Any] = {"seed": values.get("seed")}
+        row["chains"] = int((h[1:-1] - np.maximum(h[:-2], h[2:]) > TOWER).sum())
         for side, wall, inner, column in (
             ("left", 0, 1, x < 1.0),
             ("right", -1, -2, x >= width - 1.0),
@@ -65,6 +67,7 @@ def towers(store: Store) -> dict[str, Any]:
             "largest_step_px": max(steps),
             "tower_x_spread_px": float(np.median(spreads)) if spreads else None,
             "tower_spacing_px": float(np.median(spacing)) if spacing else None,
+            "chains_per_run": float(np.mean([r["chains"] for r in rows])),
             "rows": rows,
         })  # fmt: skip
     return {"sweep": doc["sweep"], "settings": out}
@@ -73,14 +76,15 @@ def towers(store: Store) -> dict[str, Any]:
 def table(doc: dict[str, Any]) -> str:
     lines = [
         f"# Towers at the walls of `{doc['sweep']}`: a wall column over {TOWER:g} px above "
-        "its neighbour",
+        "its neighbour; chains inside",
         "",
         f"x spread: the range of x of the grains in a tower's top {TOP:g} px (median over "
         "towers); spacing: their median vertical spacing (1 px: large grains stacked one on "
-        "another).",
+        "another); chains: inner columns over "
+        f"{TOWER:g} px above both neighbours, a run (mean).",
         "",
-        "| setting | runs with a tower | largest step, px | x spread, px | spacing, px |",
-        "| --- | --- | --- | --- | --- |",
+        "| setting | runs with a tower | largest step, px | x spread, px | spacing, px | chains |",
+        "| --- | --- | --- | --- | --- | --- |",
     ]
     for s in doc["settings"]:
         name = ", ".join(f"{k.removeprefix('physics.')}={v}" for k, v in s["values"].items())
@@ -88,7 +92,7 @@ def table(doc: dict[str, Any]) -> str:
         spacing = "-" if s["tower_spacing_px"] is None else f"{s['tower_spacing_px']:.2f}"
         lines.append(
             f"| {name} | {s['runs_with_a_tower']} of {s['runs']} | {s['largest_step_px']:.1f} "
-            f"| {spread} | {spacing} |"
+            f"| {spread} | {spacing} | {s['chains_per_run']:.1f} |"
         )
     return "\n".join(lines) + "\n"
 

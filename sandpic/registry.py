@@ -124,7 +124,15 @@ def min_iterations(step_fraction: float) -> int:
     return 5 if step_fraction <= 0.2 else 10
 
 
+def _sleeps_only_in_three_layer(physics: Any) -> tuple[str, str] | None:
+    if not physics.sleep:
+        return None
+    return ("physics.sleep", f"only three_layer puts grains to sleep, not {physics.model}")
+
+
 def _pymunk_check(physics: Any) -> tuple[str, str] | None:
+    if physics.sleep:
+        return ("physics.sleep", "the pymunk engine does not put grains to sleep: use numba")
     fewest = min_iterations(physics.step_fraction / physics.substep_count)
     if physics.iterations >= fewest:
         return None
@@ -173,6 +181,7 @@ MODELS: dict[str, Model] = {
             "sandpic.physics.heightfield:simulate",
             "the fast model: cones at the angle of repose, batch by batch, no contacts",
             cost={ANY_ENGINE: (0.3, 0.0)},  # 350,000 grains in about 1 s
+            check=_sleeps_only_in_three_layer,
         ),
         Model(
             "surface_flow",
@@ -182,6 +191,7 @@ MODELS: dict[str, Model] = {
             # benchmarks/calibrate_surface_flow.py (benchmarks/results/surface_flow_fit.json);
             # docs/models.md. Cost like heightfield's: fig14's 350,000 grains in 0.8 s.
             cost={ANY_ENGINE: (0.3, 0.0)},
+            check=_sleeps_only_in_three_layer,
         ),
         Model(
             "full",
@@ -189,6 +199,7 @@ MODELS: dict[str, Model] = {
             "the reference: every released grain a body until the end",
             cost={"pymunk": (726.0, 0.70), "numba": (84.0, 0.36)},
             engine=True,
+            check=_sleeps_only_in_three_layer,
         ),
         Model(
             "bcre",
@@ -196,6 +207,7 @@ MODELS: dict[str, Model] = {
             "the paper's two-layer baseline: grains at rest leave the solver",
             cost={"pymunk": (302.0, 0.50), "numba": (26.0, 0.13)},
             engine=True,
+            check=_sleeps_only_in_three_layer,
         ),
         Model(
             "three_layer",

@@ -67,3 +67,30 @@ def test_report_of_a_small_study(tmp_path: Path) -> None:
     write(report, tmp_path / "report")
     for name in ("speed_error.json", "speed_error.md", "speed_error.png"):
         assert (tmp_path / "report" / name).stat().st_size > 100
+
+
+def test_an_added_sweep_is_read_against_the_first_ones_reference(tmp_path: Path) -> None:
+    """The variants of a second sweep on the same seeds follow the first one's, numbered
+    on, each compared with the first sweep's reference runs of the other seeds."""
+    (tmp_path / "tiny.toml").write_text(TINY)
+    stores = []
+    for name, models in (("a", '["bcre"]'), ("b", '["heightfield"]')):
+        (tmp_path / f"{name}.toml").write_text(
+            'scene = "tiny.toml"\n[grid]\nseed = [1, 2]\n'
+            f'[zip.variant]\n"physics.model" = {models}\n'
+        )
+        plan = plan_sweep(load_sweep(tmp_path / f"{name}.toml"))
+        store = Store(tmp_path / name)
+        store.write_plan(plan)
+        for run in plan.runs:
+            store.write_run(compute(str(run.scene.source), run.values, run.id))
+        stores.append((store, plan))
+    report = analyse(stores[0][0], added=[stores[1][0]])
+    assert [r["index"] for r in report["rows"]] == [0, 1]
+    assert report["rows"][1]["variant"] == {"physics.model": "heightfield"}
+    (ref_store, ref_plan), (other, other_plan) = stores
+    ref = [load(ref_store, r.id) for r in ref_plan.runs]
+    mine = [load(other, r.id) for r in other_plan.runs]
+    for m in MEASURES:
+        expected = np.mean([errors(mine[0], ref[1])[m], errors(mine[1], ref[0])[m]])
+        assert report["rows"][1]["by_kind"][0][m]["error"] == pytest.approx(expected)

@@ -13,6 +13,11 @@ cycles in a row: a squeeze that lasts is the steady weight of a deep heap, and h
 back kept the heap in the solver and deepened it. A static grain squeezed later may still be
 fixed: holding those back too cost far more than it mended (``benchmarks/physics-notes.md``,
 "Squeezed grains").
+
+With ``physics.sleep``, a grain made static sleeps in the solver (the engine's
+``sleep``): it is no longer stepped, and wakes when a grain touching it moves at the static
+speed or faster, dynamic again from the next cycle; static grains, asleep or not, are fixed
+by the same rule.
 """
 
 from __future__ import annotations
@@ -52,6 +57,7 @@ class ThreeLayer(bodies.Rules):
         self.squeezed_for = np.zeros(pile.layer.shape[0], np.int32)  # cycles in a row
         # Fixed grains near the settled polyline's top (it only rises: once under, for good)
         self.surface = np.zeros(0, np.int64)
+        self.sleeps = p.sleep
 
     def cycle(
         self,
@@ -63,6 +69,9 @@ class ThreeLayer(bodies.Rules):
         """One pass of Algorithm 2 over the grains in the solver."""
         pile = self.pile
         layer = pile.layer
+        if self.sleeps:
+            woken = pile.engine.woken()
+            layer[woken[layer[woken] == Layer.STATIC]] = Layer.DYNAMIC
         squeezed = self.squeezed(g, x, height)  # not at rest: not made static, not covered
         self.squeezed_for[g] = np.where(squeezed, self.squeezed_for[g] + 1, 0)
         squeezed &= self.squeezed_for[g] <= SQUEEZED_CYCLES
@@ -73,6 +82,8 @@ class ThreeLayer(bodies.Rules):
         )
         layer[g[joins]] = Layer.STATIC
         raise_to(self.h_static, x[joins], height[joins])
+        if self.sleeps:
+            pile.engine.sleep(g[joins], wake_speed=pile.threshold)
         static = layer[g] == Layer.STATIC
         fix = static & fixed_mask(x, height, self.h_static, self.h_fixed, thickness=self.thickness)
         if fix.any():

@@ -184,6 +184,11 @@ class Physics:
     fluid of density ``fluid_density`` and viscosity ``fluid_viscosity``, water at 20 C when
     left out), in every model.
 
+    ``sleep`` (``three_layer`` on numba): a grain made static sleeps in the solver
+    instead of being stepped, immovable, and wakes (dynamic again) when a grain touching it
+    moves at the static speed or faster (:meth:`NumbaEngine.sleep
+    <sandpic.physics.engines.numba.NumbaEngine.sleep>`).
+
     ``static_speed`` and ``iterations`` left out (in a scene file, or here) take the
     model's own defaults on its engine (``Model.defaults_on``), else
     :data:`PAPER_DEFAULTS`: the paper's 3e-5 m/s and 10 iterations, but 1e-4 m/s for
@@ -222,6 +227,7 @@ class Physics:
     settling: str | None = None  # None: "uniform" (left out, or named)
     fluid_density: float | None = None  # "water": g/cm^3, None for water at 20 C
     fluid_viscosity: float | None = None  # "water": dynamic, mPa s, None for water at 20 C
+    sleep: bool = False  # three_layer on numba: static grains sleep in the solver
 
     @property
     def substep_count(self) -> int:

@@ -95,6 +95,15 @@ class Engine(Protocol):
         """Move ``grains`` (in the solver) to ``(x, y)`` and stop them."""
         ...
 
+    def sleep(self, grains: NDArray[np.int64], *, wake_speed: float) -> None:
+        """Put ``grains`` to sleep until a grain touching them moves at ``wake_speed`` or
+        faster (``physics.sleep``; an engine that cannot raises ``ValueError``)."""
+        ...
+
+    def woken(self) -> NDArray[np.int64]:
+        """The grains woken since the last call."""
+        ...
+
     def state(self, *, by_grain: bool = True) -> State:
         """``(grain, x, y, vx, vy)`` of every grain in the solver, sorted by grain; with
         ``by_grain=False`` in an order of the engine's, perhaps as views of its own arrays,

@@ -82,7 +82,11 @@ class NumbaEngine:
         fall: Fall | None = None,
     ) -> None:
         p, w = scene.physics, scene.window
-        self._radius, self._inv_mass = radius, 1.0 / mass
+        self._radius, self._awake_inv_mass = radius, 1.0 / mass
+        self._inv_mass = self._awake_inv_mass.copy()  # 0 for a sleeping grain (immovable)
+        self._sleeping = 0  # grains asleep in the solver
+        self._wake_speed = 0.0
+        self._woken: list[NDArray[np.int64]] = []
         self._width, self._height = float(w.width), float(w.height)
         self._terminal, self._gravity = steps.terminal, steps.gravity
         self._fall = fall  # each grain's own (c, G), or None: the one for all
@@ -158,6 +162,8 @@ class NumbaEngine:
             return
         keep = np.ones(self._grain.shape[0], dtype=bool)
         keep[self._slot_of[grains]] = False
+        self._sleeping -= int(np.count_nonzero(self._inv_mass[grains] == 0.0))
+        self._inv_mass[grains] = self._awake_inv_mass[grains]
         self._slot_of[grains] = -1
         self._renumber(np.flatnonzero(keep))
 
@@ -168,6 +174,26 @@ class NumbaEngine:
         slots = self._slot_of[grains]
         self._x[slots], self._y[slots] = x, y
         self._vx[slots] = self._vy[slots] = 0.0
+
+    def sleep(self, grains: NDArray[np.int64], *, wake_speed: float) -> None:
+        """Put ``grains`` (in the solver) to sleep: they stop, and stay where they are,
+        immovable, until a grain touching them moves at ``wake_speed`` px per step or
+        faster (checked after every step's solve); meanwhile they have no contacts with
+        each other, the walls or the settled pile, and the others meet them as a wall."""
+        if not grains.size:
+            return
+        slots = self._slot_of[grains]
+        self._vx[slots] = self._vy[slots] = 0.0
+        self._bx[slots] = self._by[slots] = 0.0
+        self._sleeping += int(np.count_nonzero(self._inv_mass[grains]))
+        self._inv_mass[grains] = 0.0
+        self._wake_speed = wake_speed
+
+    def woken(self) -> NDArray[np.int64]:
+        """The grains that woke since the last call (sorted), asleep no longer."""
+        woken = np.unique(np.concatenate(self._woken)) if self._woken else np.zeros(0, np.int64)
+        self._woken = []
+        return woken
 
     def state(self, *, by_grain: bool = True) -> State:
         """``(grain, x, y, vx, vy)`` of every grain in the solver, sorted by grain; with
@@ -225,7 +251,7 @@ class NumbaEngine:
                 self._cell, self._grid_w, self._grid_h, self._strip, self._width,
                 self._height, self._floor_x0, self._floor_dx, self._floor_y, PILE_SKIN,
                 self._partners, new.owner, new.other, new.key, new.nx, new.ny, new.dist,
-                new.first, new.count, new.stamp, self.steps, self._strip_start,
+                new.first, new.count, new.stamp, self.steps, self._strip_start, self._inv_mass,
             )  # fmt: skip
             if count <= new.capacity:
                 break
@@ -241,6 +267,8 @@ class NumbaEngine:
             self._vy += self._gravity
         else:
             _gravity_each(self._vy, self._fall[1], self._grain)
+        if self._sleeping:
+            _hold_sleepers(self._vy, self._inv_mass, self._grain)
         _warm_start(
             new.key[m], new.jn[m], new.jt[m], new.owner[m], new.other[m], new.nx[m],
             new.ny[m], self._vx, self._vy, self._inv_mass, self._grain, self._partners,
@@ -258,6 +286,14 @@ class NumbaEngine:
             numba.set_parallel_chunksize(chunk)
         else:
             _solve_serial(*args)
+        if self._sleeping:
+            woken = _wake(
+                new.owner[m], new.other[m], self._vx, self._vy, self._inv_mass,
+                self._awake_inv_mass, self._grain, self._wake_speed**2,
+            )  # fmt: skip
+            if woken.size:
+                self._woken.append(woken)
+                self._sleeping -= woken.shape[0]
         self._old, self._new = old, new
 
     def _sorted(self) -> NDArray[np.int64]:
@@ -361,6 +397,36 @@ def _gravity_each(vy, g_of, grain):
     """Each grain's own gravity, added to its vertical velocity."""
     for i in range(vy.shape[0]):
         vy[i] += g_of[grain[i]]
+
+
+@jit
+def _hold_sleepers(vy, inv_mass, grain):
+    """Gravity taken back from the sleeping grains (inverse mass 0)."""
+    for i in range(vy.shape[0]):
+        if inv_mass[grain[i]] == 0.0:
+            vy[i] = 0.0
+
+
+@jit
+def _wake(owner, other, vx, vy, inv_mass, awake_inv_mass, grain, wake2):
+    """Wake every sleeping grain in contact with an awake one that moves at ``sqrt(wake2)``
+    or faster (after the solve): its inverse mass back, at rest. Returns the grains woken,
+    each once."""
+    woken = np.empty(owner.shape[0], np.int64)
+    n = 0
+    for m in range(owner.shape[0]):
+        i, j = owner[m], other[m]
+        if j < 0:
+            continue
+        gi, gj = grain[i], grain[j]
+        if (inv_mass[gi] == 0.0) == (inv_mass[gj] == 0.0):
+            continue
+        sleeper, mover = (gi, j) if inv_mass[gi] == 0.0 else (gj, i)
+        if vx[mover] * vx[mover] + vy[mover] * vy[mover] >= wake2:
+            inv_mass[sleeper] = awake_inv_mass[sleeper]
+            woken[n] = sleeper
+            n += 1
+    return woken[:n]
 
 
 @jit

@@ -118,12 +118,13 @@ def grid_sort(
 def find_contacts(
     x, y, radius, grain, first_of, last_of, sorted_slots, cell, gw, gh, sw, width, height,
     floor_x0, floor_dx, floor_y, skin, partners, owner, other, key, nx, ny, dist,
-    first, count, stamp, step, strip_start,
+    first, count, stamp, step, strip_start, inv_mass,
 ):  # fmt: skip
     """Every overlapping pair once (the grain met first in grid order owns it), then each
     grain's walls and floor blocks, a grain's contacts together (``first``, ``count`` and
     ``stamp`` by grain); returns the count (more than the arrays hold: call again with
-    room for it). The contacts of strip ``s`` of the grid are
+    room for it). Two sleeping grains (``inv_mass`` 0) have no contact, nor a sleeping
+    grain with a wall or block. The contacts of strip ``s`` of the grid are
     ``strip_start[s] .. strip_start[s + 1]``: their grains lie in it and the strips beside."""
     cap = key.shape[0]
     m = 0
@@ -136,6 +137,7 @@ def find_contacts(
         gi = grain[i]
         first[gi], stamp[gi] = m, step
         xi, yi, ri = x[i], y[i], radius[gi]
+        asleep = inv_mass[gi] == 0.0
         cx = min(max(math.floor(xi / cell), 0), gw - 1)
         cy = min(max(math.floor(yi / cell), 0), gh - 1)
         while strip < cx // sw:
@@ -158,6 +160,8 @@ def find_contacts(
                     if c == own and b <= a:
                         continue
                     gj = grain[j]
+                    if asleep and inv_mass[gj] == 0.0:
+                        continue
                     dx, dy = x[j] - xi, y[j] - yi
                     reach = ri + radius[gj]
                     d2 = dx * dx + dy * dy
@@ -173,6 +177,9 @@ def find_contacts(
                         owner[m], other[m] = i, j
                         key[m] = gi * partners + gj
                     m += 1
+        if asleep:
+            count[gi] = m - first[gi]
+            continue
         # walls: the normal points from the grain to the wall
         for wall, depth, wx, wy in (
             (0, xi - ri, -1.0, 0.0),

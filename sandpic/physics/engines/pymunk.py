@@ -201,6 +201,14 @@ class PymunkEngine:
         order = np.argsort(ids, kind="stable")
         self._ids, self._grain_of_id = ids[order], grain[order]
 
+    def sleep(self, grains: NDArray[np.int64], *, wake_speed: float) -> None:
+        """Not here: the scene's checks refuse ``physics.sleep`` on this engine."""
+        raise ValueError("the pymunk engine does not put grains to sleep")
+
+    def woken(self) -> NDArray[np.int64]:
+        """None: no grain sleeps here."""
+        return np.zeros(0, np.int64)
+
     def state(self, *, by_grain: bool = True) -> State:
         """``(grain, x, y, vx, vy)`` of every simulated grain, velocities in px per step,
         sorted by grain index (whatever ``by_grain`` says). One batch read, no Python loop
