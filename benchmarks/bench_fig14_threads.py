@@ -6,6 +6,8 @@ as ``render`` prints them. Writes ``benchmarks/results/<name>.json`` and ``.md``
 
     PYTHONPATH=. python benchmarks/bench_fig14_threads.py [--models three_layer full]
         [--threads 1 2] [--name fig14_threads]
+
+A model may carry scene keys after it, ``--models "three_layer physics.sleep=true"``.
 """
 
 from __future__ import annotations
@@ -28,10 +30,13 @@ SANDPIC = Path(sys.executable).parent / "sandpic"
 
 
 def one(model: str, threads: int) -> dict[str, Any]:
-    """One render of fig14 under ``model`` with ``threads`` numba threads."""
+    """One render of fig14 under ``model`` (its name, then any ``KEY=VALUE`` to set) with
+    ``threads`` numba threads."""
     env = {**os.environ, "NUMBA_NUM_THREADS": str(threads)}
+    name, *sets = model.split()
     with tempfile.TemporaryDirectory() as tmp:
-        command = [str(SANDPIC), "render", str(SCENE), "-o", f"{tmp}/fig14.png", "--model", model]
+        command = [str(SANDPIC), "render", str(SCENE), "-o", f"{tmp}/fig14.png", "--model", name]
+        command += [arg for key in sets for arg in ("--set", key)]
         start = time.perf_counter()
         child = subprocess.Popen(
             command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE

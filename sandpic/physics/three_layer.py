@@ -57,7 +57,7 @@ class ThreeLayer(bodies.Rules):
         self.squeezed_for = np.zeros(pile.layer.shape[0], np.int32)  # cycles in a row
         # Fixed grains near the settled polyline's top (it only rises: once under, for good)
         self.surface = np.zeros(0, np.int64)
-        self.sleeps = p.sleep
+        self.sleeps = bool(p.sleep)
 
     def cycle(
         self,

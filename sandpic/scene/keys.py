@@ -159,7 +159,7 @@ _PHYSICS = {
     "settling": Key("str", (known("settling law", list(SETTLING)),), optional=True),
     "fluid_density": Key("float", (above(0.0),), optional=True),
     "fluid_viscosity": Key("float", (above(0.0),), optional=True),
-    "sleep": Key("bool"),
+    "sleep": Key("bool", optional=True),
 }
 _RENDERING = {
     "background": Key("rgb"),

@@ -203,6 +203,8 @@ def parse_part(
         physics: Physics = r.section(*SECTIONS["physics"], raw.get("physics"), "physics")
         if physics.settling == "uniform":  # the default: the same scene, the same run id
             physics = replace(physics, settling=None)
+        if physics.sleep is False:  # likewise
+            physics = replace(physics, sleep=None)
         for key, default in (("substeps", 1), ("overlap_fix", OVERLAP_FIX), ("slop", SLOP)):
             if getattr(physics, key) == default:  # likewise
                 physics = replace(physics, **{key: None})  # type: ignore[arg-type]

@@ -227,7 +227,7 @@ class Physics:
     settling: str | None = None  # None: "uniform" (left out, or named)
     fluid_density: float | None = None  # "water": g/cm^3, None for water at 20 C
     fluid_viscosity: float | None = None  # "water": dynamic, mPa s, None for water at 20 C
-    sleep: bool = False  # three_layer on numba: static grains sleep in the solver
+    sleep: bool | None = None  # None: False (left out, or false); three_layer on numba
 
     @property
     def substep_count(self) -> int:

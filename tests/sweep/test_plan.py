@@ -30,13 +30,13 @@ def ids(path: Path) -> list[str]:
 def test_golden_ids(sweep_file: Path) -> None:
     # Pinned: a change here means every stored run of every sweep would be redone.
     # Change them only with a change of the resolved parameters (a new default, say).
-    # The numba engine became the default: with physics.engine = "pymunk" set, the ids
-    # before it come back (4a7765fe980981fc, ...).
+    # Grains start across their pixels (grains.jitter, a new key and a new physics): every
+    # id changed (5d277db6900d5b7c, ... before it).
     assert ids(sweep_file) == [
-        "5d277db6900d5b7c",
-        "ea327180130438c6",
-        "ad391af8699c5bbd",
-        "7ee31563e2e8548e",
+        "d51de9a48ba65d5f",
+        "3cdb242c9a35e94c",
+        "a55fc1e5020a8804",
+        "32b4bd7b465c8dfa",
     ]
 
 
