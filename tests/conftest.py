@@ -8,6 +8,8 @@ timeout or a memory limit (``tests/cluster/test_faults.py``) loads the kernels i
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import numpy as np
 import pytest
 
@@ -30,3 +32,23 @@ def numba_kernels_compiled() -> None:
         )
         p = prepare(scene)
         simulate(scene, p.grains, p.cells, p.schedule, rng=np.random.default_rng(0))
+
+
+@pytest.fixture(autouse=True)
+def no_leaked_distributed_scheduler() -> Iterator[None]:
+    """A distributed ``Client`` sets dask's ``scheduler`` to itself and puts the old value
+    back when it closes; clients closed out of the order they opened in leave it set with no
+    client alive, and the next computation of a later test then fails ("Requested
+    dask.distributed scheduler but no Client active"). After each test, such a leftover is
+    dropped."""
+    yield
+    import dask
+    from distributed import default_client
+
+    if dask.config.get("scheduler", None) not in ("dask.distributed", "distributed"):
+        return
+    try:
+        default_client()
+    except ValueError:  # no client alive: the setting is a leftover
+        dask.config.config.pop("scheduler", None)
+        dask.config.config.pop("shuffle", None)
