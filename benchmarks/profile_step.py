@@ -57,9 +57,7 @@ def profile(scene_path: str, sets: list[str]) -> dict[str, Any]:
             if hasattr(module, name):
                 saved.append((module, name, getattr(module, name)))
                 setattr(module, name, timed(name, getattr(module, name)))
-    rules = bodies.Rules
-    models = {cls for cls in _subclasses(rules)}
-    for cls in models:
+    for cls in _subclasses(bodies.Rules):
         if "cycle" in vars(cls):
             saved.append((cls, "cycle", cls.cycle))
             cls.cycle = timed("model cycle", cls.cycle)  # type: ignore[method-assign]

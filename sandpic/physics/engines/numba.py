@@ -87,6 +87,7 @@ class NumbaEngine:
         self._sleeping = 0  # grains asleep in the solver
         self._wake_speed = 0.0
         self._woken: list[NDArray[np.int64]] = []
+        self._wake_out = np.empty(radius.shape[0], np.int64)  # each grain wakes once a step
         self._width, self._height = float(w.width), float(w.height)
         self._terminal, self._gravity = steps.terminal, steps.gravity
         self._fall = fall  # each grain's own (c, G), or None: the one for all
@@ -287,13 +288,13 @@ class NumbaEngine:
         else:
             _solve_serial(*args)
         if self._sleeping:
-            woken = _wake(
+            woke = _wake(
                 new.owner[m], new.other[m], self._vx, self._vy, self._inv_mass,
-                self._awake_inv_mass, self._grain, self._wake_speed**2,
+                self._awake_inv_mass, self._grain, self._wake_speed**2, self._wake_out,
             )  # fmt: skip
-            if woken.size:
-                self._woken.append(woken)
-                self._sleeping -= woken.shape[0]
+            if woke:
+                self._woken.append(self._wake_out[:woke].copy())
+                self._sleeping -= woke
         self._old, self._new = old, new
 
     def _sorted(self) -> NDArray[np.int64]:
@@ -408,11 +409,10 @@ def _hold_sleepers(vy, inv_mass, grain):
 
 
 @jit
-def _wake(owner, other, vx, vy, inv_mass, awake_inv_mass, grain, wake2):
+def _wake(owner, other, vx, vy, inv_mass, awake_inv_mass, grain, wake2, woken):
     """Wake every sleeping grain in contact with an awake one that moves at ``sqrt(wake2)``
-    or faster (after the solve): its inverse mass back, at rest. Returns the grains woken,
-    each once."""
-    woken = np.empty(owner.shape[0], np.int64)
+    or faster (after the solve): its inverse mass back, at rest. The grains woken, each
+    once, are ``woken[:n]``; returns ``n``."""
     n = 0
     for m in range(owner.shape[0]):
         i, j = owner[m], other[m]
@@ -426,7 +426,7 @@ def _wake(owner, other, vx, vy, inv_mass, awake_inv_mass, grain, wake2):
             inv_mass[sleeper] = awake_inv_mass[sleeper]
             woken[n] = sleeper
             n += 1
-    return woken[:n]
+    return n
 
 
 @jit
