@@ -5,8 +5,13 @@ Heights are px above the window floor; column ``j`` spans ``[j, j + 1)``, so the
 centre at ``j + 0.5``.
 
 - dynamic -> static: speed below the threshold and slope angle
-  ``theta = (theta1 + theta2) / 2 < alpha``, with ``theta1 = atan((H_s[j+1] - y) / (x_{j+1} - x))``
-  and ``theta2 = atan((y - H_s[j-1]) / (x - x_{j-1}))``; ``H_s[j]`` rises to ``y``.
+  ``|theta| = |theta1 + theta2| / 2 < alpha``, with
+  ``theta1 = atan((H_s[j+1] - y) / (x_{j+1} - x))`` and
+  ``theta2 = atan((y - H_s[j-1]) / (x - x_{j-1}))``; ``H_s[j]`` rises to ``y``.
+  Algorithm 2 as printed compares the signed ``theta``: on a slope falling to the right
+  ``theta`` is negative, so every slow grain there would turn static however steep the
+  slope, and a pile would not be its own mirror image. The magnitude keeps the rule the same
+  on both sides; in a pit or on a crest the two sides cancel and ``theta`` is near 0.
 - static -> fixed: ``H_s[j] - H_f[j] > thickness`` and ``y < H_s[j] - thickness``;
   ``H_f[j]`` rises to ``y``.
 """
@@ -59,8 +64,9 @@ def static_mask(
     threshold: float,
     alpha: float,
 ) -> NDArray[np.bool_]:
-    """Which dynamic grains join the static layer (Algorithm 2, lines 1-12)."""
-    return (speed < threshold) & (slope_angle(x, y, h_static) < alpha)
+    """Which dynamic grains join the static layer (Algorithm 2, lines 1-12), the slope's
+    angle compared by its magnitude (module docstring)."""
+    return (speed < threshold) & (np.abs(slope_angle(x, y, h_static)) < alpha)
 
 
 def fixed_mask(

@@ -12,8 +12,11 @@ zero-width outlet this is Eq. 2 to the letter. ``D_y`` is at least half a pixel,
 lands short of the outlet.
 
 :class:`Flights` advances grains in free flight in closed form, with exactly the discrete
-update the solver applies to a lone body (``v = min(v + G, c); y += v`` per step), so a grain
-handed to the solver at landing is where the solver would have put it. A flight that reaches a
+update an engine applies to a lone body: it holds the velocity within the terminal speed
+(``v = min(v, c - G)``), moves by it (``y += v``), then adds gravity (``v = min(v + G, c)``),
+so a grain falls ``min(k G, c - G)`` in step ``k + 1``, and one handed to the solver at landing
+is where the solver would have put it; Eq. 2's fall time (:func:`~sandpic.physics.units.fall_time`)
+is this fall's. A flight that reaches a
 side wall bounces off it with the scene's restitution, as a body does off the wall segment:
 held at the wall, a stream thrown at it would fall in one line of grains inside each other.
 The bounce brakes its fall as the wall's friction brakes a body's: the impact's normal
@@ -87,8 +90,8 @@ class Flights:
     """Grains in free flight, advanced in closed form.
 
     After ``n`` steps a grain released at ``(x0, y0)`` with velocity ``(vx, 0)`` is at
-    ``x0 + n vx``, ``y0 + sum(min(G k, c) for k in 1..n)`` with vertical velocity
-    ``min(G n, c)`` (the solver's semi-implicit Euler under gravity and terminal speed;
+    ``x0 + n vx``, ``y0 + sum(min(G k, c - G) for k in 0..n-1)`` with vertical velocity
+    ``min(G n, c)`` (the engines' step under gravity and terminal speed, module docstring;
     ``gravity`` and ``terminal`` one for all, or per grain, indexed by grain as ``radius``).
     Past a side wall (grain ``i`` touches them at ``radius[i]`` and ``width - radius[i]``;
     ``radius`` is indexed by grain, as ``grain`` is) the grain is reflected back by
@@ -202,10 +205,10 @@ def _fly(
 
 @numba.njit(cache=True, nogil=True)
 def _fallen(n: float, v: float, g: float, c: float) -> float:  # pragma: no cover - compiled
-    """How far a grain at downward speed ``v`` falls in ``n`` steps, each adding ``g`` to
-    its speed (held to ``c``) and then moving it."""
-    k = min(n, max(np.floor((c - v) / g), 0.0))
-    return v * k + g * k * (k + 1) / 2 + c * (n - k)
+    """How far a grain at downward speed ``v`` falls in ``n`` steps of the engines' update:
+    each moves it by its speed held within ``c - g``, then adds ``g`` (held to ``c``)."""
+    k = min(n, max(np.floor((c - g - v) / g) + 1.0, 0.0))  # moves v, v + g, .. under c - g
+    return v * k + g * k * (k - 1) / 2 + (c - g) * (n - k)
 
 
 @numba.njit(cache=True, nogil=True)

@@ -285,12 +285,12 @@ def _uniform(key: int, grain: int, step: int) -> float:  # pragma: no cover - co
 
 @numba.njit(cache=True, nogil=True)
 def _fallen(time: float, gravity: float, terminal: float) -> float:  # pragma: no cover
-    """Depth fallen from rest in ``time`` steps, ``v_n = min(G n, c)`` (inverse of
-    :func:`~sandpic.physics.release.fall_time`)."""
-    knee = math.floor(terminal / gravity)
-    if time <= knee:
-        return gravity * time * (time + 1.0) / 2.0
-    return gravity * knee * (knee + 1.0) / 2.0 + terminal * (time - knee)
+    """Depth fallen from rest in ``time`` steps, moving ``min(k G, c - G)`` in step ``k + 1``
+    (the inverse of :func:`~sandpic.physics.units.fall_time`)."""
+    knee = math.floor(terminal / gravity) - 1.0
+    if time <= knee + 1.0:
+        return gravity * time * (time - 1.0) / 2.0
+    return gravity * knee * (knee + 1.0) / 2.0 + (terminal - gravity) * (time - knee - 1.0)
 
 
 @numba.njit(cache=True, nogil=True)

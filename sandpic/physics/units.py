@@ -89,16 +89,18 @@ def fall_time(
     gravity: float | NDArray[np.float64],
     terminal: float | NDArray[np.float64],
 ) -> NDArray[np.float64]:
-    """Steps a grain needs to fall ``depth`` px from rest, ``v_n = min(G n, c)`` (``G`` and
-    ``c`` one for all, or one per grain).
+    """Steps a grain needs to fall ``depth`` px from rest under the engines' step: it holds
+    the velocity within ``c - G``, moves by it, then adds ``G``, so it moves ``min(k G, c - G)``
+    in step ``k + 1`` (``G`` and ``c`` one for all, or one per grain).
 
     Examples
     --------
     >>> import numpy as np
-    >>> fall_time(np.array([0.75, 5.5]), gravity=0.25, terminal=1.0)  # knee after 4 steps
-    array([2., 7.])
+    >>> fall_time(np.array([0.75, 5.5]), gravity=0.25, terminal=1.0)  # 0, .25, .5, .75, .75
+    array([3.        , 9.33333333])
     """
-    knee = np.floor(np.divide(terminal, gravity))  # last step still accelerating
-    knee_depth = gravity * knee * (knee + 1) / 2.0
-    accelerating = (np.sqrt(1.0 + 8.0 * depth / gravity) - 1.0) / 2.0
-    return np.where(depth <= knee_depth, accelerating, knee + (depth - knee_depth) / terminal)
+    knee = np.floor(np.divide(terminal, gravity)) - 1.0  # the last k with k G <= c - G
+    knee_depth = gravity * knee * (knee + 1) / 2.0  # fallen after moving 0, G, .., knee G
+    accelerating = (np.sqrt(1.0 + 8.0 * depth / gravity) + 1.0) / 2.0
+    cruising = knee + 1.0 + (depth - knee_depth) / (terminal - gravity)
+    return np.where(depth <= knee_depth, accelerating, cruising)

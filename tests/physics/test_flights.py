@@ -7,11 +7,10 @@ Stated tolerances, and why:
 - Across (x): none in free flight (both move ``vx`` a step: 1e-9 px). After a bounce,
   ``(1 + e) |vx|``, one step's travel: the solver finds the contact only once the disc is
   inside the wall, the closed form reflects exactly at it (measured: 0.073 px at most).
-- Down (y): the solver trails the closed form by ``G`` a step of flight, exactly. pymunk
-  moves a body with the velocity it has and then adds gravity; ``Flights`` adds ``G`` and
-  then moves, so each step it is ``G`` further down (0.56 px over a 70 px window's fall, at
-  the defaults). ``Flights``' docstring calls its update exactly the solver's: it is not,
-  by this one ordering (reported, not fixed). The tolerance is that lag and no more.
+- Down (y): none in free flight and after a bounce without friction (1e-9 px). The engines
+  hold a body's velocity within ``c - G``, move it, then add gravity, and ``Flights`` does
+  the same in closed form (adding ``G`` before the move put it ``G`` a step further down:
+  0.56 px over a 70 px window's fall, at the defaults).
 - Walls: a bounce off a wall with friction brakes the fall of both alike (the impact's
   normal impulse times the friction, taken from the downward speed).
 """
@@ -53,21 +52,15 @@ def both(x0: float, vx: float, steps: int, *, width: int = 60, **physics: object
         yield n, (fx[0], fy[0], fvx[0], fvy[0]), (x[0], y[0], ux[0], uy[0])
 
 
-def gravity(**physics: object) -> float:
-    return stepping(parse_scene(small_scene(model="bcre", **physics))).gravity
-
-
 LAND = 1000  # steps: a fall of about 150 px
 
 
 @pytest.mark.parametrize("vx", [0.0, 0.004, -0.01])
 def test_a_free_flight_lands_where_the_solver_lands(vx: float) -> None:
-    """No wall on the way: the same x and velocities at every step; y within ``G`` a step
-    of flight (measured: exactly that, see the module docstring)."""
-    g = gravity()
-    for n, (fx, fy, fvx, fvy), (x, y, ux, uy) in both(30.0, vx, LAND):
+    """No wall on the way: the same position and velocities at every step."""
+    for _, (fx, fy, fvx, fvy), (x, y, ux, uy) in both(30.0, vx, LAND):
         assert abs(x - fx) < 1e-9 and abs(ux - fvx) < 1e-12 and abs(uy - fvy) < 1e-12
-        assert 0.0 <= fy - y <= g * n + 1e-9
+        assert abs(y - fy) < 1e-9
 
 
 @pytest.mark.parametrize(
@@ -76,12 +69,11 @@ def test_a_free_flight_lands_where_the_solver_lands(vx: float) -> None:
 def test_a_flight_off_a_wall_lands_where_the_solver_lands(x0: float, vx: float) -> None:
     """Thrown at the right wall (``vx > 0``) or the left one, with restitution 0.1 and no
     friction: at landing (150 px down) the closed form is within one step's travel of the
-    solver across and within the ``G``-a-step lag down, both moving away from the wall at
-    ``-e vx``."""
-    e, g = 0.1, gravity(friction=0.0)
-    *_, (n, (fx, fy, fvx, fvy), (x, y, ux, uy)) = both(x0, vx, LAND, friction=0.0)
+    solver across and at the same height, both moving away from the wall at ``-e vx``."""
+    e = 0.1
+    *_, (_, (fx, fy, fvx, fvy), (x, y, ux, uy)) = both(x0, vx, LAND, friction=0.0)
     assert abs(x - fx) <= (1.0 + e) * abs(vx)
-    assert 0.0 <= fy - y <= g * n + 1e-9
+    assert abs(y - fy) < 1e-9
     assert fvx == pytest.approx(-e * vx, abs=1e-12) and ux == pytest.approx(-e * vx, abs=1e-9)
     assert uy == pytest.approx(fvy, abs=1e-12)
 
@@ -89,12 +81,11 @@ def test_a_flight_off_a_wall_lands_where_the_solver_lands(x0: float, vx: float) 
 @pytest.mark.parametrize("friction", [0.4, 1.5])
 def test_a_flight_off_a_wall_with_friction_lands_where_the_solver_lands(friction: float) -> None:
     """The same as above at friction 0.4 (the default) and 1.5: the wall's friction brakes
-    the fall of both alike. Down, within the lag and 0.1 px (the closed form ignoring the
-    wall's friction was 1.90 px and 9.92 px further down by landing)."""
-    g = gravity(friction=friction)
-    *_, (n, (fx, fy, _, _), (x, y, _, _)) = both(30.0, 0.159, LAND, friction=friction)
+    the fall of both alike. Down, within 0.1 px (the closed form ignoring the wall's
+    friction was 1.90 px and 9.92 px further down by landing)."""
+    *_, (_, (fx, fy, _, _), (x, y, _, _)) = both(30.0, 0.159, LAND, friction=friction)
     assert abs(x - fx) <= 1.1 * 0.159
-    assert -0.1 <= fy - y <= g * n + 0.1
+    assert abs(y - fy) <= 0.1
 
 
 def test_a_flight_stops_at_the_second_wall_where_the_solver_bounces_off_it_again() -> None:
@@ -104,11 +95,11 @@ def test_a_flight_stops_at_the_second_wall_where_the_solver_bounces_off_it_again
     ``e**2 vx`` = 0.0015 a step, so the two part by that much a step: 2.6 px by step 2,400
     (measured; with restitution 0.9, up to 54 px by a 300 px fall in a 60 px window). Across they
     agree within one step's travel until the second wall, and after it within one step of
-    the solver's second bounce; down, within the lag."""
-    e, vx, g = 0.1, 0.15, gravity(friction=0.0)
+    the solver's second bounce; down, at the same height."""
+    e, vx = 0.1, 0.15
     second = None
     for n, (fx, fy, fvx, _), (x, y, _, _) in both(5.0, vx, 2400, width=10, friction=0.0):
-        assert 0.0 <= fy - y <= g * n + 1e-9
+        assert abs(y - fy) < 1e-9
         if second is None and fx == R:
             second = n
             assert fvx == pytest.approx(-e * vx)  # handed over still pressing on the wall

@@ -109,16 +109,29 @@ def test_at_a_wall_the_missing_neighbour_is_flat_ground_at_the_grains_height(
     assert static(x, y, SLOW, h) is joins
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="slope_angle is signed: on a slope falling to the right theta is negative and "
-    "always < alpha, so a slow grain there turns static however steep (reported, not fixed)",
+@pytest.mark.parametrize(
+    ("angle_deg", "joins"), [(0.0, True), (20.0, True), (29.0, True), (31.0, False), (45.0, False)]
 )
-def test_a_steep_slope_falling_to_the_right_keeps_a_slow_grain_dynamic() -> None:
-    """The mirror image of the 45-degree case above: a slow grain on a 45-degree slope
-    falling to the right should stay dynamic, as it does on the slope rising to the right."""
-    h = slope(45.0)[::-1].copy()
-    assert not static(3.5, h[3], SLOW, h)
+def test_a_slope_falling_to_the_right_decides_as_its_mirror_image(
+    angle_deg: float, joins: bool
+) -> None:
+    """The slope rule is its own mirror image: on a slope falling to the right the angle is
+    negative, and a slow grain there stays dynamic on the steep slopes as it does on the
+    rising ones (Algorithm 2 as printed, comparing the signed angle, made it static on every
+    falling slope)."""
+    h = slope(angle_deg)[::-1].copy()
+    x = 8 - 3.5  # column 4's centre, the mirror of column 3's in a window 8 px wide
+    assert math.degrees(slope_angle(one(x), one(h[4]), h)[0]) == pytest.approx(-angle_deg)
+    assert static(x, h[4], SLOW, h) is joins
+
+
+def test_in_a_pit_and_on_a_crest_the_two_sides_cancel() -> None:
+    """A grain between two higher neighbours (a pit) and between two lower ones (a crest)
+    at 45 degrees each way: ``theta1`` and ``theta2`` cancel, so a slow grain turns static."""
+    pit, crest = np.array([1.0, 0.0, 1.0]), np.array([0.0, 1.0, 0.0])
+    assert slope_angle(one(1.5), one(0.0), pit)[0] == pytest.approx(0.0)
+    assert slope_angle(one(1.5), one(1.0), crest)[0] == pytest.approx(0.0)
+    assert static(1.5, 0.0, SLOW, pit) and static(1.5, 1.0, SLOW, crest)
 
 
 THICKNESS = 2.0

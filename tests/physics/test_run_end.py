@@ -79,11 +79,11 @@ def test_rest_fraction_one_ends_the_run_once_every_grain_has_landed(model: str) 
         assert (early.layer == Layer.DYNAMIC).all()  # none at rest when it ended
 
 
-@pytest.mark.parametrize(("model", "fraction"), [("full", 0.3), ("bcre", 0.05)])
+@pytest.mark.parametrize(("model", "fraction"), [("full", 0.3), ("bcre", 0.1)])
 def test_rest_fraction_ends_the_run_at_the_first_cycle_end_with_few_enough_moving(
     model: str, fraction: float
 ) -> None:
-    """``rest_fraction`` lets ``int(fraction * 120)`` grains (36 in ``full``, 6 in ``bcre``)
+    """``rest_fraction`` lets ``int(fraction * 120)`` grains (36 in ``full``, 12 in ``bcre``)
     move at the end: the run ends with some grains moving but no more than that; the same
     run cut one cycle earlier (by ``settle_steps``) had more moving, so the run did not end
     later than it had to. In ``full`` and ``bcre`` a grain left ``DYNAMIC`` at the end is one
