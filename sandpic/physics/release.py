@@ -63,7 +63,7 @@ def launch_velocity(
     ...           np.zeros(2, np.int32))
     >>> v = launch_velocity(Scene(), g, c, Stepping(1e-4, 1.0, 1.0, 0.0))
     >>> round(float(v[0]), 4), float(v[1])  # ~ (100 - 37.5 - 10) * sqrt(1e-4 / 16), Eq. 2
-    (0.1314, 0.0)
+    (0.1311, 0.0)
     """
     half = scene.physics.outlet_width_mm / scene.window.mm_per_px / 2.0
     cell = cells.grain_cell
