@@ -53,6 +53,70 @@ def test_one_and_two_threads_give_the_same_state_bit_for_bit() -> None:
     assert one[1] == two[1]
 
 
+def engine_with_a_heap(n: int = 3000):
+    """The engine of the test above with ``n`` grains stepped 60 times: a heap forming."""
+    from sandpic.physics.engines.numba import NumbaEngine
+    from sandpic.physics.stability import small_scene
+    from sandpic.physics.units import stepping
+    from sandpic.scene import parse_scene
+
+    raw = small_scene(model="full", engine="numba")
+    raw["window"] = {"width": 160, "height": 60, "init_height": 12}
+    scene = parse_scene(raw)
+    rng = np.random.default_rng(0)
+    radius = rng.choice([0.25, 0.5], n)
+    e = NumbaEngine(scene, stepping(scene), radius, np.pi * radius**2)
+    e.add(np.arange(n), rng.uniform(1, 159, n), rng.uniform(20, 59, n), np.zeros(n), np.zeros(n))
+    e.step(60)
+    return e
+
+
+def contacts(e, *, parallel: bool) -> dict[str, np.ndarray]:
+    """The engine's contacts of its next step, found on one thread or strip by strip."""
+    new = e._new
+    new.reserve(8 * len(e))
+    count = e._find_contacts(e._sorted(), new, parallel=parallel)
+    assert count <= new.capacity
+    got = {k: getattr(new, k)[:count].copy() for k in ("owner", "other", "key", "nx", "ny", "dist")}
+    grains = e._grain
+    got |= {k: getattr(new, k)[grains].copy() for k in ("first", "count", "stamp")}
+    return got | {"strip_start": e._strip_start.copy()}
+
+
+def test_the_broadphase_strip_by_strip_gives_the_contacts_of_one_thread() -> None:
+    """``find_contacts_parallel`` against ``find_contacts`` on a forming heap: every contact,
+    in the same order, with each grain's first, count and stamp and the strips' starts; also
+    with no contacts last step to size the strips' scratch regions by."""
+    e = engine_with_a_heap()
+    one, strips = contacts(e, parallel=False), contacts(e, parallel=True)
+    assert len(one["key"]) > 1000
+    for name, values in one.items():
+        assert values.tobytes() == strips[name].tobytes(), name
+    e._strip_start[:] = 0  # no contacts last step: regions of 4 a grain and 16
+    fresh = contacts(e, parallel=True)
+    assert all(fresh[k].tobytes() == v.tobytes() for k, v in one.items())
+
+
+def test_a_strip_that_outgrows_its_region_is_reported() -> None:
+    """With regions too small, ``find_contacts_parallel`` returns -1 and writes no contact."""
+    e = engine_with_a_heap()
+    new = e._new.reserve(8 * len(e))
+    slots = e._sorted()
+    grid.strip_bounds(e._work.cell[: len(e)], slots, e._grid_h, e._strip, e._bounds)
+    region = np.arange(e._region.shape[0], dtype=np.int64)  # one contact a strip
+    s = e._scratch.reserve(int(region[-1]))
+    before = new.key.copy()
+    count = grid.find_contacts_parallel(
+        e._x, e._y, e._radius, e._grain, e._first_of, e._last_of, slots, e._cell, e._grid_w,
+        e._grid_h, e._strip, e._width, e._height, e._floor_x0, e._floor_dx, e._floor_y, 2.0,
+        e._partners, new.owner, new.other, new.key, new.nx, new.ny, new.dist, new.first,
+        new.count, new.stamp, e.steps, e._strip_start, e._inv_mass, e._bounds, region,
+        s.owner, s.other, s.key, s.nx, s.ny, s.dist, e._used,
+    )  # fmt: skip
+    assert count == -1
+    assert new.key.tobytes() == before.tobytes()
+
+
 @pytest.mark.parametrize("bound", [1, 5, 2048, 2049, 718_848, 1 << 40])
 def test_radix_order_is_the_stable_sort(bound: int) -> None:
     """Keys below one digit, at a digit's edges, over two digits and over four: the order is

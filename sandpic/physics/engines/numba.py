@@ -45,8 +45,10 @@ from sandpic.physics.engines.numba_contacts import (
     RADIX_BITS,
     cells_total,
     find_contacts,
+    find_contacts_parallel,
     grid_sort,
     jit,
+    strip_bounds,
 )
 from sandpic.physics.units import Stepping
 from sandpic.scene import Scene
@@ -99,6 +101,13 @@ class NumbaEngine:
         self._grid_h = math.ceil(self._height / self._cell) + 1
         self._strip = max(2, math.ceil(self._grid_w / STRIPS))  # columns of a strip
         self._strip_start = np.zeros(math.ceil(self._grid_w / self._strip) + 1, np.int64)
+        # the parallel broadphase's: each strip's first sorted slot, its scratch region,
+        # the contacts it found, and the scratch contacts (find_contacts_parallel)
+        self._bounds = np.zeros_like(self._strip_start)
+        self._region = np.zeros_like(self._strip_start)
+        self._used = np.zeros(self._strip_start.shape[0] - 1, np.int64)
+        i8, f8 = np.int64, np.float64
+        self._scratch = Buffers(0, owner=i8, other=i8, key=i8, nx=f8, ny=f8, dist=f8)
         cells = cells_total(self._grid_w, self._grid_h, self._strip)
         # the grid's runs: cell c's grains are sorted slots first_of[c] .. last_of[c]; the
         # cells holding grains are _filled[1 : 1 + _filled[0]] (cleared at the next sort)
@@ -245,15 +254,9 @@ class NumbaEngine:
         sorted_slots = self._sorted()
         old, new = self._new, self._old  # last step's contacts, and this step's buffers
         new.reserve(_CONTACTS_PER_GRAIN * self._grain.shape[0])
+        parallel = numba.get_num_threads() > 1 and old.size > PARALLEL
         while True:
-            count = find_contacts(
-                self._x, self._y, self._radius, self._grain, self._first_of, self._last_of,
-                sorted_slots,
-                self._cell, self._grid_w, self._grid_h, self._strip, self._width,
-                self._height, self._floor_x0, self._floor_dx, self._floor_y, PILE_SKIN,
-                self._partners, new.owner, new.other, new.key, new.nx, new.ny, new.dist,
-                new.first, new.count, new.stamp, self.steps, self._strip_start, self._inv_mass,
-            )  # fmt: skip
+            count = self._find_contacts(sorted_slots, new, parallel=parallel)
             if count <= new.capacity:
                 break
             new.reserve(count)
@@ -296,6 +299,36 @@ class NumbaEngine:
                 self._woken.append(self._wake_out[:woke].copy())
                 self._sleeping -= woke
         self._old, self._new = old, new
+
+    def _find_contacts(
+        self, sorted_slots: NDArray[np.int64], new: _Contacts, *, parallel: bool
+    ) -> int:
+        """This step's contacts into ``new`` (:func:`find_contacts`); returns their count,
+        more than ``new`` holds when it is short. ``parallel``: strip by strip on every
+        thread (:func:`find_contacts_parallel`), each strip's scratch region sized from its
+        contacts last step; a strip that outgrows its region sends the step to one thread."""
+        args = (
+            self._x, self._y, self._radius, self._grain, self._first_of, self._last_of,
+            sorted_slots, self._cell, self._grid_w, self._grid_h, self._strip, self._width,
+            self._height, self._floor_x0, self._floor_dx, self._floor_y, PILE_SKIN,
+            self._partners, new.owner, new.other, new.key, new.nx, new.ny, new.dist,
+            new.first, new.count, new.stamp, self.steps, self._strip_start, self._inv_mass,
+        )  # fmt: skip
+        bounds, region = self._bounds, self._region
+        cells = self._work.cell[: self._n]  # each slot's grid cell, from _sorted
+        strip_bounds(cells, sorted_slots, self._grid_h, self._strip, bounds)
+        if parallel:
+            last = np.diff(self._strip_start)  # each strip's contacts last step
+            np.cumsum(last + last // 4 + 4 * np.diff(bounds) + 16, out=region[1:])
+            s = self._scratch.reserve(int(region[-1]))
+            chunk = numba.set_parallel_chunksize(1)  # strips one at a time
+            count = find_contacts_parallel(
+                *args, bounds, region, s.owner, s.other, s.key, s.nx, s.ny, s.dist, self._used
+            )
+            numba.set_parallel_chunksize(chunk)
+            if count >= 0:
+                return int(count)
+        return int(find_contacts(*args, bounds))
 
     def _sorted(self) -> NDArray[np.int64]:
         """The slots in the grid's order, with the runs of each cell set (``_first_of``):

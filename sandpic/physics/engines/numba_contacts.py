@@ -21,10 +21,12 @@ __all__ = [
     "cells_total",
     "disc_block",
     "find_contacts",
+    "find_contacts_parallel",
     "grid_index",
     "grid_sort",
     "jit",
     "radix_order",
+    "strip_bounds",
 ]
 
 #: Bits of a cell's index sorted per pass of the grid's radix sort.
@@ -118,21 +120,100 @@ def grid_sort(
 def find_contacts(
     x, y, radius, grain, first_of, last_of, sorted_slots, cell, gw, gh, sw, width, height,
     floor_x0, floor_dx, floor_y, skin, partners, owner, other, key, nx, ny, dist,
-    first, count, stamp, step, strip_start, inv_mass,
+    first, count, stamp, step, strip_start, inv_mass, bounds,
 ):  # fmt: skip
     """Every overlapping pair once (the grain met first in grid order owns it), then each
     grain's walls and floor blocks, a grain's contacts together (``first``, ``count`` and
     ``stamp`` by grain); returns the count (more than the arrays hold: call again with
     room for it). Two sleeping grains (``inv_mass`` 0) have no contact, nor a sleeping
     grain with a wall or block. The contacts of strip ``s`` of the grid are
-    ``strip_start[s] .. strip_start[s + 1]``: their grains lie in it and the strips beside."""
-    cap = key.shape[0]
+    ``strip_start[s] .. strip_start[s + 1]``: their grains lie in it and the strips beside
+    (its sorted slots are ``bounds[s] .. bounds[s + 1]``, :func:`strip_bounds`). On one
+    thread, in grid order (:func:`find_contacts_parallel` gives the same bytes)."""
     m = 0
-    strip = 0
-    strip_start[0] = 0
+    strips = strip_start.shape[0] - 1
+    for s in range(strips):
+        strip_start[s] = m
+        m = _strip_contacts(
+            bounds[s], bounds[s + 1], m, key.shape[0], x, y, radius, grain, first_of, last_of,
+            sorted_slots, cell, gw, gh, sw, width, height, floor_x0, floor_dx, floor_y, skin,
+            partners, owner, other, key, nx, ny, dist, first, count, stamp, step, inv_mass,
+        )  # fmt: skip
+    strip_start[strips] = m
+    return m
+
+
+@jit
+def strip_bounds(cells, sorted_slots, gh, sw, bounds):
+    """``bounds[s]``: the first sorted slot in strip ``s`` of the grid (``bounds[-1]``: all
+    of them), from each slot's grid cell ``cells`` (:func:`grid_sort`'s, in the grid's
+    order when sorted, so strip by strip)."""
+    n = sorted_slots.shape[0]
+    per_strip = gh * sw
+    for s in range(bounds.shape[0]):
+        lo, hi = 0, n  # the first sorted slot whose cell is in strip s or later
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if cells[sorted_slots[mid]] < s * per_strip:
+                lo = mid + 1
+            else:
+                hi = mid
+        bounds[s] = lo
+
+
+@numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")
+def find_contacts_parallel(
+    x, y, radius, grain, first_of, last_of, sorted_slots, cell, gw, gh, sw, width, height,
+    floor_x0, floor_dx, floor_y, skin, partners, owner, other, key, nx, ny, dist,
+    first, count, stamp, step, strip_start, inv_mass, bounds, region, s_owner, s_other,
+    s_key, s_nx, s_ny, s_dist, used,
+):  # fmt: skip
+    """:func:`find_contacts` on every thread, with the same bytes. The strips of the grid
+    (sorted slots ``bounds[s] .. bounds[s + 1]``, :func:`strip_bounds`) are found at once,
+    each into its own region of the scratch arrays ``s_*`` (``region[s] .. region[s + 1]``),
+    then copied in strip order into place. Returns the count, or -1 when a strip had more
+    contacts than its region holds (then call :func:`find_contacts`). Called with a chunk
+    size of 1, strips are handed out one at a time (contacts crowd where the pile stands)."""
+    strips = strip_start.shape[0] - 1
+    for s in numba.prange(strips):
+        m = _strip_contacts(
+            bounds[s], bounds[s + 1], region[s], region[s + 1], x, y, radius, grain, first_of,
+            last_of, sorted_slots, cell, gw, gh, sw, width, height, floor_x0, floor_dx,
+            floor_y, skin, partners, s_owner, s_other, s_key, s_nx, s_ny, s_dist, first,
+            count, stamp, step, inv_mass,
+        )  # fmt: skip
+        used[s] = m - region[s]
+    total = 0
+    for s in range(strips):
+        if used[s] > region[s + 1] - region[s]:
+            return -1
+        strip_start[s] = total
+        total += used[s]
+    strip_start[strips] = total
+    if total > key.shape[0]:
+        return total
+    for s in numba.prange(strips):
+        shift = strip_start[s] - region[s]
+        for k in range(used[s]):
+            e, f = region[s] + k, strip_start[s] + k
+            owner[f], other[f], key[f] = s_owner[e], s_other[e], s_key[e]
+            nx[f], ny[f], dist[f] = s_nx[e], s_ny[e], s_dist[e]
+        for a in range(bounds[s], bounds[s + 1]):
+            first[grain[sorted_slots[a]]] += shift
+    return total
+
+
+@jit
+def _strip_contacts(
+    a0, a1, m, cap, x, y, radius, grain, first_of, last_of, sorted_slots, cell, gw, gh, sw,
+    width, height, floor_x0, floor_dx, floor_y, skin, partners, owner, other, key, nx, ny,
+    dist, first, count, stamp, step, inv_mass,
+):  # fmt: skip
+    """The contacts that the grains at sorted slots ``a0 .. a1`` own, written from ``m``
+    while below ``cap`` (:func:`find_contacts`); returns the count after them."""
     n_grains = radius.shape[0]
     segments = floor_y.shape[0] - 1
-    for a in range(sorted_slots.shape[0]):
+    for a in range(a0, a1):
         i = sorted_slots[a]
         gi = grain[i]
         first[gi], stamp[gi] = m, step
@@ -140,9 +221,6 @@ def find_contacts(
         asleep = inv_mass[gi] == 0.0
         cx = min(max(math.floor(xi / cell), 0), gw - 1)
         cy = min(max(math.floor(yi / cell), 0), gh - 1)
-        while strip < cx // sw:
-            strip += 1
-            strip_start[strip] = m
         own = grid_index(cx, cy, sw, gh)
         for oy in range(-1, 2):
             row = cy + oy
@@ -210,9 +288,6 @@ def find_contacts(
                 key[m] = gi * partners + n_grains + 4 + k
             m += 1
         count[gi] = m - first[gi]
-    while strip < strip_start.shape[0] - 1:
-        strip += 1
-        strip_start[strip] = m
     return m
 
 
