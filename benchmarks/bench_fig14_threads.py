@@ -5,7 +5,10 @@ system time, and peak memory (the child's own rusage, ``os.wait4``), and the dep
 as ``render`` prints them. Writes ``benchmarks/results/<name>.json`` and ``.md``::
 
     PYTHONPATH=. python benchmarks/bench_fig14_threads.py [--models three_layer full]
-        [--threads 1 2] [--name fig14_threads]
+        [--threads 1 2] [--name fig14_threads] [--pictures DIR]
+
+``--pictures DIR`` keeps each model's picture of its first thread count there, as
+``fig14-<model>.png`` (its keys joined with ``-``).
 
 A model may carry scene keys after it, ``--models "three_layer physics.sleep=true"``.
 """
@@ -17,6 +20,7 @@ import json
 import os
 import re
 import shlex
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -29,9 +33,9 @@ SCENE = Path(__file__).parents[1] / "sweeps" / "scenes" / "fig14-mountains.toml"
 SANDPIC = Path(sys.executable).parent / "sandpic"
 
 
-def one(model: str, threads: int) -> dict[str, Any]:
+def one(model: str, threads: int, picture: Path | None = None) -> dict[str, Any]:
     """One render of fig14 under ``model`` (its name, then any ``KEY=VALUE`` to set) with
-    ``threads`` numba threads."""
+    ``threads`` numba threads; its picture copied to ``picture`` if given."""
     env = {**os.environ, "NUMBA_NUM_THREADS": str(threads)}
     name, *sets = model.split()
     with tempfile.TemporaryDirectory() as tmp:
@@ -46,6 +50,8 @@ def one(model: str, threads: int) -> dict[str, Any]:
         _, status, usage = os.wait4(child.pid, 0)  # this child's own resources
         wall = time.perf_counter() - start
         child.returncode = os.waitstatus_to_exitcode(status)
+        if picture is not None and child.returncode == 0:
+            shutil.copyfile(f"{tmp}/fig14.png", picture)
     assert child.returncode == 0, out
     deposit = re.search(r"([\d.]+) s deposit", out)
     return {
@@ -85,11 +91,14 @@ def main() -> None:
     parser.add_argument("--models", nargs="+", default=["three_layer", "full"])
     parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--name", default="fig14_threads")
+    parser.add_argument("--pictures", type=Path, help="folder to keep each model's picture in")
     args = parser.parse_args()
     runs = []
     for model in args.models:
-        for threads in args.threads:
-            runs.append(one(model, threads))
+        slug = "-".join(model.replace("physics.", "").replace("=", "-").split())
+        for k, threads in enumerate(args.threads):
+            keep = args.pictures / f"fig14-{slug}.png" if args.pictures and k == 0 else None
+            runs.append(one(model, threads, keep))
             print(json.dumps(runs[-1]), flush=True)
     command = "PYTHONPATH=. python " + shlex.join(
         ["benchmarks/bench_fig14_threads.py", *sys.argv[1:]]

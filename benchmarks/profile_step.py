@@ -30,8 +30,9 @@ RESULTS = Path(__file__).parent / "results"
 #: The engine's kernels (module names of ``sandpic.physics.engines.numba``) and the shared
 #: loop's phases (of ``sandpic.physics.bodies``), timed one call at a time.
 KERNELS = (
-    "_hold_and_move", "_hold_and_move_each", "find_contacts", "grid_sort", "_prestep",
-    "_gravity_each", "_warm_start", "_solve_serial", "_solve_parallel", "_wake",
+    "_hold_and_move", "_hold_and_move_each", "find_contacts", "find_contacts_parallel",
+    "strip_bounds", "grid_sort", "_prestep", "_gravity_each", "_warm_start", "_solve_serial",
+    "_solve_parallel", "_wake",
 )  # fmt: skip
 PHASES = ("_land", "_positions")
 

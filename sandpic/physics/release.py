@@ -175,14 +175,15 @@ class Flights:
         return landed
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, parallel=True)
 def _fly(
     grain: I8, x0: F8, y0: F8, vx0: F8, t0: I8, step: int, g_of: F8, c_of: F8,
     per_grain: bool, radius: F8, width: float, e: float, mu: float, x: F8, y: F8, vy: F8,
     vx: F8,
 ) -> None:  # pragma: no cover - compiled  # fmt: skip
-    """:meth:`Flights.at` into ``x, y, vy, vx``."""
-    for i in range(grain.shape[0]):
+    """:meth:`Flights.at` into ``x, y, vy, vx``, each flight on its own (on every thread:
+    the same bytes on any number)."""
+    for i in numba.prange(grain.shape[0]):
         g = g_of[grain[i]] if per_grain else g_of[0]
         c = c_of[grain[i]] if per_grain else c_of[0]
         n = float(step - t0[i])

@@ -5,6 +5,10 @@ A write that fails for want of room leaves h5py objects that fail again as they 
 each printing its traceback twice (through :data:`sys.excepthook` and
 :data:`sys.unraisablehook`, from their deallocation), and a worker logs every such run as
 "Compute Failed", and each run the sweep then cancels as "ended with CancelledError".
+As the sweep closes its embedded cluster, a worker whose heartbeat was in flight logs
+"Failed to communicate with scheduler during heartbeat" with the traceback of the closed
+connection: the embedded scheduler lives in the sweep's own process, so it is gone only
+when the sweep ends (or dies), and the sweep's last line says how.
 :func:`quiet_no_space` filters the first out of a process's hooks; :class:`QuietWorkers`,
 a worker plugin the embedded cluster's workers get (their output is the terminal's), does
 that and filters those log records out of the workers' loggers. Anything else is printed
@@ -51,7 +55,8 @@ def quiet_no_space() -> None:
 
 
 class _Echoes(logging.Filter):
-    """Drops the log records of a run that failed for want of room, or was cancelled."""
+    """Drops the log records of a run that failed for want of room, or was cancelled, and
+    of a heartbeat that found the embedded scheduler closed (module docstring)."""
 
     def filter(self, record: logging.LogRecord) -> bool:
         text = record.getMessage()
@@ -59,13 +64,15 @@ class _Echoes(logging.Filter):
             "No space left on device" in text
             or "Disk quota exceeded" in text
             or "ended with CancelledError" in text
+            or "Failed to communicate with scheduler during heartbeat" in text
         )
 
 
 class QuietWorkers(WorkerPlugin):
     """A worker plugin: :func:`quiet_no_space` in the worker, and its loggers
     (:data:`WORKER_LOGGERS`) without the records of runs that found the disk full or were
-    cancelled (the sweep's own line says why)."""
+    cancelled, and of heartbeats that found the embedded scheduler gone (the sweep's own
+    line says why)."""
 
     name = "sandpic-quiet"
     idempotent = True

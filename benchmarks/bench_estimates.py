@@ -1,0 +1,255 @@
+"""``sandpic sweep plan``'s estimates against measured runs, for every shipped sweep.
+
+Each sweep under ``sweeps/`` is planned, and three of its runs are measured: its cheapest,
+its median and its dearest by the plan's estimate (fewer if it has fewer runs; a run that
+two sweeps share, by id, is measured once). Each is computed in this process, one at a time,
+on one thread, as a sweep's worker computes it (:func:`sandpic.sweep.task.compute`), after a
+tiny scene has loaded each engine's kernels; its time is the whole of ``compute``. Run it on
+a quiet machine: nothing else running on the other core.
+
+Per sweep the table gives the sampled runs' estimated and measured seconds and their ratio,
+and the sweep's whole estimate with the same ratio applied (what the sweep would take, as
+measured by its sample). Results go to ``benchmarks/results/estimates.json`` and ``.md``;
+``tests/sweep/test_estimates.py`` checks today's estimates against the measured times there.
+Run from the repository root::
+
+    NUMBA_NUM_THREADS=1 PYTHONPATH=. python benchmarks/bench_estimates.py
+    PYTHONPATH=. python benchmarks/bench_estimates.py --list       # the sample, not run
+    PYTHONPATH=. python benchmarks/bench_estimates.py --table      # today's estimates against
+                                                                   # the measured times stored
+    PYTHONPATH=. python benchmarks/bench_estimates.py --fit        # cost constants fitted to them
+
+``--table`` writes the ``.md`` again with today's estimates; ``--fit`` prints each body
+model's ``(a, b)`` on its engine (``Model.cost``) fitted to the measured deposits, with the
+other factors of :func:`sandpic.sweep.plan.estimate_seconds` as they are, and the rest of a
+run (``SECONDS_PER_RUN``, ``SECONDS_PER_GRAIN_OTHER``) fitted to the time outside the deposit.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import shlex
+import sys
+import time
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parent.parent
+RESULTS = ROOT / "benchmarks" / "results"
+
+#: The physics keys recorded beside each run, the ones the cost model reads or may read.
+KEYS = ("model", "engine", "substeps", "iterations", "friction", "restitution", "settling")
+
+
+def sample(plan: Any) -> list[Any]:
+    """The cheapest, the median and the dearest run of ``plan`` by estimate (ties in the
+    plan's order), each once."""
+    runs = sorted(plan.runs, key=lambda r: r.estimate)  # stable: ties keep the plan's order
+    picked = [runs[0], runs[len(runs) // 2], runs[-1]]
+    return list({r.id: r for r in picked}.values())
+
+
+def describe(run: Any) -> dict[str, Any]:
+    """What the cost model may read of a run's scene."""
+    s = run.scene
+    p = s.physics
+    return {
+        "grains": run.grains,
+        "width": s.window.width,
+        "flips": s.flip_count,
+        "sleep": bool(p.sleep),
+        **{k: getattr(p, k) for k in KEYS},
+    }
+
+
+def warm_up(engines: set[str]) -> None:
+    """Load (or compile) every kernel the body models use on each engine, untimed."""
+    from sandpic import parse_scene
+    from sandpic.physics import MODELS, simulate
+    from sandpic.physics.stability import small_scene
+    from sandpic.pipeline import prepare
+
+    for engine in sorted(engines):
+        for name, model in MODELS.items():
+            variants = [{}] if name != "three_layer" or engine != "numba" else [{}, {"sleep": True}]
+            for extra in variants if model.engine else [{}]:
+                raw = small_scene(model=name, **extra)
+                raw["physics"]["engine"] = engine
+                scene = parse_scene(raw)
+                p = prepare(scene)
+                simulate(scene, p.grains, p.cells, p.schedule, rng=p.rng)
+
+
+def fit(rows: list[dict[str, Any]], planned: list[tuple[Path, Any]]) -> None:
+    """Print the cost constants that fit ``rows`` best (module docstring)."""
+    import numpy as np
+
+    from sandpic.registry import MODELS
+    from sandpic.sweep import plan as cost
+
+    scenes = {run.id: run.scene for _, plan in planned for run in plan.runs}
+    groups: dict[tuple[str, str], list[tuple[float, float]]] = {}
+    for r in rows:
+        scene = scenes[r["id"]]
+        a, b = MODELS[r["model"]].cost_on(r["engine"])
+        modelled = cost.estimate_seconds(scene) - cost.SECONDS_PER_RUN
+        modelled -= r["flips"] * r["grains"] * cost.SECONDS_PER_GRAIN_OTHER
+        unit = modelled / a / (r["width"] / 1000) ** b  # the deposits over a * width ** b
+        key = (r["model"], r["engine"] if MODELS[r["model"]].engine else "any")
+        groups.setdefault(key, []).append((r["deposit_s"] / unit, r["width"]))
+    for (model, engine), points in sorted(groups.items()):
+        y = np.array([p[0] for p in points])
+        w = np.array([p[1] for p in points]) / 1000
+        if np.ptp(np.log(w)) > np.log(2.0):  # widths far enough apart to fit the exponent
+            b, log_a = np.polyfit(np.log(w), np.log(y), 1)
+        else:
+            b, log_a = MODELS[model].cost_on(engine if engine != "any" else "numba")[1], 0.0
+            log_a = float(np.mean(np.log(y / w**b)))
+        print(f"{model:<13} {engine:<7} cost=({np.exp(log_a):.2f}, {b:.2f})  {len(y)} runs")
+    grains = np.array([r["grains"] * r["flips"] for r in rows], float)
+    other = np.array([r["measured_s"] - r["deposit_s"] for r in rows])
+    slope, intercept = np.polyfit(grains, other, 1)
+    print(f"SECONDS_PER_RUN = {intercept:.2f}, SECONDS_PER_GRAIN_OTHER = {slope:.2e}")
+
+
+def plans(paths: list[Path]) -> list[tuple[Path, Any]]:
+    from sandpic.sweep.plan import plan_sweep
+    from sandpic.sweep.spec import load_sweep
+
+    return [(path, plan_sweep(load_sweep(path))) for path in paths]
+
+
+def table(rows: list[dict[str, Any]], planned: list[tuple[Path, Any]]) -> list[dict[str, Any]]:
+    """Per sweep: the sample's estimate (today's code) against its measured time."""
+    measured = {r["id"]: r["measured_s"] for r in rows}
+    out = []
+    for path, plan in planned:
+        by_id = {r.id: r for r in plan.runs}
+        ids = [i for r in rows for i in [r["id"]] if path.name in r["sweeps"] and i in by_id]
+        est = sum(by_id[i].estimate for i in ids)
+        meas = sum(measured[i] for i in ids)
+        out.append(
+            {
+                "sweep": path.name,
+                "runs": len(plan.runs),
+                "sampled": len(ids),
+                "sample_estimate_s": est,
+                "sample_measured_s": meas,
+                "ratio": est / meas if meas else float("nan"),
+                "sweep_estimate_s": plan.estimate,
+                "sweep_measured_s": plan.estimate * meas / est if est else float("nan"),
+            }
+        )
+    return out
+
+
+def markdown(doc: dict[str, Any], sweeps: list[dict[str, Any]]) -> str:
+    lines = [
+        "# `sweep plan`'s estimates against measured runs, every shipped sweep",
+        "",
+        f"`{doc['command']}` ({doc['time']}, {doc['machine']}, one thread, nothing else running)",
+        "",
+        "Each sweep's cheapest, median and dearest run by estimate, computed alone as a "
+        "worker computes it. *ratio* is estimate over measured; *sweep, as measured* is the "
+        "sweep's estimate scaled by its sample's ratio.",
+        "",
+        "| sweep | runs | sampled | sample estimate s | sample measured s | ratio "
+        "| sweep estimate s | sweep, as measured s |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for s in sweeps:
+        lines.append(
+            f"| {s['sweep']} | {s['runs']} | {s['sampled']} | {s['sample_estimate_s']:.1f} "
+            f"| {s['sample_measured_s']:.1f} | {s['ratio']:.2f} | {s['sweep_estimate_s']:.0f} "
+            f"| {s['sweep_measured_s']:.0f} |"
+        )
+    lines += [
+        "",
+        "| run | sweeps | model | engine | grains | width | substeps | iterations | friction "
+        "| sleep | estimate s | measured s | ratio |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for r in doc["runs"]:
+        lines.append(
+            f"| {r['id']} | {', '.join(r['sweeps'])} | {r['model']} | {r['engine']} "
+            f"| {r['grains']} | {r['width']} | {r['substeps']} | {r['iterations']} "
+            f"| {r['friction']} | {r['sleep']} | {r['estimate_s']:.1f} | {r['measured_s']:.1f} "
+            f"| {r['estimate_s'] / r['measured_s']:.2f} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("sweeps", type=Path, nargs="*", help="sweep files (default: sweeps/)")
+    parser.add_argument("--list", action="store_true", help="list the sample; run nothing")
+    parser.add_argument("--table", action="store_true", help="today's estimates, stored times")
+    parser.add_argument("--fit", action="store_true", help="fit the cost to the stored times")
+    parser.add_argument("--name", default="estimates")
+    args = parser.parse_args()
+    os.chdir(ROOT)
+    paths = [p.resolve() for p in args.sweeps] or sorted((ROOT / "sweeps").glob("*.toml"))
+    planned = plans(paths)
+    json_path = RESULTS / f"{args.name}.json"
+    if args.fit:
+        fit(json.loads(json_path.read_text())["runs"], planned)
+        return
+    if args.table:
+        doc = json.loads(json_path.read_text())
+        by_id = {run.id: run for _, plan in planned for run in plan.runs}
+        for r in doc["runs"]:
+            r["estimate_s"] = by_id[r["id"]].estimate
+        doc["sweeps"] = table(doc["runs"], planned)
+        json_path.write_text(json.dumps(doc, indent=1, default=str) + "\n")
+        (RESULTS / f"{args.name}.md").write_text(markdown(doc, doc["sweeps"]))
+        print(markdown(doc, doc["sweeps"]))
+        return
+    chosen: dict[str, dict[str, Any]] = {}
+    for path, plan in planned:
+        for run in sample(plan):
+            row = chosen.setdefault(
+                run.id,
+                {"id": run.id, "sweeps": [], "scene": str(plan.sweep.scene), "values": run.values,
+                 "estimate_s": run.estimate, **describe(run)},
+            )  # fmt: skip
+            row["sweeps"].append(path.name)
+    if args.list:
+        for r in sorted(chosen.values(), key=lambda r: r["estimate_s"]):
+            print(f"{r['id']} {r['estimate_s']:7.1f} s  {', '.join(r['sweeps'])}  {r['model']}")
+        total = sum(r["estimate_s"] for r in chosen.values())
+        print(f"{len(chosen)} runs, {total:.0f} s estimated")
+        return
+    from sandpic.sweep.task import compute
+
+    warm_up({r["engine"] for r in chosen.values()})
+    rows = []
+    for r in sorted(chosen.values(), key=lambda r: r["estimate_s"]):
+        start = time.perf_counter()
+        ds = compute(r["scene"], r["values"], r["id"], keep="image")
+        r["measured_s"] = time.perf_counter() - start
+        r["deposit_s"] = float(ds.deposit_time)
+        r["steps"], r["body_steps"] = int(ds.steps), int(ds.body_steps)
+        rows.append(r)
+        print(f"{r['id']} estimate {r['estimate_s']:7.1f} s  measured {r['measured_s']:7.1f} s",
+              flush=True)  # fmt: skip
+    doc = {
+        "command": f"NUMBA_NUM_THREADS={os.environ.get('NUMBA_NUM_THREADS', '')} "
+        + "PYTHONPATH=. python "
+        + shlex.join(sys.argv),
+        "time": datetime.now(UTC).isoformat(timespec="seconds"),
+        "machine": f"{platform.machine()}, {os.cpu_count()} cores",
+        "runs": rows,
+    }
+    sweeps = table(rows, planned)
+    doc["sweeps"] = sweeps
+    json_path.write_text(json.dumps(doc, indent=1, default=str) + "\n")
+    (RESULTS / f"{args.name}.md").write_text(markdown(doc, sweeps))
+    print(markdown(doc, sweeps))
+
+
+if __name__ == "__main__":
+    main()
