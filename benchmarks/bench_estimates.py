@@ -3,9 +3,12 @@
 Each sweep under ``sweeps/`` is planned, and three of its runs are measured: its cheapest,
 its median and its dearest by the plan's estimate (fewer if it has fewer runs; a run that
 two sweeps share, by id, is measured once). Each is computed in this process, one at a time,
-on one thread, as a sweep's worker computes it (:func:`sandpic.sweep.task.compute`), after a
-tiny scene has loaded each engine's kernels; its time is the whole of ``compute``. Run it on
-a quiet machine: nothing else running on the other core.
+on one thread, as a sweep's worker computes it and writes it
+(:func:`sandpic.sweep.task.compute` keeping what its sweep keeps, then
+:meth:`~sandpic.sweep.store.Store.write_run` into a scratch folder), after a tiny scene has
+loaded each engine's kernels; its time is the two together. Run it on a quiet machine:
+nothing else running on the other core. ``--again-under S`` measures again the stored runs
+that took less than ``S`` seconds (the same runs, the others' times as they were).
 
 Per sweep the table gives the sampled runs' estimated and measured seconds and their ratio,
 and the sweep's whole estimate with the same ratio applied (what the sweep would take, as
@@ -19,10 +22,8 @@ Run from the repository root::
                                                                    # the measured times stored
     PYTHONPATH=. python benchmarks/bench_estimates.py --fit        # cost constants fitted to them
 
-``--table`` writes the ``.md`` again with today's estimates; ``--fit`` prints each body
-model's ``(a, b)`` on its engine (``Model.cost``) fitted to the measured deposits, with the
-other factors of :func:`sandpic.sweep.plan.estimate_seconds` as they are, and the rest of a
-run (``SECONDS_PER_RUN``, ``SECONDS_PER_GRAIN_OTHER``) fitted to the time outside the deposit.
+``--table`` writes the ``.md`` again with today's estimates; ``--fit`` prints the constants of
+the cost model (:mod:`sandpic.sweep.cost`) fitted to the measured runs (:func:`fit`).
 """
 
 from __future__ import annotations
@@ -41,6 +42,8 @@ from typing import Any
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "benchmarks" / "results"
 
+#: What measuring a run records.
+MEASURED = ("measured_s", "deposit_s", "steps", "body_steps")
 #: The physics keys recorded beside each run, the ones the cost model reads or may read.
 KEYS = ("model", "engine", "substeps", "iterations", "friction", "restitution", "settling")
 
@@ -60,6 +63,7 @@ def describe(run: Any) -> dict[str, Any]:
     return {
         "grains": run.grains,
         "width": s.window.width,
+        "height": s.window.height,
         "flips": s.flip_count,
         "sleep": bool(p.sleep),
         **{k: getattr(p, k) for k in KEYS},
@@ -84,36 +88,72 @@ def warm_up(engines: set[str]) -> None:
                 simulate(scene, p.grains, p.cells, p.schedule, rng=p.rng)
 
 
-def fit(rows: list[dict[str, Any]], planned: list[tuple[Path, Any]]) -> None:
-    """Print the cost constants that fit ``rows`` best (module docstring)."""
+def fit(rows: list[dict[str, Any]]) -> None:
+    """Print the cost constants of :mod:`sandpic.sweep.cost` that fit ``rows`` best: a
+    least-squares line through the logarithm of each body model's measured deposit, over
+    its grains and width as the cost has them today, with a constant for each model and
+    engine, an exponent of the window's height for each model measured at more than one
+    (the others take their layer model's or their model's on numba), and the exponents of
+    substeps, iterations and friction each side of 0.4 and the factor of water, shared;
+    then the rest of a run against its grains, on the runs of the models without an engine
+    (whose time is mostly that rest)."""
     import numpy as np
 
     from sandpic.registry import MODELS
-    from sandpic.sweep import plan as cost
+    from sandpic.scene import Physics
 
-    scenes = {run.id: run.scene for _, plan in planned for run in plan.runs}
-    groups: dict[tuple[str, str], list[tuple[float, float]]] = {}
-    for r in rows:
-        scene = scenes[r["id"]]
-        a, b = MODELS[r["model"]].cost_on(r["engine"])
-        modelled = cost.estimate_seconds(scene) - cost.SECONDS_PER_RUN
-        modelled -= r["flips"] * r["grains"] * cost.SECONDS_PER_GRAIN_OTHER
-        unit = modelled / a / (r["width"] / 1000) ** b  # the deposits over a * width ** b
-        key = (r["model"], r["engine"] if MODELS[r["model"]].engine else "any")
-        groups.setdefault(key, []).append((r["deposit_s"] / unit, r["width"]))
-    for (model, engine), points in sorted(groups.items()):
-        y = np.array([p[0] for p in points])
-        w = np.array([p[1] for p in points]) / 1000
-        if np.ptp(np.log(w)) > np.log(2.0):  # widths far enough apart to fit the exponent
-            b, log_a = np.polyfit(np.log(w), np.log(y), 1)
-        else:
-            b, log_a = MODELS[model].cost_on(engine if engine != "any" else "numba")[1], 0.0
-            log_a = float(np.mean(np.log(y / w**b)))
-        print(f"{model:<13} {engine:<7} cost=({np.exp(log_a):.2f}, {b:.2f})  {len(y)} runs")
-    grains = np.array([r["grains"] * r["flips"] for r in rows], float)
-    other = np.array([r["measured_s"] - r["deposit_s"] for r in rows])
+    body = [r for r in rows if MODELS[r["model"]].engine]
+    keys = sorted({(r["model"], r["engine"]) for r in body})
+    depths = {k: {r["height"] for r in body if (r["model"], r["engine"]) == k} for k in keys}
+    deep = sorted(k[0] for k in keys if len(depths[k]) > 1)
+    x, y = [], []
+    for r in body:
+        key = (r["model"], r["engine"])
+        default = Physics(model=r["model"], engine=r["engine"]).iterations
+        depth = np.log(r["height"] / 100)
+        own = r["model"] if r["model"] in deep else "three_layer"
+        mu = max(r["friction"], 0.05)
+        x.append(
+            [float(key == k) for k in keys]
+            + [depth * (own == m) for m in deep]
+            + [np.log(r["substeps"] or 1), np.log((r["iterations"] or default) / default)]
+            + [max(0.0, np.log(0.4 / mu)), max(0.0, np.log(mu / 0.4))]
+            + [float(r["settling"] == "water")]
+        )
+        b = MODELS[r["model"]].cost_on(r["engine"])[1]
+        y.append(np.log(r["deposit_s"] / (r["grains"] / 1e5) / (r["width"] / 1000) ** b))
+    coef, *_ = np.linalg.lstsq(np.array(x), np.array(y), rcond=None)
+    names = [f"a {m} {e}" for m, e in keys] + [f"depth {m}" for m in deep]
+    names += ["SUBSTEP_COST", "ITERATION_COST", "FRICTION_LOW", "FRICTION_HIGH", "WATER_COST"]
+    for name, c in zip(names, coef, strict=True):
+        value = np.exp(c) if name.startswith("a ") or name == "WATER_COST" else c
+        print(f"{name:<26} {value:.3g}")
+    fast = [r for r in rows if not MODELS[r["model"]].engine]
+    for r in fast:
+        print(f"{r['model']:<13} {r['grains']:>7} grains  deposit {r['deposit_s']:.3f} s")
+    grains = np.array([r["grains"] * r["flips"] for r in fast], float)
+    other = np.array([r["measured_s"] - r["deposit_s"] for r in fast])
     slope, intercept = np.polyfit(grains, other, 1)
-    print(f"SECONDS_PER_RUN = {intercept:.2f}, SECONDS_PER_GRAIN_OTHER = {slope:.2e}")
+    print(f"SECONDS_PER_RUN = {intercept:.3f}, SECONDS_PER_GRAIN_OTHER = {slope:.2e}")
+
+
+def measure(row: dict[str, Any]) -> None:
+    """Compute the run of ``row`` and write its file as a worker does; its seconds and
+    deposit into ``row``."""
+    import tempfile
+
+    from sandpic.sweep.store import Store
+    from sandpic.sweep.task import compute
+
+    with tempfile.TemporaryDirectory() as tmp:
+        store = Store(Path(tmp))
+        store.runs.mkdir(parents=True)
+        start = time.perf_counter()
+        ds = compute(row["scene"], row["values"], row["id"], keep=row["keep"])
+        store.write_run(ds)
+        row["measured_s"] = time.perf_counter() - start
+    row["deposit_s"] = float(ds.deposit_time)
+    row["steps"], row["body_steps"] = int(ds.steps), int(ds.body_steps)
 
 
 def plans(paths: list[Path]) -> list[tuple[Path, Any]]:
@@ -190,14 +230,15 @@ def main() -> None:
     parser.add_argument("--table", action="store_true", help="today's estimates, stored times")
     parser.add_argument("--fit", action="store_true", help="fit the cost to the stored times")
     parser.add_argument("--name", default="estimates")
+    parser.add_argument("--again-under", type=float, metavar="S", help="measure these again")
     args = parser.parse_args()
     os.chdir(ROOT)
     paths = [p.resolve() for p in args.sweeps] or sorted((ROOT / "sweeps").glob("*.toml"))
-    planned = plans(paths)
     json_path = RESULTS / f"{args.name}.json"
     if args.fit:
-        fit(json.loads(json_path.read_text())["runs"], planned)
+        fit(json.loads(json_path.read_text())["runs"])
         return
+    planned = plans(paths)
     if args.table:
         doc = json.loads(json_path.read_text())
         by_id = {run.id: run for _, plan in planned for run in plan.runs}
@@ -214,7 +255,7 @@ def main() -> None:
             row = chosen.setdefault(
                 run.id,
                 {"id": run.id, "sweeps": [], "scene": str(plan.sweep.scene), "values": run.values,
-                 "estimate_s": run.estimate, **describe(run)},
+                 "keep": plan.sweep.keep, "estimate_s": run.estimate, **describe(run)},
             )  # fmt: skip
             row["sweeps"].append(path.name)
     if args.list:
@@ -223,19 +264,25 @@ def main() -> None:
         total = sum(r["estimate_s"] for r in chosen.values())
         print(f"{len(chosen)} runs, {total:.0f} s estimated")
         return
-    from sandpic.sweep.task import compute
-
+    if args.again_under is not None:  # the stored sample, its quick runs measured again
+        stored = json.loads(json_path.read_text())["runs"]
+        by_id = {run.id: (path, plan, run) for path, plan in planned for run in plan.runs}
+        chosen = {}
+        for old in stored:
+            path, plan, run = by_id[old["id"]]
+            row = {**old, "keep": plan.sweep.keep, "estimate_s": run.estimate, **describe(run)}
+            if old["measured_s"] < args.again_under:
+                for k in MEASURED:
+                    row.pop(k)
+            chosen[old["id"]] = row
     warm_up({r["engine"] for r in chosen.values()})
     rows = []
     for r in sorted(chosen.values(), key=lambda r: r["estimate_s"]):
-        start = time.perf_counter()
-        ds = compute(r["scene"], r["values"], r["id"], keep="image")
-        r["measured_s"] = time.perf_counter() - start
-        r["deposit_s"] = float(ds.deposit_time)
-        r["steps"], r["body_steps"] = int(ds.steps), int(ds.body_steps)
+        if "measured_s" not in r:
+            measure(r)
+            print(f"{r['id']} estimate {r['estimate_s']:7.1f} s  measured {r['measured_s']:7.1f} s",
+                  flush=True)  # fmt: skip
         rows.append(r)
-        print(f"{r['id']} estimate {r['estimate_s']:7.1f} s  measured {r['measured_s']:7.1f} s",
-              flush=True)  # fmt: skip
     doc = {
         "command": f"NUMBA_NUM_THREADS={os.environ.get('NUMBA_NUM_THREADS', '')} "
         + "PYTHONPATH=. python "

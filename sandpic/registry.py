@@ -64,10 +64,11 @@ class Model:
     out gets these, however it was built); ``engine_defaults[engine]`` sets more of them,
     or other values, on that engine (:meth:`defaults_on`). ``check(physics)`` returns
     ``(key, problem)`` for a physics the model cannot run, or None.
-    ``cost[engine] = (a, b)``: a run's deposit on that engine takes
-    ``a * (grains / 1e5) * (width / 1000) ** b`` seconds on one core of the benchmark
-    machine (:func:`sandpic.sweep.plan.estimate_seconds`); a
-    model without an engine has one entry, :data:`ANY_ENGINE`.
+    ``cost[engine] = (a, b)`` and ``height_cost`` (c): a run's deposit on that engine takes
+    ``a * (grains / 1e5) * (width / 1000) ** b * (height / 100) ** c`` seconds on one core
+    of the benchmark machine, ``height`` the window's in px, before the settings that
+    change a body model's work (:mod:`sandpic.sweep.cost`); a model without an engine has
+    one entry, :data:`ANY_ENGINE`.
     """
 
     name: str
@@ -75,6 +76,7 @@ class Model:
     summary: str
     cost: Mapping[str, tuple[float, float]]
     engine: bool = False
+    height_cost: float = 0.0
     defaults: Mapping[str, Any] = field(default_factory=dict)
     engine_defaults: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     check: Callable[[Any], tuple[str, str] | None] | None = None
@@ -164,15 +166,14 @@ ENGINES: dict[str, EngineSpec] = {
 }
 
 
-#: The deposit models by the name ``scene.physics.model`` uses. Costs are fitted to the
-#: Fig. 12 benchmark (``benchmarks/fit_cost.py``): on pymunk to
-#: ``benchmarks/results/physics.json`` and ``physics-large.json`` (5,000 to 225,000 grains,
-#: ``full`` to 45,000), on numba to ``engines-physics-quiet.json`` and
-#: ``engines-physics-quiet-large.json`` (one thread, nothing else running; two runs at once,
-#: as a two-worker sweep's, take 1.0-1.15 times as long: ``engines-pair.log``): the steps
-#: grow with the grains (released at a fixed rate), the solver's bodies with the window's
-#: width (the flowing and static layers span it), and a body-step costs more in a larger
-#: solver.
+#: The deposit models by the name ``scene.physics.model`` uses. Costs: ``a`` and the height's
+#: exponent fitted to every shipped sweep's cheapest, median and dearest run, measured alone
+#: on one thread (``benchmarks/bench_estimates.py --fit``, ``benchmarks/results/estimates.md``;
+#: ``bcre`` measured at one height takes ``three_layer``'s exponent, a model on pymunk its own
+#: on numba); the width's exponent ``b`` from the Fig. 12 benchmark, whose scenes differ in
+#: width alone (``engines-physics-quiet*.json``, ``physics*.json``: a body-step costs more in
+#: a larger solver). ``bcre`` on pymunk is in no shipped sweep: its ``a`` is the old fit's,
+#: scaled as ``full``'s on pymunk moved.
 MODELS: dict[str, Model] = {
     m.name: m
     for m in (
@@ -180,7 +181,7 @@ MODELS: dict[str, Model] = {
             "heightfield",
             "sandpic.physics.heightfield:simulate",
             "the fast model: cones at the angle of repose, batch by batch, no contacts",
-            cost={ANY_ENGINE: (0.3, 0.0)},  # 350,000 grains in about 1 s
+            cost={ANY_ENGINE: (0.045, 0.0)},  # 350,000 grains in 0.15-0.9 s
             check=_sleeps_only_in_three_layer,
         ),
         Model(
@@ -189,32 +190,35 @@ MODELS: dict[str, Model] = {
             "the fast model of two grain sizes: a rolling layer over the pile, stopped by angle",
             # Its constants: surface_flow.CONSTANTS, fitted to pymunk full by
             # benchmarks/calibrate_surface_flow.py (benchmarks/results/surface_flow_fit.json);
-            # docs/models.md. Cost like heightfield's: fig14's 350,000 grains in 0.8 s.
-            cost={ANY_ENGINE: (0.3, 0.0)},
+            # docs/models.md. fig14's 350,000 grains in 0.06 s.
+            cost={ANY_ENGINE: (0.02, 0.0)},
             check=_sleeps_only_in_three_layer,
         ),
         Model(
             "full",
             "sandpic.physics.full:simulate",
             "the reference: every released grain a body until the end",
-            cost={"pymunk": (726.0, 0.70), "numba": (84.0, 0.36)},
+            cost={"pymunk": (291.0, 0.70), "numba": (45.4, 0.36)},
             engine=True,
+            height_cost=0.68,
             check=_sleeps_only_in_three_layer,
         ),
         Model(
             "bcre",
             "sandpic.physics.bcre:simulate",
             "the paper's two-layer baseline: grains at rest leave the solver",
-            cost={"pymunk": (302.0, 0.50), "numba": (26.0, 0.13)},
+            cost={"pymunk": (116.0, 0.50), "numba": (8.1, 0.13)},
             engine=True,
+            height_cost=0.79,
             check=_sleeps_only_in_three_layer,
         ),
         Model(
             "three_layer",
             "sandpic.physics.three_layer:simulate",
             "the paper's model (Algorithm 2): grains under a static skin leave the solver",
-            cost={"pymunk": (539.0, 0.69), "numba": (36.0, 0.26)},
+            cost={"pymunk": (186.0, 0.69), "numba": (6.95, 0.26)},
             engine=True,
+            height_cost=0.79,
             # The static speed chosen from the speed-against-error study (1e-4 m/s: 1.33
             # times faster than the paper's 3e-5 at 20,000 grains and no further from
             # ``full`` on any scene kind). Solver iterations: on pymunk 30, so that deep

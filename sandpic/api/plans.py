@@ -82,7 +82,7 @@ class SweepPlan:
 
     @property
     def estimate(self) -> float:
-        """Estimated CPU-seconds of every run (:func:`sandpic.sweep.plan.estimate_seconds`)."""
+        """Estimated CPU-seconds of every run (:func:`sandpic.sweep.cost.estimate_seconds`)."""
         return self.plan.estimate
 
     @property

@@ -18,16 +18,15 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
-from sandpic.physics import MODELS
-from sandpic.scene import PARTS, Physics, Scene, SceneError, parse_part, part_tree, scene_tree
+from sandpic.scene import PARTS, Scene, SceneError, parse_part, part_tree, scene_tree
 from sandpic.scene_file import read_scene_file, resolve_scene, with_values
+from sandpic.sweep.cost import estimate_seconds
 from sandpic.sweep.spec import Axis, Sweep
 
 __all__ = [
     "ID_LENGTH",
     "Plan",
     "Run",
-    "estimate_seconds",
     "file_digest",
     "plan_sweep",
     "run_id",
@@ -35,20 +34,6 @@ __all__ = [
 
 #: Hex digits of a run id.
 ID_LENGTH = 16
-
-#: Initialization, segmentation, order and rendering, per grain (350,000 in ~1.5 s).
-SECONDS_PER_GRAIN_OTHER = 4e-6
-#: Start-up of a run in a worker (imports are warm; reading inputs, writing the result).
-SECONDS_PER_RUN = 0.3
-#: A body model's cost under ``physics.settling = "water"`` over its cost under one speed:
-#: the solver's steps, measured 2.0 times for full and three_layer
-#: (``benchmarks/results/settling_profile.md``).
-WATER_COST = 2.0
-#: A body model's cost grows as ``(iterations / its default) ** ITERATION_COST``, fitted to
-#: numba ``full`` at 1 to 8 substeps and 10, 30 and 100 iterations
-#: (``benchmarks/results/convergence.json``: 30 iterations took 1.51-1.81 times as long as 10,
-#: 100 took 3.58): with the substeps, every setting's estimate within 0.82-1.21 of its cost.
-ITERATION_COST = 0.47
 
 
 @dataclass(frozen=True)
@@ -67,7 +52,7 @@ class Run:
 
     @property
     def estimate(self) -> float:
-        """Estimated seconds on one core (:func:`estimate_seconds`)."""
+        """Estimated seconds on one core (:func:`sandpic.sweep.cost.estimate_seconds`)."""
         return estimate_seconds(self.scene)
 
 
@@ -85,24 +70,6 @@ class Plan:
     @property
     def estimate(self) -> float:
         return sum(r.estimate for r in self.runs)
-
-
-def estimate_seconds(scene: Scene) -> float:
-    """Seconds one run of ``scene`` should take on one core: its model's deposit cost
-    (``Model.cost`` on its engine, fitted to the benchmark, :data:`WATER_COST` times it for a
-    body model under water, ``physics.substeps`` times it for its solver steps, and
-    :data:`ITERATION_COST` for its iterations) and the other stages' rates, once per flip."""
-    grains = scene.window.width * scene.window.init_height
-    model = MODELS[scene.physics.model]
-    a, b = model.cost_on(scene.physics.engine)
-    deposit = a * (grains / 1e5) * (scene.window.width / 1000) ** b
-    if model.engine and scene.physics.settling == "water":
-        deposit *= WATER_COST
-    if model.engine:  # as many more solver steps, each with its iterations
-        default = Physics(model=scene.physics.model, engine=scene.physics.engine).iterations
-        deposit *= scene.physics.substep_count
-        deposit *= (scene.physics.iterations / default) ** ITERATION_COST
-    return SECONDS_PER_RUN + scene.flip_count * (deposit + grains * SECONDS_PER_GRAIN_OTHER)
 
 
 def plan_sweep(sweep: Sweep) -> Plan:

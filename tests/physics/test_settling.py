@@ -162,13 +162,17 @@ def test_fine_grains_cap_the_layer_in_water_and_not_otherwise(model: str, engine
 
 
 def test_the_plan_counts_the_longer_fall_of_the_body_models() -> None:
-    from sandpic.physics import MODELS
-    from sandpic.sweep.plan import WATER_COST, estimate_seconds
+    from sandpic.sweep.cost import (
+        SECONDS_PER_GRAIN_OTHER,
+        SECONDS_PER_RUN,
+        WATER_COST,
+        estimate_seconds,
+    )
 
-    a, b = MODELS["full"].cost_on("numba")
-    deposit = a * (60 * 20 / 1e5) * (60 / 1000) ** b
-    uniform = estimate_seconds(_scene(model="full"))
-    water = estimate_seconds(_scene(model="full", settling="water"))
-    assert water - uniform == pytest.approx((WATER_COST - 1) * deposit)
+    scene = _scene(model="full")
+    rest = SECONDS_PER_RUN + scene.window.width * scene.window.init_height * SECONDS_PER_GRAIN_OTHER
+    uniform = estimate_seconds(scene) - rest
+    water = estimate_seconds(_scene(model="full", settling="water")) - rest
+    assert water == pytest.approx(WATER_COST * uniform)
     flat = _scene(model="heightfield")
     assert estimate_seconds(flat) == estimate_seconds(_scene(model="heightfield", settling="water"))

@@ -12,10 +12,11 @@ from pathlib import Path
 import pytest
 
 from benchmarks import bench_plan
-from benchmarks.bench_physics import RESULTS, scene_for
+from benchmarks.bench_physics import RESULTS
 from sandpic.scene import SceneError, parse_scene, scene_tree
 from sandpic.scene_file import resolve_scene
-from sandpic.sweep.plan import estimate_seconds, plan_sweep, run_id
+from sandpic.sweep.cost import estimate_seconds
+from sandpic.sweep.plan import plan_sweep, run_id
 from sandpic.sweep.spec import load_sweep
 from sandpic.sweep.store import Store
 from tests.sweep.conftest import TINY
@@ -108,25 +109,6 @@ def test_run_id_is_the_documented_hash(tmp_path: Path) -> None:
     text = json.dumps(tree, sort_keys=True, separators=(",", ":"))
     assert re.fullmatch(r"[0-9a-f]{16}", run.id)
     assert run.id == hashlib.sha256(text.encode()).hexdigest()[:16]
-
-
-def test_estimates_follow_the_benchmark() -> None:
-    # The plan's estimate of a pymunk run is within 1.5 times what the committed Fig. 12
-    # benchmark measured at each of its sizes: re-measured results that move away from
-    # the constants fail here.
-    # The numba engine's rows (one thread) of the quiet benchmark of both engines count too.
-    for name, engine in (
-        ("physics.json", "pymunk"),
-        ("physics-large.json", "pymunk"),
-        ("engines-physics-quiet.json", "numba"),
-        ("engines-physics-quiet-large.json", "numba"),
-    ):
-        for row in json.loads((RESULTS / name).read_text())["results"]:
-            if row.get("engine", "pymunk") != engine or row.get("threads", 1) != 1:
-                continue
-            scene = parse_scene(scene_for(row["grains"], row["model"], engine=engine))
-            ratio = estimate_seconds(scene) / row["wall_s"]
-            assert 1 / 1.5 < ratio < 1.5, (name, row["model"], engine, row["grains"], ratio)
 
 
 def test_each_run_is_the_scene_resolved_alone(tmp_path: Path) -> None:

@@ -1,0 +1,86 @@
+"""What a run costs: the seconds ``sweep plan`` estimates for it on one core.
+
+A run's deposit is its model's cost on its engine (``Model.cost``, ``(a, b)``, and
+``Model.height_cost``): ``a * (grains / 1e5) * (width / 1000) ** b * (height / 100) ** c``
+seconds, ``height`` the window's in px (the grains fall further and stay in flight or in
+the solver longer; a run's steps grow as its height does). A body model's grows further with its
+solver's work and with what keeps its grains moving: ``substeps ** SUBSTEP_COST``,
+``(iterations / its default) ** ITERATION_COST``, the friction away from 0.4 either way (lower
+friction spreads the pile and it takes longer to come to rest; higher holds grains on
+steeper slopes, longer), and :data:`WATER_COST` under ``physics.settling = "water"``. Every
+stage but the deposit costs :data:`SECONDS_PER_GRAIN_OTHER` a grain, once per flip, and a
+run :data:`SECONDS_PER_RUN` more.
+
+The constants are fitted to every shipped sweep's cheapest, median and dearest run, each
+measured alone on one thread with nothing else running
+(``PYTHONPATH=. python benchmarks/bench_estimates.py --fit``;
+``benchmarks/results/estimates.md``); ``tests/sweep/test_estimates.py`` holds today's
+estimates to those measurements.
+"""
+
+from __future__ import annotations
+
+from sandpic.physics import MODELS
+from sandpic.scene import Physics, Scene
+
+__all__ = [
+    "FRICTION_HIGH",
+    "FRICTION_LOW",
+    "ITERATION_COST",
+    "SECONDS_PER_GRAIN_OTHER",
+    "SECONDS_PER_RUN",
+    "SUBSTEP_COST",
+    "WATER_COST",
+    "estimate_seconds",
+    "friction_cost",
+]
+
+#: Initialization, segmentation, order, rendering and writing the run file, per grain.
+SECONDS_PER_GRAIN_OTHER = 1.2e-6
+#: A run's own start-up, past its stages (imports are warm).
+SECONDS_PER_RUN = 0.05
+#: A body model's cost grows as ``substeps ** SUBSTEP_COST``: a substep solves again, but the
+#: run comes to rest in fewer of its steps (``benchmarks/results/convergence.json``: 2, 4
+#: and 8 substeps took 1.82, 3.57 and 7.34 times as long as 1).
+SUBSTEP_COST = 0.88
+#: A body model's cost grows as ``(iterations / its default) ** ITERATION_COST``
+#: (``convergence.json``: 30 iterations took 1.51-1.81 times as long as 10, 100 took 3.58).
+ITERATION_COST = 0.47
+#: A body model's cost grows as ``(0.4 / friction) ** FRICTION_LOW`` below friction 0.4 and
+#: ``(friction / 0.4) ** FRICTION_HIGH`` above it (friction under 0.05 counted as 0.05).
+FRICTION_LOW = 0.32
+FRICTION_HIGH = 0.02
+#: A body model's cost under ``physics.settling = "water"`` over its cost under one speed.
+WATER_COST = 2.5
+
+
+def friction_cost(friction: float) -> float:
+    """How much longer a body model's run takes at ``friction`` than at 0.4.
+
+    Examples
+    --------
+    >>> friction_cost(0.4), round(friction_cost(0.1), 2), round(friction_cost(0.9), 2)
+    (1.0, 1.56, 1.02)
+    """
+    mu = max(friction, 0.05)
+    if mu < 0.4:
+        return float((0.4 / mu) ** FRICTION_LOW)
+    return float((mu / 0.4) ** FRICTION_HIGH)
+
+
+def estimate_seconds(scene: Scene) -> float:
+    """Seconds one run of ``scene`` should take on one core (module docstring)."""
+    w = scene.window
+    grains = w.width * w.init_height
+    p = scene.physics
+    model = MODELS[p.model]
+    a, b = model.cost_on(p.engine)
+    deposit = a * (grains / 1e5) * (w.width / 1000) ** b * (w.height / 100) ** model.height_cost
+    if model.engine:
+        default = Physics(model=p.model, engine=p.engine).iterations
+        deposit *= p.substep_count**SUBSTEP_COST
+        deposit *= (p.iterations / default) ** ITERATION_COST
+        deposit *= friction_cost(p.friction)
+        if p.settling == "water":
+            deposit *= WATER_COST
+    return SECONDS_PER_RUN + scene.flip_count * (deposit + grains * SECONDS_PER_GRAIN_OTHER)
