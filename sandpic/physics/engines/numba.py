@@ -14,7 +14,8 @@ of the pymunk engine, so that every scene key keeps its meaning:
   ``physics.iterations`` rounds of sequential impulses over every contact.
 - Broadphase (:mod:`~sandpic.physics.engines.numba_contacts`): a uniform grid of cells one
   large grain wide, rebuilt every step by a radix sort of the grains by cell (its cost
-  grows with the grains, not the cells); the grains
+  grows with the grains, not the cells); its contacts found strip by strip, on several
+  threads all strips at once (from ``PARALLEL`` contacts, the same bytes); the grains
   are renumbered in the grid's order every ``REORDER_EVERY`` steps, so that neighbours in
   space are neighbours in memory.
 - Walls are the window's sides (planes); the settled pile is the polyline of
