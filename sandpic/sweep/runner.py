@@ -37,6 +37,7 @@ run`` sends what the URL lacks and runs none of it again.
 from __future__ import annotations
 
 import errno
+import logging
 import math
 import os
 import time
@@ -427,6 +428,9 @@ def _client(
             host="127.0.0.1",
             dashboard_address="127.0.0.1:0",
             env={"NUMBA_NUM_THREADS": str(max(1, cores // n_workers))},
+            # the nannies' and workers' warnings (a worker restarted as the disk filled, a
+            # run's memory) are the sweep's own lines to report; their errors still print
+            silence_logs=logging.ERROR,
         ) as cluster,
         Client(cluster) as client,
     ):
