@@ -31,9 +31,12 @@ def initialize(scene: Scene, *, rng: np.random.Generator) -> GrainField:
 
     A grain starts at its pixel's row centre, and across the pixel at random: at
     ``x + u * grains.jitter`` from the pixel's centre ``x``, ``u`` uniform on
-    [-0.5, 0.5) (one draw per grain, after the regions'), held inside the window by its
-    radius. Grains on one vertical line would land each on the last one's top, where a
-    disc that does not roll stays (``docs/physics.md``, "Towers and chains").
+    [-0.5, 0.5) (one draw per grain, after the regions'). A draw that would put the grain
+    through a wall (nearer it than its radius) is mirrored at the radius back into the
+    window, so that the wall's pixel column stays spread across: held at the radius, half of
+    it would start on one vertical line. Grains on one vertical line would land each on the
+    last one's top, where a disc that does not roll stays (``docs/physics.md``, "Towers and
+    chains").
 
     Parameters
     ----------
@@ -93,7 +96,10 @@ def _jittered(
         return x
     r = np.asarray(scene.diameter_px())[cls] / 2.0
     moved = x + rng.uniform(-0.5, 0.5, x.shape[0]) * jitter
-    return np.clip(moved, r, scene.window.width - r)
+    right = scene.window.width - r
+    moved = np.where(moved < r, 2.0 * r - moved, moved)  # mirrored at the radius
+    moved = np.where(moved > right, 2.0 * right - moved, moved)
+    return np.clip(moved, r, right)  # a window narrower than a grain's reach
 
 
 def _region_classes(scene: Scene, region: Region, rng: np.random.Generator) -> NDArray[np.uint8]:
