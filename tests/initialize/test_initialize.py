@@ -173,3 +173,18 @@ def test_jitter_0_starts_every_grain_at_its_pixel_centre_and_draws_nothing(
     assert np.array_equal(centred.cls, moved.cls)
     assert np.array_equal(moved.x, again.x)
     assert not np.array_equal(moved.x, _jittered(tmp_path, 1.0, seed=1)[1].x)
+
+
+def test_a_walls_pixel_column_starts_spread_across_not_on_the_radius(tmp_path: Path) -> None:
+    """A draw that would put a grain through a wall is mirrored at its radius: no grain of
+    the wall's pixel columns starts at exactly ``x = r`` (held there, half of each would
+    start on one vertical line and fall into a stack), and they stay inside the window."""
+    scene, grains = _jittered(tmp_path, 1.0)
+    r = np.asarray(scene.diameter_px())[grains.cls] / 2
+    width = scene.window.width
+    for column, wall in ((0, r), (width - 1, width - r)):
+        mine = np.floor(grains.x) == column
+        assert mine.sum() >= 40  # 70 rows at the left, 40 at the right
+        assert not np.isclose(grains.x[mine], wall[mine]).any()
+        assert np.unique(np.round(grains.x[mine], 9)).size == mine.sum()
+    assert (grains.x >= r).all() and (grains.x <= width - r).all()
