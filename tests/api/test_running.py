@@ -20,11 +20,9 @@ from sandpic.sweep.runner import SchedulerLost
 from sandpic.sweep.store import METRICS, Store
 from tests.cluster.test_faults import SCENE, SWEEP, DaskCluster, wait_for_runs
 from tests.cluster.test_local import LocalSh
+from tests.helpers import TIMINGS
 from tests.helpers import sandpic as command
 from tests.sweep.conftest import TINY
-
-#: Metrics that depend on the machine, not on the run.
-TIMINGS = {"wall_time", "deposit_time", "peak_memory_mib"}
 
 
 @pytest.fixture(scope="module")

@@ -11,7 +11,8 @@ import signal
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +25,7 @@ import xarray as xr
 from sandpic.sweep.plan import plan_sweep
 from sandpic.sweep.spec import load_sweep
 from sandpic.sweep.store import Store
-from tests.helpers import sandpic
+from tests.helpers import TIMINGS, run_files, same_as_fault_free, sandpic
 
 CLUSTER = Path(__file__).parents[2] / "cluster"
 #: Runs of a second or so each (three_layer, 2,000 grains), so that a kill lands mid-sweep.
@@ -43,8 +44,13 @@ semi_major = [10, 20]
 model = "three_layer"
 """
 SWEEP = 'scene = "scene.toml"\n[grid]\nseed = [1, 2, 3, 4, 5, 6]\n'
-#: Metrics that depend on the machine, not on the run.
-TIMINGS = ["wall_time", "deposit_time", "peak_memory_mib"]
+
+
+def seeds(n: int) -> str:
+    """:data:`SWEEP` over the seeds 1 to ``n``."""
+    return SWEEP.replace("[1, 2, 3, 4, 5, 6]", str(list(range(1, n + 1))))
+
+
 #: The ``dask`` command of this environment.
 DASK = str(Path(sys.executable).parent / "dask")
 
@@ -209,6 +215,35 @@ def sweep(tmp_path: Path) -> Path:
     return path
 
 
+@pytest.fixture(scope="module")
+def fault_free(tmp_path_factory: pytest.TempPathFactory) -> Callable[[str, str], Path]:
+    """The results folder of a sweep that met no fault: ``fault_free(scene, sweep)`` runs
+    the sweep file ``sweep`` of the scene file ``scene`` (their texts) on an embedded
+    cluster of two workers, once a module for each pair."""
+    made: dict[tuple[str, str], Path] = {}
+
+    def get(scene: str, sweep: str) -> Path:
+        if (scene, sweep) not in made:
+            folder = tmp_path_factory.mktemp("fault-free")
+            (folder / "scene.toml").write_text(scene)
+            (folder / "sweep.toml").write_text(sweep)
+            done = sandpic(
+                "sweep", "run", "sweep.toml", "--out", "out", "--workers", "2", cwd=folder
+            )
+            assert done.returncode == 0, done.stderr
+            made[(scene, sweep)] = folder / "out"
+        return made[(scene, sweep)]
+
+    return get
+
+
+def nothing_lost(store: Store, fault_free: Callable[[str, str], Path], sweep: Path) -> None:
+    """The runs stored in ``store`` and its ``sweep.h5`` are those of the same sweep (the
+    sweep file ``sweep`` and the scene beside it) met with no fault."""
+    reference = fault_free((sweep.parent / "scene.toml").read_text(), sweep.read_text())
+    same_as_fault_free(run_files(store.root), store.dataset, reference)
+
+
 def start_sweep(
     sweep: Path, out: Path, address: str | None, *, session: bool = False
 ) -> subprocess.Popen[str]:
@@ -252,7 +287,9 @@ def stable(ds: xr.Dataset) -> xr.Dataset:
     return ds.drop_vars(TIMINGS)
 
 
-def test_a_worker_killed_mid_sweep(cluster: DaskCluster, sweep: Path, tmp_path: Path) -> None:
+def test_a_worker_killed_mid_sweep(
+    cluster: DaskCluster, sweep: Path, tmp_path: Path, fault_free: Callable[[str, str], Path]
+) -> None:
     store = Store(tmp_path / "out")
     process = start_sweep(sweep, store.root, cluster.address)
     wait_for_runs(store, 1)
@@ -263,12 +300,13 @@ def test_a_worker_killed_mid_sweep(cluster: DaskCluster, sweep: Path, tmp_path: 
     status = store.status()
     assert len(status) == 6 and {s for s, _ in status.values()} == {"done"}
     assert sorted(p.name for p in store.runs.iterdir()) == sorted(f"{i}.h5" for i in status)
+    nothing_lost(store, fault_free, sweep)
 
 
 def test_the_sweep_process_killed_then_run_again(
-    cluster: DaskCluster, sweep: Path, tmp_path: Path
+    cluster: DaskCluster, sweep: Path, tmp_path: Path, fault_free: Callable[[str, str], Path]
 ) -> None:
-    sweep.write_text(SWEEP.replace("[1, 2, 3, 4, 5, 6]", str(list(range(1, 11)))))
+    sweep.write_text(seeds(10))
     store = Store(tmp_path / "out")
     process = start_sweep(sweep, store.root, cluster.address)
     wait_for_runs(store, 2)
@@ -290,19 +328,11 @@ def test_the_sweep_process_killed_then_run_again(
         for k, v in ((p.name, p.stat().st_mtime_ns) for p in store.runs.glob("*.h5"))
         if k in before
     } == before  # what was stored was not run again
-
-    reference = Store(tmp_path / "reference")
-    whole = sandpic(
-        "sweep", "run", sweep, "--out", reference.root, "--scheduler", cluster.address, cwd=tmp_path
-    )
-    assert whole.returncode == 0, whole.stderr
-    resumed = stable(xr.open_dataset(store.dataset, engine="h5netcdf").load())
-    uninterrupted = stable(xr.open_dataset(reference.dataset, engine="h5netcdf").load())
-    assert resumed.identical(uninterrupted)
+    nothing_lost(store, fault_free, sweep)
 
 
 def test_two_sweeps_into_one_folder_at_once(
-    cluster: DaskCluster, sweep: Path, tmp_path: Path
+    cluster: DaskCluster, sweep: Path, tmp_path: Path, fault_free: Callable[[str, str], Path]
 ) -> None:
     store = Store(tmp_path / "out")
     first = start_sweep(sweep, store.root, cluster.address)
@@ -313,12 +343,13 @@ def test_two_sweeps_into_one_folder_at_once(
     status = store.status()
     assert {s for s, _ in status.values()} == {"done"} and len(status) == 6
     assert sorted(p.name for p in store.runs.iterdir()) == sorted(f"{i}.h5" for i in status)
-    ds = xr.open_dataset(store.dataset, engine="h5netcdf")
-    assert (ds.status == "done").all() and ds.image.values.any()
+    with xr.open_dataset(store.dataset, engine="h5netcdf") as ds:
+        assert (ds.status == "done").all() and ds.image.values.any()
+    nothing_lost(store, fault_free, sweep)
 
 
 def test_corrupt_run_files_are_reported_and_redone(
-    cluster: DaskCluster, sweep: Path, tmp_path: Path
+    cluster: DaskCluster, sweep: Path, tmp_path: Path, fault_free: Callable[[str, str], Path]
 ) -> None:
     store = Store(tmp_path / "out")
     done = sandpic(
@@ -342,6 +373,7 @@ def test_corrupt_run_files_are_reported_and_redone(
         assert np.array_equal(
             xr.open_dataset(store.run_path(i), engine="h5netcdf").image.values, images[i]
         )
+    nothing_lost(store, fault_free, sweep)
 
 
 def test_runs_that_raise_exceed_memory_or_hang_fail_alone(
@@ -379,6 +411,12 @@ def test_runs_that_raise_exceed_memory_or_hang_fail_alone(
     assert "exceeded its timeout of 30 s" in status[3][1]
     assert "MemoryError: the run exceeded its memory limit of 400 MiB" in status[4][1]
     assert every_visible_file_is_whole(store)
+    # the two that ran: as the same two runs in a sweep of their own, which met no fault
+    fine = plan_sweep(load_sweep(tmp_path / "sweep.toml"))
+    fine = replace(fine, runs=fine.runs[:2])
+    clean = Store(tmp_path / "fault-free")
+    assert run_plan(fine, clean, scheduler=cluster.address).done == 2
+    same_as_fault_free(run_files(store.root), None, clean.root)
 
 
 #: The worker preload that makes a run raise once (see its docstring).
@@ -408,7 +446,9 @@ def faulty_cluster(tmp_path: Path) -> Iterator[tuple[DaskCluster, Path]]:
 
 
 def test_a_run_that_raised_once_is_stored_on_retry(
-    faulty_cluster: tuple[DaskCluster, Path], tmp_path: Path
+    faulty_cluster: tuple[DaskCluster, Path],
+    tmp_path: Path,
+    fault_free: Callable[[str, str], Path],
 ) -> None:
     """A run that raises on its first attempt: with ``--retries 0`` it is recorded as
     failed with its exception and ``sweep run`` exits 1; run again with ``--retries 1``
@@ -458,6 +498,7 @@ def test_a_run_that_raised_once_is_stored_on_retry(
         "computed",
     ]
     assert [a.split()[2] for a in attempts if a.startswith(fine)] == ["computed"]
+    nothing_lost(store, fault_free, sweep)
 
 
 def running_on(client: Any, key: str, besides: str | None = None, timeout: float = 120) -> str:
@@ -525,7 +566,9 @@ def live_processes_in_group(pgid: int) -> list[psutil.Process]:
     return out
 
 
-def test_ctrl_c_during_a_sweep_then_resume(sweep: Path, tmp_path: Path) -> None:
+def test_ctrl_c_during_a_sweep_then_resume(
+    sweep: Path, tmp_path: Path, fault_free: Callable[[str, str], Path]
+) -> None:
     """Ctrl-C (SIGINT to the job's whole process group, as a terminal sends it) during
     ``sweep run`` on its embedded cluster: exit 130, "sandpic: interrupted" last, no worker
     left running; every visible file whole (the run files, the plan, and the dataset laid
@@ -560,9 +603,12 @@ def test_ctrl_c_during_a_sweep_then_resume(sweep: Path, tmp_path: Path) -> None:
     after = {p.name: p.stat().st_mtime_ns for p in store.runs.glob("*.h5")}
     assert {k: v for k, v in after.items() if k in before} == before
     assert sorted(p.name for p in store.runs.iterdir()) == sorted(f"{i}.h5" for i in status)
+    nothing_lost(store, fault_free, sweep)
 
 
-def test_the_scheduler_killed_mid_sweep_then_a_new_one(sweep: Path, tmp_path: Path) -> None:
+def test_the_scheduler_killed_mid_sweep_then_a_new_one(
+    sweep: Path, tmp_path: Path, fault_free: Callable[[str, str], Path]
+) -> None:
     """The sweep ends with one line that says what is stored and how to go on, exit status
     3; every stored run is kept, and a rerun against a new scheduler runs only the rest."""
     store = Store(tmp_path / "out")
@@ -594,6 +640,7 @@ def test_the_scheduler_killed_mid_sweep_then_a_new_one(sweep: Path, tmp_path: Pa
     assert rerun.returncode == 0, err
     assert {s for s, _ in store.status().values()} == {"done"} and len(store.status()) == 6
     assert {p: store.runs.joinpath(p).stat().st_mtime_ns for p in kept} == kept  # not redone
+    nothing_lost(store, fault_free, sweep)
 
 
 @pytest.fixture
@@ -622,12 +669,12 @@ def fill(disk: Path) -> Path:
 
 
 def test_the_disk_filled_mid_sweep_then_room_made(
-    small_disk: Path, sweep: Path, tmp_path: Path
+    small_disk: Path, sweep: Path, tmp_path: Path, fault_free: Callable[[str, str], Path]
 ) -> None:
     """The sweep stops in one line of its own, exit status 4: the runs stored are kept and
     whole, none is left half-written under its name, and a rerun once there is room runs
     only the rest; the dataset is rebuilt from the run files."""
-    sweep.write_text(SWEEP.replace("[1, 2, 3, 4, 5, 6]", str(list(range(1, 13)))))
+    sweep.write_text(seeds(12))
     store = Store(small_disk / "out")
     process = start_sweep(sweep, store.root, None)
     wait_for_runs(store, 2)
@@ -649,5 +696,7 @@ def test_the_disk_filled_mid_sweep_then_room_made(
     assert rerun.returncode == 0, err
     assert len(store.status()) == 12 and {s for s, _ in store.status().values()} == {"done"}
     assert {p: store.runs.joinpath(p).stat().st_mtime_ns for p in kept} == kept
+    nothing_lost(store, fault_free, sweep)
     rebuilt = sandpic("sweep", "consolidate", str(store.root), cwd=tmp_path)
     assert rebuilt.returncode == 0, rebuilt.stderr
+    nothing_lost(store, fault_free, sweep)

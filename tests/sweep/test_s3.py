@@ -6,7 +6,6 @@ mid-sweep and resumed from another, empty, local copy."""
 from __future__ import annotations
 
 import hashlib
-import io
 import os
 import signal
 import subprocess
@@ -17,8 +16,8 @@ from pathlib import Path
 import pytest
 import xarray as xr
 
-from tests.cluster.test_faults import SCENE, SWEEP, TIMINGS
-from tests.helpers import sandpic
+from tests.cluster.test_faults import SCENE, SWEEP
+from tests.helpers import same_as_fault_free, sandpic
 from tests.s3server import BUCKET, Relay, bucket, objects
 
 
@@ -86,30 +85,6 @@ def reference(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return folder / "out"
 
 
-def same_as_reference(runs: dict[str, bytes], dataset: Path, reference: Path) -> None:
-    """The run files ``runs`` (by name, their bytes) and the dataset at ``dataset`` hold
-    what the fault-free sweep stored: the same run ids, the same values but the machine's
-    timings; the dataset's timings are those of the run files beside it."""
-    assert sorted(runs) == sorted(p.name for p in (reference / "runs").iterdir())
-    for name, data in runs.items():
-        with (
-            xr.open_dataset(io.BytesIO(data), engine="h5netcdf") as ours,
-            xr.open_dataset(reference / "runs" / name, engine="h5netcdf") as theirs,
-        ):
-            assert ours.drop_vars(TIMINGS).load().equals(theirs.drop_vars(TIMINGS).load()), name
-    with (
-        xr.open_dataset(dataset, engine="h5netcdf") as ours,
-        xr.open_dataset(reference / "sweep.h5", engine="h5netcdf") as theirs,
-    ):
-        ours, theirs = ours.load(), theirs.load()
-        assert ours.drop_vars(TIMINGS).equals(theirs.drop_vars(TIMINGS))
-        for name, data in runs.items():
-            with xr.open_dataset(io.BytesIO(data), engine="h5netcdf") as run:
-                at = ours.run_id.values == name.removesuffix(".h5")
-                for timing in TIMINGS:
-                    assert ours[timing].values[at] == run[timing].values, (name, timing)
-
-
 def bucket_files(env: dict[str, str], prefix: str) -> dict[str, bytes]:
     """Every file under ``prefix`` in the bucket, by name, with its bytes."""
     fs = bucket(env)
@@ -169,7 +144,7 @@ def test_the_url_gone_mid_sweep_then_back(
     runs = {n: data for n, data in there.items() if n.startswith("runs/")}
     assert digests(runs) == digests(copy_files(copy))  # every run in the bucket, as the copy has it
     (tmp_path / "sweep.h5").write_bytes(there["sweep.h5"])
-    same_as_reference(
+    same_as_fault_free(
         {n.removeprefix("runs/"): d for n, d in runs.items()}, tmp_path / "sweep.h5", reference
     )
 
@@ -217,8 +192,8 @@ def test_two_machines_resume_one_url_at_once(
     assert len(runs) == 6 and all(n.endswith(".h5") for n in runs)  # no failure records
     by_id = {n.removeprefix("runs/"): data for n, data in runs.items()}
     (tmp_path / "sweep.h5").write_bytes(there["sweep.h5"])
-    same_as_reference(by_id, tmp_path / "sweep.h5", reference)
+    same_as_fault_free(by_id, tmp_path / "sweep.h5", reference)
     for i in (1, 2):
         (copy,) = (tmp_path / f"machine-{i}").iterdir()
         assert digests(copy_files(copy)) == digests(runs), i  # each run as the bucket holds it
-        same_as_reference(by_id, copy / "sweep.h5", reference)
+        same_as_fault_free(by_id, copy / "sweep.h5", reference)
