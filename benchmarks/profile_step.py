@@ -31,10 +31,11 @@ RESULTS = Path(__file__).parent / "results"
 #: loop's phases (of ``sandpic.physics.bodies``), timed one call at a time.
 KERNELS = (
     "_hold_and_move", "_hold_and_move_each", "find_contacts", "find_contacts_parallel",
-    "strip_bounds", "grid_sort", "_prestep", "_gravity_each", "_warm_start", "_solve_serial",
+    "strip_bounds", "grid_sort", "_prestep", "_gravity_each", "_carry_over", "_warm_start",
+    "_solve_serial",
     "_solve_parallel", "_wake",
 )  # fmt: skip
-PHASES = ("_land", "_positions")
+PHASES = ("_land", "_positions", "clear_of", "_raise_by_slowed", "_near_pile")
 
 
 def profile(scene_path: str, sets: list[str]) -> dict[str, Any]:

@@ -303,24 +303,27 @@ def _lift_clear(
     grid of cells ``reach`` wide (no pair is farther apart) and lifts its upper grain from
     the heights of the round before: the outcome does not depend on the order of pairs.
 
-    Only the solver's grains in the columns of cells beside an entering grain are binned,
-    and after the first round only the pairs with a grain lifted in the round before are
-    tested: an overlap always lifts a grain, so a pair of grains that did not move has
-    none (the same heights as testing every pair, with less work)."""
+    Only the solver's grains in the columns of cells beside an entering grain, and not
+    farther below it than ``reach``, are binned, and after the first round only the pairs
+    with a grain lifted in the round before are tested: an overlap always lifts a grain, so
+    a pair of grains that did not move has none (the same heights as testing every pair,
+    with less work)."""
     n = x.shape[0]
     y = y.copy()
     x0 = min(x.min(), sx.min()) if sx.shape[0] else x.min()
     width = math.floor(((max(x.max(), sx.max()) if sx.shape[0] else x.max()) - x0) / reach) + 1
-    # the solver's grains in the columns beside an entering grain, binned once (they do
-    # not move): cell = (column, row)
-    near = np.zeros(width + 2, np.bool_)
+    # the solver's grains in the columns beside an entering grain and above its reach
+    # below the lowest of them there (entering grains only rise, so no grain lower down can
+    # overlap one), binned once (they do not move): cell = (column, row)
+    lowest = np.full(width + 2, -np.inf)  # columns c - 1 .. c + 1 of each, shifted by 1
     for i in range(n):
         c = math.floor((x[i] - x0) / reach)
-        near[c] = near[c + 1] = near[c + 2] = True  # columns c - 1 .. c + 1, shifted by 1
+        for b in range(c, c + 3):
+            lowest[b] = max(lowest[b], y[i])
     beside = np.empty(sx.shape[0], np.int64)
     m = 0
     for k in range(sx.shape[0]):
-        if near[math.floor((sx[k] - x0) / reach) + 1]:
+        if sy[k] < lowest[math.floor((sx[k] - x0) / reach) + 1] + reach:
             beside[m] = k
             m += 1
     beside = beside[:m]

@@ -55,6 +55,10 @@ from sandpic.physics.units import Stepping
 from sandpic.scene import Scene
 
 __all__ = ["REORDER_EVERY", "STRIPS", "NumbaEngine"]
+
+#: The kernels whose loop runs over every thread (``prange``): each iteration writes only
+#: its own entries, so the bytes do not depend on the number of threads.
+each_thread = numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")
 #: Strips of the grid whose contacts are solved in parallel, every other one at a time
 #: (fixed, so that the result does not depend on the number of threads).
 STRIPS = 32
@@ -274,10 +278,14 @@ class NumbaEngine:
             _gravity_each(self._vy, self._fall[1], self._grain)
         if self._sleeping:
             _hold_sleepers(self._vy, self._inv_mass, self._grain)
+        _carry_over(
+            new.key[m], new.jn[m], new.jt[m], new.owner[m], new.other[m], self._grain,
+            self._partners, new.carried[m], old.key, old.jn, old.jt, old.first, old.count,
+            old.stamp, self.steps - 1,
+        )  # fmt: skip
         _warm_start(
-            new.key[m], new.jn[m], new.jt[m], new.owner[m], new.other[m], new.nx[m],
-            new.ny[m], self._vx, self._vy, self._inv_mass, self._grain, self._partners,
-            old.key, old.jn, old.jt, old.first, old.count, old.stamp, self.steps - 1,
+            new.jn[m], new.jt[m], new.owner[m], new.other[m], new.nx[m], new.ny[m], self._vx,
+            self._vy, self._inv_mass, self._grain, new.carried[m],
         )  # fmt: skip
         args = (
             new.owner[m], new.other[m], new.nx[m], new.ny[m], new.mass[m], new.bias[m],
@@ -373,7 +381,7 @@ class _Contacts(Buffers):
     (:class:`~sandpic.physics.buffers.Buffers`)."""
 
     _FLOATS = ("nx", "ny", "dist", "mass", "bias", "bounce", "jn", "jt", "jb")
-    _INTS = ("owner", "other", "key")
+    _INTS = ("owner", "other", "key", "carried")
     nx: NDArray[np.float64]
     ny: NDArray[np.float64]
     dist: NDArray[np.float64]
@@ -386,6 +394,7 @@ class _Contacts(Buffers):
     owner: NDArray[np.int64]
     other: NDArray[np.int64]
     key: NDArray[np.int64]
+    carried: NDArray[np.int64]
 
     def __init__(self, grains: int, capacity: int) -> None:
         dtypes = {**dict.fromkeys(self._FLOATS, np.float64), **dict.fromkeys(self._INTS, np.int64)}
@@ -401,11 +410,12 @@ class _Contacts(Buffers):
 _BODY = {"grain": np.int64, **{k: np.float64 for k in ("x", "y", "vx", "vy", "bx", "by")}}
 
 
-@jit
+@each_thread
 def _hold_and_move(x, y, vx, vy, bx, by, c, gravity):
-    """Hold velocities within the terminal speed, then move by velocity and bias velocity."""
+    """Hold velocities within the terminal speed, then move by velocity and bias velocity:
+    grain by grain, on every thread."""
     top = c - gravity
-    for i in range(x.shape[0]):
+    for i in numba.prange(x.shape[0]):
         vx[i] = min(max(vx[i], -c), c)
         vy[i] = min(max(vy[i], -c), top)
         x[i] += vx[i] + bx[i]
@@ -414,10 +424,10 @@ def _hold_and_move(x, y, vx, vy, bx, by, c, gravity):
         by[i] = 0.0
 
 
-@jit
+@each_thread
 def _hold_and_move_each(x, y, vx, vy, bx, by, c_of, g_of, grain):
     """:func:`_hold_and_move` with each grain's own terminal speed and gravity."""
-    for i in range(x.shape[0]):
+    for i in numba.prange(x.shape[0]):
         c = c_of[grain[i]]
         vx[i] = min(max(vx[i], -c), c)
         vy[i] = min(max(vy[i], -c), c - g_of[grain[i]])
@@ -463,14 +473,14 @@ def _wake(owner, other, vx, vy, inv_mass, awake_inv_mass, grain, wake2, woken):
     return n
 
 
-@jit
+@each_thread
 def _prestep(
     owner, other, nx, ny, dist, vx, vy, inv_mass, grain, slop, fix, restitution,
     mass, bias, bounce, jn, jt, jb,
 ):  # fmt: skip
     """Each contact's effective mass, target bias velocity and bounce (before gravity);
-    its impulses start at zero."""
-    for m in range(owner.shape[0]):
+    its impulses start at zero. Contact by contact, on every thread."""
+    for m in numba.prange(owner.shape[0]):
         i, j = owner[m], other[m]
         wi = inv_mass[grain[i]]
         if j >= 0:
@@ -496,23 +506,34 @@ def _find_old(key, owner, old_key, old_first, old_count, old_stamp, old_step):
     return -1
 
 
-@jit
-def _warm_start(
-    key, jn, jt, owner, other, nx, ny, vx, vy, inv_mass, grain, partners,
+@each_thread
+def _carry_over(
+    key, jn, jt, owner, other, grain, partners, carried,
     old_key, old_jn, old_jt, old_first, old_count, old_stamp, old_step,
 ):  # fmt: skip
-    """Apply last step's impulses of the contacts that persist: the same pair, owned by
-    either grain last step (matched by key)."""
-    for m in range(key.shape[0]):
+    """Last step's impulses of the contacts that persist (the same pair, owned by either
+    grain last step, matched by key) into ``jn`` and ``jt``, and where each was last step
+    into ``carried`` (-1: a new contact). Contact by contact, on every thread."""
+    for m in numba.prange(key.shape[0]):
         gi = grain[owner[m]]
         e = _find_old(key[m], gi, old_key, old_first, old_count, old_stamp, old_step)
         if e < 0 and other[m] >= 0:
             gj = grain[other[m]]
             back = gj * partners + gi
             e = _find_old(back, gj, old_key, old_first, old_count, old_stamp, old_step)
-        if e < 0:
+        carried[m] = e
+        if e >= 0:
+            jn[m], jt[m] = old_jn[e], old_jt[e]
+
+
+@jit
+def _warm_start(jn, jt, owner, other, nx, ny, vx, vy, inv_mass, grain, carried):
+    """Apply the impulses carried over (:func:`_carry_over`) to the grains, contact by
+    contact in order, on one thread (the sums' order fixes their bytes)."""
+    for m in range(jn.shape[0]):
+        if carried[m] < 0:
             continue
-        jn[m], jt[m] = old_jn[e], old_jt[e]
+        gi = grain[owner[m]]
         px = nx[m] * jn[m] - ny[m] * jt[m]
         py = ny[m] * jn[m] + nx[m] * jt[m]
         i, j = owner[m], other[m]
