@@ -1,13 +1,16 @@
-"""What ``full`` does after a grain has come to rest, that the layer models do not: deep
-creep, avalanches after impacts, compaction under load, measured grain by grain.
+"""What ``full`` does that the layer models do not, grain by grain: how far grains run on
+the pile before they rest, and after it deep creep, avalanches after impacts, compaction.
 
 Runs the study's runs (``sweeps/speed-vs-error-converged.toml``: its kinds and seeds, at
 the variants named, by index on its ``variant`` axis) with every grain's position recorded
 every ``--every`` cycles, and follows each grain from the frame it first came to rest in
 the pile (it has left its start and moved less than :data:`QUIET` of its diameter over two
 frames running) to the end. Per model and band of final depth below the local surface,
-in grain diameters:
+in the typical (median) grain's diameters:
 
+- **run-out**: how far across a grain moved from landing (the first frame after its
+  fastest fall in which it fell less than :data:`LANDED` of that) to rest, median and 90th
+  percentile;
 - **woken**: the share of grains that moved more than :data:`JUMP` of a diameter between
   two frames after they had come to rest (an avalanche, an impact, a collapse);
 - **moved after rest**: the median distance from where a grain came to rest to where it
@@ -47,6 +50,8 @@ STUDY = ROOT / "sweeps" / "speed-vs-error-converged.toml"
 QUIET = 0.05
 #: A grain at rest is woken by a move of more than this fraction of its diameter a frame.
 JUMP = 0.5
+#: A grain has landed when it falls less than this fraction of its fastest fall a frame.
+LANDED = 0.3
 #: Bands of final depth below the local surface, in grain diameters.
 BANDS = (0.0, 2.0, 5.0, 10.0, 20.0, np.inf)
 #: Columns this many px from a wall are left out (the walls' own packing).
@@ -93,20 +98,26 @@ def measure(width: int, height: int, film: Positions, d: NDArray[np.float32]) ->
     g = np.arange(x.shape[1])
     moved = np.hypot(x[-1] - x[rest, g], y[-1] - y[rest, g]) / d
     down = (y[-1] - y[rest, g]) / d  # y grows downwards
+    fall = np.diff(y, axis=0)  # px a frame, downwards
+    fastest = fall.argmax(axis=0)  # the frame of its fastest fall, then slowed by the pile
+    slowed = (fall < LANDED * fall.max(axis=0)) & (frames > fastest[None, :])
+    land = np.where(slowed.any(axis=0), slowed.argmax(axis=0) + 1, rest)
+    runout = np.abs(x[rest, g] - x[np.minimum(land, rest), g]) / d
 
     col = np.clip(np.floor(x[-1]), 0, width - 1).astype(np.intp)
     top = np.full(width, np.inf)
     np.minimum.at(top, col, y[-1] - d / 2)
-    depth = (y[-1] - top[col]) / d
+    unit = float(np.median(d))  # depths in the typical grain's diameters
+    depth = (y[-1] - top[col]) / unit
     inner = (col >= WALL_MARGIN) & (col < width - WALL_MARGIN)
     columns = np.arange(WALL_MARGIN, width - WALL_MARGIN)
-    floor = (height - top[columns]) / np.median(d)  # each inner column's pile, in diameters
+    floor = (height - top[columns]) / unit  # each inner column's pile, in diameters
     area = np.pi * (d / 2) ** 2
     bands = []
     for lo, hi in itertools.pairwise(BANDS):
         band = inner & rested & (depth >= lo) & (depth < hi)
         calm = band & ~woken
-        covered = np.clip(np.minimum(hi, floor) - lo, 0, None).sum() * np.median(d) ** 2
+        covered = np.clip(np.minimum(hi, floor) - lo, 0, None).sum() * unit  # px², 1 px wide
         bands.append(
             {
                 "depth": [lo, None if np.isinf(hi) else hi],
@@ -115,6 +126,8 @@ def measure(width: int, height: int, film: Positions, d: NDArray[np.float32]) ->
                 "moved_median": float(np.median(moved[calm])) if calm.any() else None,
                 "moved_p90": float(np.quantile(moved[calm], 0.9)) if calm.any() else None,
                 "settled_mean": float(down[calm].mean()) if calm.any() else None,
+                "runout_median": float(np.median(runout[band])) if band.any() else None,
+                "runout_p90": float(np.quantile(runout[band], 0.9)) if band.any() else None,
                 "packing": float(area[band].sum() / covered) if covered > 0 else None,
             }
         )
@@ -172,8 +185,8 @@ def table(command: str, rows: list[dict[str, Any]]) -> str:
         f"`{command}`",
         "",
         "| model | kind | seed | depth (d) | grains | woken | moved after rest, median (p90) d "
-        "| settled d | packing |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| settled d | run-out, median (p90) d | packing |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
 
     def f(v: float | None, digits: int = 3) -> str:
@@ -186,7 +199,9 @@ def table(command: str, rows: list[dict[str, Any]]) -> str:
             lines.append(
                 f"| {row['model']} | {row['kind']} | {row['seed']} | {depth} "
                 f"| {band['grains']} | {f(band['woken'])} | {f(band['moved_median'])} "
-                f"({f(band['moved_p90'])}) | {f(band['settled_mean'])} | {f(band['packing'])} |"
+                f"({f(band['moved_p90'])}) | {f(band['settled_mean'])} "
+                f"| {f(band['runout_median'], 2)} ({f(band['runout_p90'], 2)}) "
+                f"| {f(band['packing'])} |"
             )
     return "\n".join(lines) + "\n"
 
