@@ -31,8 +31,8 @@ RESULTS = Path(__file__).parent / "results"
 #: loop's phases (of ``sandpic.physics.bodies``), timed one call at a time.
 KERNELS = (
     "_hold_and_move", "_hold_and_move_each", "find_contacts", "find_contacts_parallel",
-    "strip_bounds", "grid_sort", "_prestep", "_prestep_parallel", "_gravity_each", "_carry_over",
-    "_carry_over_parallel", "_warm_start",
+    "strip_bounds", "grid_sort", "_prestep", "_gravity_each", "_carry_over",
+    "_warm_start",
     "_solve_serial",
     "_solve_parallel", "_wake",
 )  # fmt: skip

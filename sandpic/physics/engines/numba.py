@@ -268,7 +268,10 @@ class NumbaEngine:
             new.reserve(count)
         new.size = count
         m = slice(0, count)
-        (_prestep_parallel if parallel else _prestep)(
+        threads = numba.get_num_threads()
+        if not parallel:  # a parallel region a step costs small steps more than it gains
+            numba.set_num_threads(1)
+        _prestep(
             new.owner[m], new.other[m], new.nx[m], new.ny[m], new.dist[m], self._vx, self._vy,
             self._inv_mass, self._grain, self._slop, self._overlap_fix, self._restitution,
             new.mass[m], new.bias[m], new.bounce[m], new.jn[m], new.jt[m], new.jb[m],
@@ -279,12 +282,12 @@ class NumbaEngine:
             _gravity_each(self._vy, self._fall[1], self._grain)
         if self._sleeping:
             _hold_sleepers(self._vy, self._inv_mass, self._grain)
-        carry = _carry_over_parallel if parallel else _carry_over
-        carry(
+        _carry_over(
             new.key[m], new.jn[m], new.jt[m], new.owner[m], new.other[m], self._grain,
             self._partners, new.carried[m], old.key, old.jn, old.jt, old.first, old.count,
             old.stamp, self.steps - 1,
         )  # fmt: skip
+        numba.set_num_threads(threads)
         _warm_start(
             new.jn[m], new.jt[m], new.owner[m], new.other[m], new.nx[m], new.ny[m], self._vx,
             self._vy, self._inv_mass, self._grain, new.carried[m],
@@ -474,35 +477,13 @@ def _wake(owner, other, vx, vy, inv_mass, awake_inv_mass, grain, wake2, woken):
     return n
 
 
-@jit
+@each_thread
 def _prestep(
     owner, other, nx, ny, dist, vx, vy, inv_mass, grain, slop, fix, restitution,
     mass, bias, bounce, jn, jt, jb,
 ):  # fmt: skip
     """Each contact's effective mass, target bias velocity and bounce (before gravity);
-    its impulses start at zero."""
-    for m in range(owner.shape[0]):
-        i, j = owner[m], other[m]
-        wi = inv_mass[grain[i]]
-        if j >= 0:
-            wj = inv_mass[grain[j]]
-            rvx, rvy = vx[j] - vx[i], vy[j] - vy[i]
-        else:
-            wj = 0.0
-            rvx, rvy = -vx[i], -vy[i]
-        mass[m] = 1.0 / (wi + wj)
-        bias[m] = -fix * min(0.0, dist[m] + slop)
-        bounce[m] = (rvx * nx[m] + rvy * ny[m]) * restitution
-        jn[m] = jt[m] = jb[m] = 0.0
-
-
-@each_thread
-def _prestep_parallel(
-    owner, other, nx, ny, dist, vx, vy, inv_mass, grain, slop, fix, restitution,
-    mass, bias, bounce, jn, jt, jb,
-):  # fmt: skip
-    """:func:`_prestep` contact by contact on every thread (each writes only its own
-    entries: one thread's bytes); its body written out again (:func:`_carry_over_parallel`)."""
+    its impulses start at zero. Contact by contact, on the threads numba is given."""
     for m in numba.prange(owner.shape[0]):
         i, j = owner[m], other[m]
         wi = inv_mass[grain[i]]
@@ -529,35 +510,15 @@ def _find_old(key, owner, old_key, old_first, old_count, old_stamp, old_step):
     return -1
 
 
-@jit
+@each_thread
 def _carry_over(
     key, jn, jt, owner, other, grain, partners, carried,
     old_key, old_jn, old_jt, old_first, old_count, old_stamp, old_step,
 ):  # fmt: skip
     """Last step's impulses of the contacts that persist (the same pair, owned by either
     grain last step, matched by key) into ``jn`` and ``jt``, and where each was last step
-    into ``carried`` (-1: a new contact); on one thread."""
-    for m in range(key.shape[0]):
-        gi = grain[owner[m]]
-        e = _find_old(key[m], gi, old_key, old_first, old_count, old_stamp, old_step)
-        if e < 0 and other[m] >= 0:
-            gj = grain[other[m]]
-            back = gj * partners + gi
-            e = _find_old(back, gj, old_key, old_first, old_count, old_stamp, old_step)
-        carried[m] = e
-        if e >= 0:
-            jn[m], jt[m] = old_jn[e], old_jt[e]
-
-
-@each_thread
-def _carry_over_parallel(
-    key, jn, jt, owner, other, grain, partners, carried,
-    old_key, old_jn, old_jt, old_first, old_count, old_stamp, old_step,
-):  # fmt: skip
-    """:func:`_carry_over` contact by contact on every thread: each writes only its own
-    entries, so the bytes are one thread's. The loop's body is :func:`_carry_over`'s, not a
-    kernel both call (a call a contact with 15 arrays costs more than the look-up), and the
-    function its own, for numba's disk cache (as :func:`_solve_parallel`)."""
+    into ``carried`` (-1: a new contact). Contact by contact, on the threads numba is
+    given."""
     for m in numba.prange(key.shape[0]):
         gi = grain[owner[m]]
         e = _find_old(key[m], gi, old_key, old_first, old_count, old_stamp, old_step)
