@@ -135,6 +135,8 @@ def _sleeps_only_in_three_layer(physics: Any) -> tuple[str, str] | None:
 def _pymunk_check(physics: Any) -> tuple[str, str] | None:
     if physics.sleep:
         return ("physics.sleep", "the pymunk engine does not put grains to sleep: use numba")
+    if physics.rolling_resistance is not None:
+        return ("physics.rolling_resistance", "the pymunk engine's grains do not rotate: use numba")
     fewest = min_iterations(physics.step_fraction / physics.substep_count)
     if physics.iterations >= fewest:
         return None

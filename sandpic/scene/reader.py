@@ -214,6 +214,12 @@ def parse_part(
                     f"only for the body models (full, bcre, three_layer): {physics.model} has "
                     "no solver",
                 )
+        if physics.rolling_resistance is not None and not MODELS[physics.model].engine:
+            raise r.fail(
+                "physics.rolling_resistance",
+                f"only for the body models (full, bcre, three_layer): {physics.model} has no "
+                "solver",
+            )
         for key in ("fluid_density", "fluid_viscosity"):
             if getattr(physics, key) is not None and physics.settling != "water":
                 raise r.fail(f"physics.{key}", 'only with physics.settling = "water"')

@@ -189,6 +189,11 @@ class Physics:
     moves at the static speed or faster (:meth:`NumbaEngine.sleep
     <sandpic.physics.engines.numba.NumbaEngine.sleep>`).
 
+    ``rolling_resistance`` (body models on numba): the grains rotate, as discs, and a
+    contact resists their rolling over each other with a torque of at most this times the
+    contact's effective radius times its normal force (None, the default: the grains do
+    not rotate; :func:`~sandpic.physics.engines.numba._solve_strip`).
+
     ``static_speed`` and ``iterations`` left out (in a scene file, or here) take the
     model's own defaults on its engine (``Model.defaults_on``), else
     :data:`PAPER_DEFAULTS`: the paper's 3e-5 m/s and 10 iterations, but 1e-4 m/s for
@@ -228,6 +233,7 @@ class Physics:
     fluid_density: float | None = None  # "water": g/cm^3, None for water at 20 C
     fluid_viscosity: float | None = None  # "water": dynamic, mPa s, None for water at 20 C
     sleep: bool | None = None  # None: False (left out, or false); three_layer on numba
+    rolling_resistance: float | None = None  # None: the grains do not rotate; numba only
 
     @property
     def substep_count(self) -> int:

@@ -27,6 +27,8 @@ engine.PARALLEL = 0  # the parallel solver from the first contact on
 numba.set_num_threads({threads})
 raw = small_scene(model="full", engine="numba")
 raw["window"] = {{"width": 160, "height": 60, "init_height": 12}}
+if {rolling} is not None:
+    raw["physics"]["rolling_resistance"] = {rolling}
 scene = parse_scene(raw)
 n = 3000
 rng = np.random.default_rng(0)
@@ -38,8 +40,8 @@ print(numba.get_num_threads(), hashlib.sha256(b"".join(a.tobytes() for a in e.st
 """
 
 
-def run(threads: int) -> list[str]:
-    code = RUN.format(threads=threads)
+def run(threads: int, rolling: str = "None") -> list[str]:
+    code = RUN.format(threads=threads, rolling=rolling)
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     return out.stdout.split()
 
@@ -51,6 +53,15 @@ def test_one_and_two_threads_give_the_same_state_bit_for_bit() -> None:
     one, two = run(1), run(2)
     assert one[0] == "1" and two[0] == "2"
     assert one[1] == two[1]
+
+
+def test_rotating_grains_give_the_same_state_on_one_and_two_threads() -> None:
+    """The same heap with rotating grains (``physics.rolling_resistance``): the spins and
+    the rolling impulses are solved strip by strip as well; and the grains move otherwise
+    than the ones that do not rotate."""
+    one, two = run(1, "0.1"), run(2, "0.1")
+    assert one[1] == two[1]
+    assert one[1] != run(1)[1]
 
 
 def engine_with_a_heap(n: int = 3000):

@@ -3,8 +3,9 @@
 :class:`NumbaEngine` provides :class:`~sandpic.physics.engines.Engine` with the contact law
 of the pymunk engine, so that every scene key keeps its meaning:
 
-- Grains are non-rotating discs; a contact has Coulomb friction ``physics.friction`` and
-  restitution ``physics.restitution``; overlaps beyond a slop (``physics.slop``, 5 % of
+- Grains are non-rotating discs, or with ``physics.rolling_resistance`` discs that rotate,
+  their rolling resisted (:func:`_solve_strip`); a contact has Coulomb friction
+  ``physics.friction`` and restitution ``physics.restitution``; overlaps beyond a slop (``physics.slop``, 5 % of
   the smallest diameter) are pushed apart by ``physics.overlap_fix`` (0.3) of the overlap a
   step, through a separate
   bias velocity that moves grains but gives them no momentum (pymunk's scheme).
@@ -73,6 +74,8 @@ PILE_SKIN = 2.0
 _CONTACTS_PER_GRAIN = 8
 #: Floor segments a pixel of the window's width may hold at most.
 _SEGMENTS_PER_PX = 16
+#: A disc's ``m r^2 / I``: its moment of inertia is ``m r^2 / 2``.
+_SPIN = 2.0
 #: Static partners: the four walls (left, right, ceiling, floor), then the floor's segments.
 _SEGMENTS = 4
 
@@ -101,6 +104,8 @@ class NumbaEngine:
         self._fall = fall  # each grain's own (c, G), or None: the one for all
         self._iterations = p.iterations
         self._friction, self._restitution = p.friction, p.restitution
+        # the rolling resistance of rotating grains; negative: the grains do not rotate
+        self._rolling = -1.0 if p.rolling_resistance is None else p.rolling_resistance
         self._overlap_fix, self._slop = contact_numerics(scene)
         self._cell = float(2.0 * radius.max()) if radius.size else 1.0
         self._grid_w = math.ceil(self._width / self._cell) + 1
@@ -149,7 +154,7 @@ class NumbaEngine:
         n, b = self._n, self._bodies
         self._grain = b.grain[:n]
         self._x, self._y, self._vx, self._vy = b.x[:n], b.y[:n], b.vx[:n], b.vy[:n]
-        self._bx, self._by = b.bx[:n], b.by[:n]
+        self._bx, self._by, self._w = b.bx[:n], b.by[:n], b.w[:n]
 
     def add(
         self,
@@ -166,7 +171,7 @@ class NumbaEngine:
         b = self._bodies.reserve(end)
         b.grain[start:end], b.x[start:end], b.y[start:end] = grains, x, y
         b.vx[start:end], b.vy[start:end] = vx, vy
-        b.bx[start:end] = b.by[start:end] = 0.0
+        b.bx[start:end] = b.by[start:end] = b.w[start:end] = 0.0
         self._n = end
         self._views()
         self._slot_of[grains] = np.arange(start, end)
@@ -189,7 +194,7 @@ class NumbaEngine:
         """Move grains to ``(x, y)`` and stop them."""
         slots = self._slot_of[grains]
         self._x[slots], self._y[slots] = x, y
-        self._vx[slots] = self._vy[slots] = 0.0
+        self._vx[slots] = self._vy[slots] = self._w[slots] = 0.0
 
     def sleep(self, grains: NDArray[np.int64], *, wake_speed: float) -> None:
         """Put ``grains`` (in the solver) to sleep: they stop, and stay where they are,
@@ -199,7 +204,7 @@ class NumbaEngine:
         if not grains.size:
             return
         slots = self._slot_of[grains]
-        self._vx[slots] = self._vy[slots] = 0.0
+        self._vx[slots] = self._vy[slots] = self._w[slots] = 0.0
         self._bx[slots] = self._by[slots] = 0.0
         self._sleeping += int(np.count_nonzero(self._inv_mass[grains]))
         self._inv_mass[grains] = 0.0
@@ -274,7 +279,7 @@ class NumbaEngine:
         _prestep(
             new.owner[m], new.other[m], new.nx[m], new.ny[m], new.dist[m], self._vx, self._vy,
             self._inv_mass, self._grain, self._slop, self._overlap_fix, self._restitution,
-            new.mass[m], new.bias[m], new.bounce[m], new.jn[m], new.jt[m], new.jb[m],
+            new.mass[m], new.bias[m], new.bounce[m], new.jn[m], new.jt[m], new.jb[m], new.jr[m],
         )  # fmt: skip
         if self._fall is None:
             self._vy += self._gravity
@@ -283,20 +288,21 @@ class NumbaEngine:
         if self._sleeping:
             _hold_sleepers(self._vy, self._inv_mass, self._grain)
         _carry_over(
-            new.key[m], new.jn[m], new.jt[m], new.owner[m], new.other[m], self._grain,
-            self._partners, new.carried[m], old.key, old.jn, old.jt, old.first, old.count,
-            old.stamp, self.steps - 1,
+            new.key[m], new.jn[m], new.jt[m], new.jr[m], new.owner[m], new.other[m],
+            self._grain, self._partners, new.carried[m], old.key, old.jn, old.jt, old.jr,
+            old.first, old.count, old.stamp, self.steps - 1,
         )  # fmt: skip
         numba.set_num_threads(threads)
         _warm_start(
-            new.jn[m], new.jt[m], new.owner[m], new.other[m], new.nx[m], new.ny[m], self._vx,
-            self._vy, self._inv_mass, self._grain, new.carried[m],
+            new.jn[m], new.jt[m], new.jr[m], new.owner[m], new.other[m], new.nx[m], new.ny[m],
+            self._vx, self._vy, self._w, self._inv_mass, self._radius, self._grain,
+            new.carried[m], self._rolling,
         )  # fmt: skip
         args = (
             new.owner[m], new.other[m], new.nx[m], new.ny[m], new.mass[m], new.bias[m],
-            new.bounce[m], new.jn[m], new.jt[m], new.jb[m], self._vx, self._vy, self._bx,
-            self._by, self._inv_mass, self._grain, self._friction, self._iterations,
-            self._strip_start,
+            new.bounce[m], new.jn[m], new.jt[m], new.jb[m], new.jr[m], self._vx, self._vy,
+            self._bx, self._by, self._w, self._inv_mass, self._radius, self._grain,
+            self._friction, self._rolling, self._iterations, self._strip_start,
         )  # fmt: skip
         if numba.get_num_threads() > 1 and count > PARALLEL:
             chunk = numba.set_parallel_chunksize(1)  # strips one at a time
@@ -385,7 +391,7 @@ class _Contacts(Buffers):
     step's number (the arrays by grain are never cleared). Grown, never shrunk
     (:class:`~sandpic.physics.buffers.Buffers`)."""
 
-    _FLOATS = ("nx", "ny", "dist", "mass", "bias", "bounce", "jn", "jt", "jb")
+    _FLOATS = ("nx", "ny", "dist", "mass", "bias", "bounce", "jn", "jt", "jb", "jr")
     _INTS = ("owner", "other", "key", "carried")
     nx: NDArray[np.float64]
     ny: NDArray[np.float64]
@@ -396,6 +402,7 @@ class _Contacts(Buffers):
     jn: NDArray[np.float64]
     jt: NDArray[np.float64]
     jb: NDArray[np.float64]
+    jr: NDArray[np.float64]
     owner: NDArray[np.int64]
     other: NDArray[np.int64]
     key: NDArray[np.int64]
@@ -412,7 +419,10 @@ class _Contacts(Buffers):
 
 
 #: The arrays of the grains in the solver, by slot (:class:`NumbaEngine`).
-_BODY = {"grain": np.int64, **{k: np.float64 for k in ("x", "y", "vx", "vy", "bx", "by")}}
+_BODY = {
+    "grain": np.int64,
+    **{k: np.float64 for k in ("x", "y", "vx", "vy", "bx", "by", "w")},
+}
 
 
 @jit
@@ -480,7 +490,7 @@ def _wake(owner, other, vx, vy, inv_mass, awake_inv_mass, grain, wake2, woken):
 @each_thread
 def _prestep(
     owner, other, nx, ny, dist, vx, vy, inv_mass, grain, slop, fix, restitution,
-    mass, bias, bounce, jn, jt, jb,
+    mass, bias, bounce, jn, jt, jb, jr,
 ):  # fmt: skip
     """Each contact's effective mass, target bias velocity and bounce (before gravity);
     its impulses start at zero. Contact by contact, on the threads numba is given."""
@@ -496,7 +506,7 @@ def _prestep(
         mass[m] = 1.0 / (wi + wj)
         bias[m] = -fix * min(0.0, dist[m] + slop)
         bounce[m] = (rvx * nx[m] + rvy * ny[m]) * restitution
-        jn[m] = jt[m] = jb[m] = 0.0
+        jn[m] = jt[m] = jb[m] = jr[m] = 0.0
 
 
 @jit
@@ -512,11 +522,11 @@ def _find_old(key, owner, old_key, old_first, old_count, old_stamp, old_step):
 
 @each_thread
 def _carry_over(
-    key, jn, jt, owner, other, grain, partners, carried,
-    old_key, old_jn, old_jt, old_first, old_count, old_stamp, old_step,
+    key, jn, jt, jr, owner, other, grain, partners, carried,
+    old_key, old_jn, old_jt, old_jr, old_first, old_count, old_stamp, old_step,
 ):  # fmt: skip
     """Last step's impulses of the contacts that persist (the same pair, owned by either
-    grain last step, matched by key) into ``jn`` and ``jt``, and where each was last step
+    grain last step, matched by key) into ``jn``, ``jt`` and ``jr``, and where each was last step
     into ``carried`` (-1: a new contact). Contact by contact, on the threads numba is
     given."""
     for m in numba.prange(key.shape[0]):
@@ -528,13 +538,16 @@ def _carry_over(
             e = _find_old(back, gj, old_key, old_first, old_count, old_stamp, old_step)
         carried[m] = e
         if e >= 0:
-            jn[m], jt[m] = old_jn[e], old_jt[e]
+            jn[m], jt[m], jr[m] = old_jn[e], old_jt[e], old_jr[e]
 
 
 @jit
-def _warm_start(jn, jt, owner, other, nx, ny, vx, vy, inv_mass, grain, carried):
+def _warm_start(
+    jn, jt, jr, owner, other, nx, ny, vx, vy, w, inv_mass, radius, grain, carried, rolling,
+):  # fmt: skip
     """Apply the impulses carried over (:func:`_carry_over`) to the grains, contact by
-    contact in order, on one thread (the sums' order fixes their bytes)."""
+    contact in order, on one thread (the sums' order fixes their bytes); with ``rolling``
+    at 0 or more, their angular impulses too (:func:`_solve_strip`)."""
     for m in range(jn.shape[0]):
         if carried[m] < 0:
             continue
@@ -545,29 +558,46 @@ def _warm_start(jn, jt, owner, other, nx, ny, vx, vy, inv_mass, grain, carried):
         wi = inv_mass[gi]
         vx[i] -= px * wi
         vy[i] -= py * wi
+        if rolling >= 0.0:
+            ri = radius[gi]
+            w[i] -= (jt[m] * ri + jr[m]) * _SPIN * wi / (ri * ri)
         if j >= 0:
-            wj = inv_mass[grain[j]]
+            gj = grain[j]
+            wj = inv_mass[gj]
             vx[j] += px * wj
             vy[j] += py * wj
+            if rolling >= 0.0:
+                rj = radius[gj]
+                w[j] -= (jt[m] * rj - jr[m]) * _SPIN * wj / (rj * rj)
 
 
 @jit
 def _solve_strip(
-    start, end, owner, other, nx, ny, mass, bias, bounce, jn_acc, jt_acc, jb_acc, vx, vy,
-    bx, by, inv_mass, grain, friction,
+    start, end, owner, other, nx, ny, mass, bias, bounce, jn_acc, jt_acc, jb_acc, jr_acc,
+    vx, vy, bx, by, w, inv_mass, radius, grain, friction, rolling,
 ):  # fmt: skip
     """One round of sequential impulses over contacts ``start .. end`` (one strip's), in
     order. Each contact: the bias impulse that separates an overlap, the normal impulse
-    with restitution, Coulomb friction."""
+    with restitution, Coulomb friction.
+
+    With ``rolling`` at 0 or more the grains rotate (discs, moment of inertia m r^2 / 2):
+    friction acts at the contact point, so it also spins both grains, and a rolling
+    resistance holds their relative spin with an angular impulse of at most ``rolling``
+    times the effective radius (r_i r_j / (r_i + r_j); a wall's: r_i) times the normal
+    impulse. Negative: the grains do not rotate, and ``w`` is not touched."""
+    rotate = rolling >= 0.0
     for m in range(start, end):
         i, j = owner[m], other[m]
         n_x, n_y = nx[m], ny[m]
-        wi = inv_mass[grain[i]]
+        gi = grain[i]
+        wi = inv_mass[gi]
         if j >= 0:
-            wj = inv_mass[grain[j]]
+            gj = grain[j]
+            wj = inv_mass[gj]
             rvx, rvy = vx[j] - vx[i], vy[j] - vy[i]
             rbx, rby = bx[j] - bx[i], by[j] - by[i]
         else:
+            gj = gi
             wj = 0.0
             rvx, rvy = -vx[i], -vy[i]
             rbx, rby = -bx[i], -by[i]
@@ -575,13 +605,22 @@ def _solve_strip(
         vbn = rbx * n_x + rby * n_y
         vrn = rvx * n_x + rvy * n_y
         vrt = -rvx * n_y + rvy * n_x
+        kt = k
+        if rotate:
+            ri = radius[gi]
+            rj = radius[gj] if j >= 0 else 0.0
+            spin_i = _SPIN * wi / (ri * ri)  # inverse moments of inertia
+            spin_j = _SPIN * wj / (rj * rj) if j >= 0 else 0.0
+            wrj = w[j] * rj if j >= 0 else 0.0
+            vrt -= w[i] * ri + wrj
+            kt = k / (1.0 + _SPIN)  # r^2 / I = SPIN / m for a disc
         jb_old = jb_acc[m]
         jb_acc[m] = max(jb_old + (bias[m] - vbn) * k, 0.0)
         jn_old = jn_acc[m]
         jn_acc[m] = max(jn_old - (bounce[m] + vrn) * k, 0.0)
         jt_max = friction * jn_acc[m]
         jt_old = jt_acc[m]
-        jt_acc[m] = min(max(jt_old - vrt * k, -jt_max), jt_max)
+        jt_acc[m] = min(max(jt_old - vrt * kt, -jt_max), jt_max)
         db = jb_acc[m] - jb_old
         dn, dt = jn_acc[m] - jn_old, jt_acc[m] - jt_old
         px = n_x * dn - n_y * dt
@@ -595,12 +634,26 @@ def _solve_strip(
             by[j] += n_y * db * wj
             vx[j] += px * wj
             vy[j] += py * wj
+        if rotate:
+            w[i] -= dt * ri * spin_i
+            if j >= 0:
+                w[j] -= dt * rj * spin_j
+            # rolling resistance: the relative spin held, within its limit
+            wr = (w[j] if j >= 0 else 0.0) - w[i]
+            reach = ri * rj / (ri + rj) if j >= 0 else ri
+            jr_max = rolling * reach * jn_acc[m]
+            jr_old = jr_acc[m]
+            jr_acc[m] = min(max(jr_old - wr / (spin_i + spin_j), -jr_max), jr_max)
+            dr = jr_acc[m] - jr_old
+            w[i] -= dr * spin_i
+            if j >= 0:
+                w[j] += dr * spin_j
 
 
 @jit
 def _solve_serial(
-    owner, other, nx, ny, mass, bias, bounce, jn_acc, jt_acc, jb_acc, vx, vy, bx, by,
-    inv_mass, grain, friction, iterations, strip_start,
+    owner, other, nx, ny, mass, bias, bounce, jn_acc, jt_acc, jb_acc, jr_acc, vx, vy, bx, by,
+    w, inv_mass, radius, grain, friction, rolling, iterations, strip_start,
 ):  # fmt: skip
     """Sequential impulses over the contacts, ``iterations`` rounds, on one thread: in a
     round the even strips, then the odd ones (:func:`_solve_strip`), in the order that
@@ -611,14 +664,15 @@ def _solve_serial(
             for s in range(parity, strips, 2):
                 _solve_strip(
                     strip_start[s], strip_start[s + 1], owner, other, nx, ny, mass, bias,
-                    bounce, jn_acc, jt_acc, jb_acc, vx, vy, bx, by, inv_mass, grain, friction,
+                    bounce, jn_acc, jt_acc, jb_acc, jr_acc, vx, vy, bx, by, w, inv_mass,
+                    radius, grain, friction, rolling,
                 )  # fmt: skip
 
 
 @numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")
 def _solve_parallel(
-    owner, other, nx, ny, mass, bias, bounce, jn_acc, jt_acc, jb_acc, vx, vy, bx, by,
-    inv_mass, grain, friction, iterations, strip_start,
+    owner, other, nx, ny, mass, bias, bounce, jn_acc, jt_acc, jb_acc, jr_acc, vx, vy, bx, by,
+    w, inv_mass, radius, grain, friction, rolling, iterations, strip_start,
 ):  # fmt: skip
     """:func:`_solve_serial` on every thread: the strips of one parity are two strips
     apart, so no grain is in two of them and they run at once, each in its own order; the
@@ -635,6 +689,6 @@ def _solve_parallel(
                 s = 2 * t + parity
                 _solve_strip(
                     strip_start[s], strip_start[s + 1], owner, other, nx, ny, mass,
-                    bias, bounce, jn_acc, jt_acc, jb_acc, vx, vy, bx, by, inv_mass,
-                    grain, friction,
+                    bias, bounce, jn_acc, jt_acc, jb_acc, jr_acc, vx, vy, bx, by, w,
+                    inv_mass, radius, grain, friction, rolling,
                 )  # fmt: skip
