@@ -1,14 +1,14 @@
-"""Our own engine: a disc solver compiled with numba, for non-rotating grains on a height field.
+"""Our own engine: a disc solver compiled with numba, for grains on a height field.
 
 :class:`NumbaEngine` provides :class:`~sandpic.physics.engines.Engine` with the contact law
 of the pymunk engine, so that every scene key keeps its meaning:
 
-- Grains are non-rotating discs, or with ``physics.rolling_resistance`` discs that rotate,
-  their rolling resisted (:func:`_solve_strip`); a contact has Coulomb friction
-  ``physics.friction`` and restitution ``physics.restitution``; overlaps beyond a slop (``physics.slop``, 5 % of
-  the smallest diameter) are pushed apart by ``physics.overlap_fix`` (0.3) of the overlap a
-  step, through a separate
-  bias velocity that moves grains but gives them no momentum (pymunk's scheme).
+- Grains are non-rotating discs (or, with ``physics.rolling_resistance``, discs that rotate,
+  their rolling resisted: :func:`_solve_strip`); a contact has Coulomb friction
+  ``physics.friction`` and restitution ``physics.restitution``; overlaps beyond a slop
+  (``physics.slop``, 5 % of the smallest diameter) are pushed apart by
+  ``physics.overlap_fix`` (0.3) of the overlap a step, through a separate bias velocity
+  that moves grains but gives them no momentum (pymunk's scheme).
 - A step, in px per step: hold each velocity component within the terminal speed, move
   every grain by its velocity and bias velocity, find the contacts, let gravity act, apply
   last step's impulses of the contacts that persist (warm starting), then
