@@ -16,15 +16,31 @@ from sandpic.scene_file import load_scene
 MOST = 2.0
 
 
-def surface(model: str, seed: int) -> np.ndarray:
+#: The study's kinds of scene (``sweeps/speed-vs-error-converged.toml``).
+KINDS = {
+    "halftone": {"initialization.method": '"halftone"', "segmentation.method": '"ellipses"'},
+    "mountains": {
+        "initialization.method": '"tessellation"',
+        "initialization.tessellation": '"rows"',
+        "segmentation.method": '"ellipses"',
+    },
+    "pattern": {
+        "initialization.method": '"tessellation"',
+        "initialization.tessellation": '"strips"',
+        "segmentation.method": '"pattern"',
+    },
+}
+
+
+def surface(model: str, seed: int, kind: str = "halftone", **more: str) -> np.ndarray:
     sets = {
         "window.width": "250",
         "physics.engine": '"numba"',
         "physics.model": f'"{model}"',
         "seed": str(seed),
-        "initialization.method": '"halftone"',
         "initialization.image": '"assets/fig16-desert.png"',
-        "segmentation.method": '"ellipses"',
+        **KINDS[kind],
+        **more,
     }
     scene = load_scene("sweeps/scenes/study.toml", [f"{k}={v}" for k, v in sets.items()])
     return run_scene(scene).flips[-1].deposit.surface
@@ -40,3 +56,15 @@ def test_no_wall_column_or_inner_column_stands_two_grains_above_its_neighbours(
     assert h[0] - h[1] <= MOST and h[-1] - h[-2] <= MOST
     spikes = h[1:-1] - np.maximum(h[:-2], h[2:])
     assert spikes.max() <= MOST
+
+
+@pytest.mark.parametrize(
+    ("model", "kind", "seed"), [("three_layer", "mountains", 3), ("bcre", "pattern", 5)]
+)
+def test_rotating_grains_stand_no_wall_column(model: str, kind: str, seed: int) -> None:
+    """The study's highest wall columns of grains that do not rotate (three_layer 4.6 px at
+    the left wall of the mountains kind, bcre 6.5 px at the pattern's): a disc that lands a
+    little off the top of a stack pressed against the wall rolls off it when it can rotate
+    (``physics.rolling_resistance``, here 0.5; docs/physics.md)."""
+    h = surface(model, seed, kind, **{"physics.rolling_resistance": "0.5"})
+    assert h[0] - h[1] <= MOST and h[-1] - h[-2] <= MOST
