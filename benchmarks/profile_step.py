@@ -22,6 +22,7 @@ import numba
 
 import sandpic.physics.bodies as bodies
 import sandpic.physics.engines.numba as engine
+from sandpic.physics.pile import Pile
 from sandpic.pipeline import run_scene
 from sandpic.scene_file import load_scene
 
@@ -37,6 +38,9 @@ KERNELS = (
     "_solve_parallel", "_wake",
 )  # fmt: skip
 PHASES = ("_land", "_positions", "clear_of", "_raise_by_slowed", "_near_pile")
+#: Parts of a model's cycle, methods of its rules or of the pile, timed one call at a time.
+CYCLE_PARTS = ("squeezed",)
+PILE_PARTS = ("settle", "lift_out_of_hollows")
 
 
 def profile(scene_path: str, sets: list[str]) -> dict[str, Any]:
@@ -64,6 +68,13 @@ def profile(scene_path: str, sets: list[str]) -> dict[str, Any]:
         if "cycle" in vars(cls):
             saved.append((cls, "cycle", cls.cycle))
             cls.cycle = timed("model cycle", cls.cycle)  # type: ignore[method-assign]
+        for name in CYCLE_PARTS:
+            if name in vars(cls):
+                saved.append((cls, name, getattr(cls, name)))
+                setattr(cls, name, timed(f"cycle: {name}", getattr(cls, name)))
+    for name in PILE_PARTS:
+        saved.append((Pile, name, getattr(Pile, name)))
+        setattr(Pile, name, timed(f"pile.{name}", getattr(Pile, name)))
     saved.append((engine.NumbaEngine, "state", engine.NumbaEngine.state))
     engine.NumbaEngine.state = timed("engine.state", engine.NumbaEngine.state)  # type: ignore[method-assign]
     saved.append((engine.NumbaEngine, "_renumber", engine.NumbaEngine._renumber))

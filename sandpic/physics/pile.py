@@ -3,35 +3,19 @@ last known place, and the envelope of the settled pile that the engine's floor f
 
 :class:`Pile` lets grains leave the solver for good (:meth:`Pile.settle`, with the rule
 that no moving grain is buried) and puts a grain that slipped under the settled pile back
-on top (:meth:`Pile.lift_out_of_hollows`). :func:`near_pairs` finds the grains within
-reach of each other, among a set of grains and against another set.
+on top (:meth:`Pile.lift_out_of_hollows`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial import cKDTree
 
 from sandpic.grains import GrainField, Layer
 from sandpic.physics.engines import Engine
 from sandpic.physics.layers import Envelope
 
-__all__ = ["Pile", "near_pairs"]
-
-
-def near_pairs(
-    x: NDArray[np.float64], y: NDArray[np.float64], others: cKDTree | None, reach: float
-) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """Pairs ``(i, j)`` within ``reach`` of each other, ``i`` one of the ``n`` grains at
-    ``(x, y)`` and ``j`` another of them (``j > i``) or ``n`` + a point of ``others``."""
-    n = x.shape[0]
-    tree = cKDTree(np.column_stack([x, y]))
-    i, j = tree.query_pairs(reach, output_type="ndarray").T
-    if others is None:
-        return i, j
-    near = tree.sparse_distance_matrix(others, reach, output_type="ndarray")
-    return np.concatenate([i, near["i"]]), np.concatenate([j, near["j"] + n])
+__all__ = ["Pile"]
 
 
 class Pile:

@@ -25,14 +25,15 @@ from __future__ import annotations
 import math
 from functools import partial
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial import cKDTree
 
 from sandpic.grains import Layer
 from sandpic.physics import bodies
 from sandpic.physics.layers import fixed_mask, raise_to, static_mask
-from sandpic.physics.pile import Pile, near_pairs
+from sandpic.physics.neighbours import bin_on_grid, each_grain, jit, threads_for
+from sandpic.physics.pile import Pile
 from sandpic.scene import Scene
 
 __all__ = ["SQUEEZED", "SQUEEZED_CYCLES", "ThreeLayer", "simulate"]
@@ -97,24 +98,70 @@ class ThreeLayer(bodies.Rules):
         """Which solver grains overlap another grain (in the solver, or fixed at the top of
         the settled pile) or the floor by more than ``SQUEEZED`` of the smaller diameter:
         still pressed by the grains above, not yet at rest (fixed, they would keep the
-        overlap for good)."""
+        overlap for good). Grain by grain on a grid (:func:`_squeezed`)."""
         pile = self.pile
-        r = pile.radius[g]
         reach = 2.0 * float(pile.radius.max())
         fixed = self.surface
         fx, fh = pile.x[fixed], pile.height - pile.y[fixed]
         top = fh + pile.radius[fixed] > pile.settled.at(fx) - reach
         fixed, fx, fh = fixed[top], fx[top], fh[top]
         self.surface = fixed
-        surface = cKDTree(np.column_stack([fx, fh])) if fixed.size else None
-        i, j = near_pairs(x, height, surface, reach)  # j >= len(g): a fixed grain
         ax, ah = np.concatenate([x, fx]), np.concatenate([height, fh])
-        ar = np.concatenate([r, pile.radius[fixed]])
-        over = ar[i] + ar[j] - np.hypot(ax[i] - ax[j], ah[i] - ah[j])
-        hard = over > SQUEEZED * 2.0 * np.minimum(ar[i], ar[j])
-        squeezed = np.zeros(ax.shape[0], dtype=bool)
-        squeezed[i[hard]] = squeezed[j[hard]] = True
-        return squeezed[: g.shape[0]] | (height < (1.0 - 2.0 * SQUEEZED) * r)
+        ar = np.concatenate([pile.radius[g], pile.radius[fixed]])
+        with threads_for(g.shape[0]):
+            return _squeezed(ax, ah, ar, g.shape[0], reach)
+
+
+@each_grain
+def _squeezed(
+    x: NDArray[np.float64], h: NDArray[np.float64], r: NDArray[np.float64], n: int, reach: float
+) -> NDArray[np.bool_]:  # pragma: no cover - compiled
+    """:meth:`ThreeLayer.squeezed` for the first ``n`` of the grains ``(x, h, r)`` (height
+    ``h`` above the floor; the rest are fixed grains at the pile's top, which count only as
+    partners), grain by grain over ``numba.prange``: each looks for a partner overlapping it
+    too deep in the 3 x 3 cells of a grid ``reach`` wide around its own (every partner it can
+    overlap is within ``reach``)."""
+    x0, y0 = x.min(), h.min()
+    cols = math.floor((x.max() - x0) / reach) + 1
+    rows = math.floor((h.max() - y0) / reach) + 1
+    start, order = bin_on_grid(x, h, x0, y0, reach, cols, rows)
+    squeezed = np.empty(n, np.bool_)
+    for i in numba.prange(n):
+        squeezed[i] = h[i] < (1.0 - 2.0 * SQUEEZED) * r[i] or _pressed(
+            i, x, h, r, start, order, x0, y0, reach, cols, rows
+        )
+    return squeezed
+
+
+@jit
+def _pressed(
+    i: int,
+    x: NDArray[np.float64],
+    h: NDArray[np.float64],
+    r: NDArray[np.float64],
+    start: NDArray[np.int64],
+    order: NDArray[np.int64],
+    x0: float,
+    y0: float,
+    reach: float,
+    cols: int,
+    rows: int,
+) -> bool:  # pragma: no cover - compiled
+    """Whether another grain of the grid (:func:`bin_on_grid`) overlaps grain ``i`` by more
+    than ``SQUEEZED`` of the smaller diameter."""
+    col = math.floor((x[i] - x0) / reach)
+    row = math.floor((h[i] - y0) / reach)
+    for cell_row in range(max(row - 1, 0), min(row + 2, rows)):
+        for cell_col in range(max(col - 1, 0), min(col + 2, cols)):
+            cell = cell_row * cols + cell_col
+            for a in range(start[cell], start[cell + 1]):
+                j = order[a]
+                if j == i:
+                    continue
+                over = r[i] + r[j] - math.hypot(x[i] - x[j], h[i] - h[j])
+                if over > SQUEEZED * 2.0 * min(r[i], r[j]):
+                    return True
+    return False
 
 
 #: The ``three_layer`` deposit model (:func:`sandpic.physics.bodies.run` with these rules).
