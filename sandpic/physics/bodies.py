@@ -34,6 +34,7 @@ from numpy.typing import NDArray
 from sandpic.grains import Cells, Deposit, GrainField, Layer, Progress, Recorder, Schedule
 from sandpic.physics.engines import Engine, make_engine
 from sandpic.physics.layers import raise_to
+from sandpic.physics.neighbours import bin_on_grid, each_grain, jit, threads_for
 from sandpic.physics.pile import Pile
 from sandpic.physics.release import Flights, class_fall, launch_velocity
 from sandpic.physics.units import stepping
@@ -279,42 +280,40 @@ def clear_of(
     Flights pass through each other (Eq. 2 aims a cell's grains at one outlet), so grains
     handed over together may lie inside one another; a few pixels above the pile the solver
     has no time to push them apart before they are buried (overlaps of 0.3-0.5 diameter
-    were left in the hard cases)."""
+    were left in the hard cases).
+
+    A round runs grain by grain (:func:`_lift_rounds`), on every thread when its tests (the
+    entering grains, and twice their pairs close in x) reach ``neighbours.PARALLEL``
+    (:func:`~sandpic.physics.neighbours.threads_for`)."""
     reach = 2.0 * max(float(r.max()), float(sr.max()) if sr.size else 0.0)
     x, y, r, sx, sy, sr = (np.ascontiguousarray(a, np.float64) for a in (x, y, r, sx, sy, sr))
-    lifted = _lift_clear(x, y, r, sx, sy, sr, reach, 1.0 - ENTRY_OVERLAP, LIFT_ROUNDS)
+    grid, by_x, rank, first, stop = _lift_setup(x, y, sx, sy, reach)
+    work = x.shape[0] + int((stop - first).sum())
+    with threads_for(work):
+        lifted = _lift_rounds(
+            x, y, r, sx, sy, sr, reach, 1.0 - ENTRY_OVERLAP, LIFT_ROUNDS, *grid, by_x, rank,
+            first, stop,
+        )  # fmt: skip
     return np.maximum(lifted, r)  # never above the window
 
 
-@numba.njit(cache=True)
-def _lift_clear(
-    x: NDArray[np.float64],
-    y: NDArray[np.float64],
-    r: NDArray[np.float64],
-    sx: NDArray[np.float64],
-    sy: NDArray[np.float64],
-    sr: NDArray[np.float64],
-    reach: float,
-    clear: float,
-    rounds: int,
-) -> NDArray[np.float64]:  # pragma: no cover - compiled
-    """:func:`clear_of`'s rounds. A pair overlaps when its centres are closer than
-    ``clear`` of the touching distance; every overlapping pair of a round is found on a
-    grid of cells ``reach`` wide (no pair is farther apart) and lifts its upper grain from
-    the heights of the round before: the outcome does not depend on the order of pairs.
+@jit
+def _lift_setup(
+    x: F8, y: F8, sx: F8, sy: F8, reach: float
+) -> tuple[tuple[float, float, int, int, I8, I8], I8, I8, I8, I8]:  # pragma: no cover - compiled
+    """What :func:`_lift_rounds` searches: the solver's grains that an entering grain can
+    reach on a grid of cells ``reach`` wide (:func:`~sandpic.physics.neighbours.bin_on_grid`:
+    ``(x0, y0, cols, rows, start, order)``, ``order`` numbering the solver's grains), and the
+    entering grains in order of x (``by_x``, stable; ``rank[i]``: grain ``i``'s place in it)
+    with, at each place ``p``, the places ``first[p] .. stop[p]`` of the grains no farther
+    than ``reach`` from it in x (``p`` itself included).
 
     Only the solver's grains in the columns of cells beside an entering grain, and not
-    farther below it than ``reach``, are binned, and after the first round only the pairs
-    with a grain lifted in the round before are tested: an overlap always lifts a grain, so
-    a pair of grains that did not move has none (the same heights as testing every pair,
-    with less work)."""
+    farther below it than ``reach``, are binned: entering grains only rise, so no grain lower
+    down can overlap one."""
     n = x.shape[0]
-    y = y.copy()
     x0 = min(x.min(), sx.min()) if sx.shape[0] else x.min()
     width = math.floor(((max(x.max(), sx.max()) if sx.shape[0] else x.max()) - x0) / reach) + 1
-    # the solver's grains in the columns beside an entering grain and above its reach
-    # below the lowest of them there (entering grains only rise, so no grain lower down can
-    # overlap one), binned once (they do not move): cell = (column, row)
     lowest = np.full(width + 2, -np.inf)  # columns c - 1 .. c + 1 of each, shifted by 1
     for i in range(n):
         c = math.floor((x[i] - x0) / reach)
@@ -327,57 +326,94 @@ def _lift_clear(
             beside[m] = k
             m += 1
     beside = beside[:m]
-    key = np.empty(m, np.int64)
-    y0 = sy.min() if sx.shape[0] else 0.0
-    for a in range(m):
-        k = beside[a]
-        row, col = math.floor((sy[k] - y0) / reach), math.floor((sx[k] - x0) / reach)
-        key[a] = row * width + col
-    by_cell = np.argsort(key, kind="mergesort")
-    order, sorted_key = beside[by_cell], key[by_cell]
+    bx, by = sx[beside], sy[beside]
+    gx0, gy0 = (bx.min(), by.min()) if m else (0.0, 0.0)
+    cols = math.floor((bx.max() - gx0) / reach) + 1 if m else 0
+    rows = math.floor((by.max() - gy0) / reach) + 1 if m else 0
+    start, order = bin_on_grid(bx, by, gx0, gy0, reach, cols, rows)
+    order = beside[order]
     by_x = np.argsort(x, kind="mergesort")
+    rank = np.empty(n, np.int64)
+    first, stop = np.empty(n, np.int64), np.empty(n, np.int64)
+    lo = hi = 0
+    for p in range(n):
+        rank[by_x[p]] = p
+        while x[by_x[p]] - x[by_x[lo]] > reach:
+            lo += 1
+        hi = max(hi, p + 1)
+        while hi < n and not x[by_x[hi]] - x[by_x[p]] > reach:
+            hi += 1
+        first[p], stop[p] = lo, hi
+    return (gx0, gy0, cols, rows, start, order), by_x, rank, first, stop
+
+
+@each_grain
+def _lift_rounds(
+    x: F8, y: F8, r: F8, sx: F8, sy: F8, sr: F8, reach: float, clear: float, rounds: int,
+    x0: float, y0: float, cols: int, rows: int, start: I8, order: I8, by_x: I8, rank: I8,
+    first: I8, stop: I8,
+) -> F8:  # fmt: skip  # pragma: no cover - compiled
+    """:func:`clear_of`'s rounds on :func:`_lift_setup`'s grid and order of x. A pair
+    overlaps when its centres are closer than ``clear`` of the touching distance; in a round
+    each grain, over ``numba.prange``, finds its overlapping pairs (:func:`_lowest`) and
+    takes the lowest height (window y: the highest place) they lift it to, read from the
+    heights of the round before: the outcome does not depend on the order of pairs or on
+    the number of threads. After the first round only the pairs with a grain lifted in the
+    round before are tested: an overlap always lifts a grain, so a pair of grains that did
+    not move has none (the same heights as testing every pair, with less work)."""
+    n = x.shape[0]
+    y = y.copy()
+    low = np.empty(n)
+    overlapping = np.empty(n, np.bool_)
     moved = np.ones(n, np.bool_)  # lifted in the round before (every grain: the first)
     for _ in range(rounds):
-        low = y.copy()
-        overlaps = False
-        for i in range(n):
-            ci = math.floor((x[i] - x0) / reach)
-            # against the solver's grains in the 3 x 3 cells around i
-            if m and moved[i]:
-                ri = math.floor((y[i] - y0) / reach)
-                for dr in range(-1, 2):
-                    for dc in range(-1, 2):
-                        c = ci + dc
-                        if c < 0 or c >= width:
-                            continue
-                        cell = (ri + dr) * width + c
-                        a = np.searchsorted(sorted_key, cell)
-                        while a < m and sorted_key[a] == cell:
-                            j = order[a]
-                            a += 1
-                            touching = r[i] + sr[j]
-                            dx = abs(x[i] - sx[j])
-                            if math.hypot(dx, y[i] - sy[j]) < touching * clear:
-                                overlaps = True
-                                low[i] = min(low[i], sy[j] - math.sqrt(touching**2 - dx**2))
-        # the entering grains against each other, in order of x (they move only up)
-        for p in range(n):
-            for q in range(p + 1, n):
-                a, b = by_x[p], by_x[q]
-                dx = abs(x[a] - x[b])
-                if x[b] - x[a] > reach:
-                    break
-                if not (moved[a] or moved[b]):
-                    continue
-                if a > b:
-                    a, b = b, a
-                touching = r[a] + r[b]
-                if math.hypot(dx, y[a] - y[b]) < touching * clear:
-                    overlaps = True
-                    upper, lower = (b, a) if y[b] <= y[a] else (a, b)  # ties: the later
-                    low[upper] = min(low[upper], y[lower] - math.sqrt(touching**2 - dx**2))
-        if not overlaps:
+        for i in numba.prange(n):
+            low[i], overlapping[i] = _lowest(
+                i, x, y, r, sx, sy, sr, reach, clear, moved, x0, y0, cols, rows, start, order,
+                by_x, rank, first, stop,
+            )  # fmt: skip
+        if not overlapping.any():
             break
-        moved = low != y
-        y = low
+        for i in range(n):
+            moved[i] = low[i] != y[i]
+            y[i] = low[i]
     return y
+
+
+@jit
+def _lowest(
+    grain: int, x: F8, y: F8, r: F8, sx: F8, sy: F8, sr: F8, reach: float, clear: float,
+    moved: NDArray[np.bool_], x0: float, y0: float, cols: int, rows: int, start: I8,
+    order: I8, by_x: I8, rank: I8, first: I8, stop: I8,
+) -> tuple[float, bool]:  # fmt: skip  # pragma: no cover - compiled
+    """Entering grain ``grain``'s height after a round of :func:`_lift_rounds` (window y), and
+    whether it is in an overlapping pair: lifted onto every solver grain it overlaps (in the
+    3 x 3 cells of the grid around its own) and onto every entering grain it overlaps from
+    above (of two at one height, the later one is the upper)."""
+    i = np.int64(grain)  # signed, as ``other`` is (a prange index may be unsigned)
+    low, overlaps = y[i], False
+    if moved[i] and cols:
+        ci, ri = math.floor((x[i] - x0) / reach), math.floor((y[i] - y0) / reach)
+        for row in range(max(ri - 1, 0), min(ri + 2, rows)):
+            for col in range(max(ci - 1, 0), min(ci + 2, cols)):
+                cell = row * cols + col
+                for k in range(start[cell], start[cell + 1]):
+                    j = order[k]
+                    touching = r[i] + sr[j]
+                    dx = abs(x[i] - sx[j])
+                    if math.hypot(dx, y[i] - sy[j]) < touching * clear:
+                        overlaps = True
+                        low = min(low, sy[j] - math.sqrt(touching**2 - dx**2))
+    p = rank[i]
+    for q in range(first[p], stop[p]):
+        other = by_x[q]
+        if q == p or not (moved[i] or moved[other]):
+            continue
+        a, b = min(i, other), max(i, other)
+        dx = abs(x[a] - x[b])
+        touching = r[a] + r[b]
+        if math.hypot(dx, y[a] - y[b]) < touching * clear:
+            overlaps = True
+            if (b if y[b] <= y[a] else a) == i:  # i is the upper grain
+                low = min(low, y[other] - math.sqrt(touching**2 - dx**2))
+    return low, overlaps
