@@ -24,6 +24,8 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from sandpic.physics.neighbours import each_grain, threads_for
+
 __all__ = ["Envelope", "column_of", "fixed_mask", "raise_to", "slope_angle", "static_mask"]
 
 
@@ -142,9 +144,46 @@ class Envelope:
         value: NDArray[np.float64],
         per_knot: NDArray[np.float64],
     ) -> NDArray[np.bool_]:
-        """Which discs reach a knot whose ``per_knot`` their ``value`` exceeds."""
+        """Which discs reach a knot whose ``per_knot`` their ``value`` exceeds (disc by disc,
+        on every thread from ``neighbours.PARALLEL`` discs)."""
         k = self.KNOTS_PER_PX
-        return _reaches_above(_f64(x), _f64(radius), _f64(value), _f64(per_knot), k)
+        with threads_for(x.shape[0]):
+            return _reaches_above(_f64(x), _f64(radius), _f64(value), _f64(per_knot), k)
+
+    def beneath(
+        self,
+        x: NDArray[np.float64],
+        radius: NDArray[np.float64],
+        height: NDArray[np.float64],
+        *,
+        unless: NDArray[np.bool_],
+        raised_from: Envelope | None = None,
+    ) -> NDArray[np.bool_]:
+        """Which grains, ``unless`` one, have their centre under the polyline at ``x`` or
+        half a radius to either side (disc by disc, on every thread from
+        ``neighbours.PARALLEL`` grains).
+
+        With ``raised_from``, an envelope this one was raised from, only the grains whose
+        three points fall beside a knot that the raising changed are looked at: the rest are
+        beneath this envelope exactly when they are beneath that one, which ``unless`` must
+        then hold.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> e = Envelope(4)
+        >>> e.raise_over(np.array([2.0]), np.array([1.0]), np.array([0.5]))
+        >>> x, r, h = np.array([1.0, 2.0, 2.4]), np.full(3, 0.5), np.array([1.2, 1.2, 1.2])
+        >>> e.beneath(x, r, h, unless=np.zeros(3, bool)).tolist()
+        [False, True, True]
+        """
+        k, heights = self.KNOTS_PER_PX, self.heights
+        before = heights if raised_from is None else raised_from.heights
+        changed_only = raised_from is not None
+        with threads_for(x.shape[0]):
+            return _beneath(
+                _f64(x), _f64(radius), _f64(height), heights, before, unless, changed_only, k
+            )
 
     def at(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         """Height of the polyline through the knots at each ``x`` (``np.interp`` to the
@@ -158,29 +197,72 @@ class Envelope:
         return np.maximum(inner, self.heights[k::k])
 
 
+@numba.njit(cache=True, inline="always")
+def _height_at(xi: float, heights: NDArray[np.float64], per_px: int) -> float:
+    """``np.interp(xi, arange(len(heights)) / per_px, heights)`` with the same arithmetic:
+    the knot left of ``xi`` is ``floor(xi * per_px)`` (exact: ``per_px`` is a power of
+    two)."""
+    last = heights.shape[0] - 1
+    end = last / per_px
+    if xi > end or xi == end:
+        return heights[last]
+    if xi < 0.0:
+        return heights[0]
+    j = math.floor(xi * per_px)
+    left = j / per_px
+    if left == xi:
+        return heights[j]
+    slope = (heights[j + 1] - heights[j]) / ((j + 1) / per_px - left)
+    return slope * (xi - left) + heights[j]
+
+
 @numba.njit(cache=True)
 def _polyline_at(
     x: NDArray[np.float64], heights: NDArray[np.float64], per_px: int
 ) -> NDArray[np.float64]:  # pragma: no cover - compiled
-    """``np.interp(x, arange(len(heights)) / per_px, heights)`` with the same arithmetic:
-    the knot left of ``x`` is ``floor(x * per_px)`` (exact: ``per_px`` is a power of two)."""
-    last = heights.shape[0] - 1
-    end = last / per_px
+    """:func:`_height_at` at every ``x``."""
     out = np.empty(x.shape[0])
     for i in range(x.shape[0]):
-        xi = x[i]
-        if xi > end or xi == end:
-            out[i] = heights[last]
-        elif xi < 0.0:
-            out[i] = heights[0]
-        else:
-            j = math.floor(xi * per_px)
-            left = j / per_px
-            if left == xi:
-                out[i] = heights[j]
-            else:
-                slope = (heights[j + 1] - heights[j]) / ((j + 1) / per_px - left)
-                out[i] = slope * (xi - left) + heights[j]
+        out[i] = _height_at(x[i], heights, per_px)
+    return out
+
+
+@numba.njit(cache=True, inline="always")
+def _knot_of(xi: float, count: int, per_px: int) -> int:
+    """The knot left of ``xi``, clipped into the ``count`` knots."""
+    return min(max(math.floor(xi * per_px), 0), count - 1)
+
+
+@each_grain
+def _beneath(
+    x: NDArray[np.float64],
+    radius: NDArray[np.float64],
+    height: NDArray[np.float64],
+    heights: NDArray[np.float64],
+    before: NDArray[np.float64],
+    unless: NDArray[np.bool_],
+    changed_only: bool,
+    per_px: int,
+) -> NDArray[np.bool_]:  # pragma: no cover - compiled
+    """:meth:`Envelope.beneath` of the polyline through ``heights``: with ``changed_only``,
+    only the grains whose points fall beside a knot that differs from ``before``."""
+    count = heights.shape[0]
+    changed_before = np.zeros(count + 1, np.int64)  # knots changed left of each knot
+    for k in range(count):
+        changed_before[k + 1] = changed_before[k] + (heights[k] != before[k])
+    out = np.zeros(x.shape[0], np.bool_)
+    for i in numba.prange(x.shape[0]):
+        if unless[i]:
+            continue
+        left, right = x[i] - radius[i] / 2, x[i] + radius[i] / 2
+        first, last = (
+            _knot_of(left, count, per_px),
+            min(_knot_of(right, count, per_px) + 1, count - 1),
+        )
+        if heights is not before and changed_before[last + 1] == changed_before[first]:
+            continue
+        sides = max(_height_at(left, heights, per_px), _height_at(right, heights, per_px))
+        out[i] = height[i] < max(sides, _height_at(x[i], heights, per_px))
     return out
 
 
@@ -236,7 +318,7 @@ def _lowest_near(
     return lowest
 
 
-@numba.njit(cache=True)
+@each_grain
 def _reaches_above(
     x: NDArray[np.float64],
     radius: NDArray[np.float64],
@@ -244,9 +326,17 @@ def _reaches_above(
     per_knot: NDArray[np.float64],
     per_px: int,
 ) -> NDArray[np.bool_]:  # pragma: no cover - compiled
+    """:meth:`Envelope.reaches_above`, disc by disc over ``numba.prange``; a disc that
+    reaches no knot with a finite ``per_knot`` exceeds none (found by a count of them)."""
+    count = per_knot.shape[0]
+    finite_before = np.zeros(count + 1, np.int64)  # finite knots left of each knot
+    for k in range(count):
+        finite_before[k + 1] = finite_before[k] + (per_knot[k] < np.inf)
     above = np.zeros(x.shape[0], np.bool_)
-    for i in range(x.shape[0]):
-        first, stop = _knots_reached(x[i], radius[i], per_px, per_knot.shape[0])
+    for i in numba.prange(x.shape[0]):
+        first, stop = _knots_reached(x[i], radius[i], per_px, count)
+        if first >= stop or finite_before[stop] == finite_before[first]:
+            continue
         for knot in range(first, stop):
             if value[i] > per_knot[knot]:
                 above[i] = True

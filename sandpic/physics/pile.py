@@ -83,19 +83,18 @@ class Pile:
         Returns the mask of grains that left."""
         radius = self.radius[g]
         tops = height + radius
-
-        def beneath(envelope: Envelope) -> NDArray[np.bool_]:
-            sides = np.maximum(envelope.at(x - radius / 2), envelope.at(x + radius / 2))
-            return height < np.maximum(sides, envelope.at(x))
-
         slow = speed < self.threshold
-        ignored = beneath(self.settled)  # already under the polyline: the solver's business
+        # already under the polyline: the solver's business
+        ignored = self.settled.beneath(x, radius, height, unless=np.zeros_like(chosen))
         kept = np.zeros_like(chosen)  # may not leave this cycle
         chosen = chosen.copy()
         while True:
             envelope = self.settled.copy()
             envelope.raise_over(x[chosen], height[chosen], radius[chosen])
-            covered = ~chosen & ~ignored & beneath(envelope)
+            # grains beneath the old polyline are all ignored: only the raised knots matter
+            covered = envelope.beneath(
+                x, radius, height, unless=chosen | ignored, raised_from=self.settled
+            )
             protected = covered & (~slow | kept)
             if protected.any():
                 stay = chosen & self._over(x, radius, tops, protected, height)
