@@ -255,11 +255,9 @@ def _beneath(
         if unless[i]:
             continue
         left, right = x[i] - radius[i] / 2, x[i] + radius[i] / 2
-        first, last = (
-            _knot_of(left, count, per_px),
-            min(_knot_of(right, count, per_px) + 1, count - 1),
-        )
-        if heights is not before and changed_before[last + 1] == changed_before[first]:
+        first = _knot_of(left, count, per_px)
+        last = min(_knot_of(right, count, per_px) + 1, count - 1)
+        if changed_only and changed_before[last + 1] == changed_before[first]:
             continue
         sides = max(_height_at(left, heights, per_px), _height_at(right, heights, per_px))
         out[i] = height[i] < max(sides, _height_at(x[i], heights, per_px))
