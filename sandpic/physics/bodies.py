@@ -283,13 +283,14 @@ def clear_of(
     were left in the hard cases).
 
     A round runs grain by grain (:func:`_lift_rounds`), on every thread when its tests (the
-    entering grains, and twice their pairs close in x) reach ``neighbours.PARALLEL``
-    (:func:`~sandpic.physics.neighbours.threads_for`)."""
+    entering grains, and twice their pairs close in x) reach ``neighbours.PARALLEL_IN_LOOP``
+    (:func:`~sandpic.physics.neighbours.threads_for`: up to ``LIFT_ROUNDS`` parallel regions
+    a landing)."""
     reach = 2.0 * max(float(r.max()), float(sr.max()) if sr.size else 0.0)
     x, y, r, sx, sy, sr = (np.ascontiguousarray(a, np.float64) for a in (x, y, r, sx, sy, sr))
     grid, by_x, rank, first, stop = _lift_setup(x, y, sx, sy, reach)
     work = x.shape[0] + int((stop - first).sum())
-    with threads_for(work):
+    with threads_for(work, in_loop=True):
         lifted = _lift_rounds(
             x, y, r, sx, sy, sr, reach, 1.0 - ENTRY_OVERLAP, LIFT_ROUNDS, *grid, by_x, rank,
             first, stop,

@@ -145,9 +145,10 @@ class Envelope:
         per_knot: NDArray[np.float64],
     ) -> NDArray[np.bool_]:
         """Which discs reach a knot whose ``per_knot`` their ``value`` exceeds (disc by disc,
-        on every thread from ``neighbours.PARALLEL`` discs)."""
+        on every thread from ``neighbours.PARALLEL_IN_LOOP`` discs: :meth:`Pile.settle`
+        calls it in a loop)."""
         k = self.KNOTS_PER_PX
-        with threads_for(x.shape[0]):
+        with threads_for(x.shape[0], in_loop=True):
             return _reaches_above(_f64(x), _f64(radius), _f64(value), _f64(per_knot), k)
 
     def beneath(
@@ -161,7 +162,7 @@ class Envelope:
     ) -> NDArray[np.bool_]:
         """Which grains, ``unless`` one, have their centre under the polyline at ``x`` or
         half a radius to either side (disc by disc, on every thread from
-        ``neighbours.PARALLEL`` grains).
+        ``neighbours.PARALLEL_IN_LOOP`` grains: :meth:`Pile.settle` calls it in a loop).
 
         With ``raised_from``, an envelope this one was raised from, only the grains whose
         three points fall beside a knot that the raising changed are looked at: the rest are
@@ -180,7 +181,7 @@ class Envelope:
         k, heights = self.KNOTS_PER_PX, self.heights
         before = heights if raised_from is None else raised_from.heights
         changed_only = raised_from is not None
-        with threads_for(x.shape[0]):
+        with threads_for(x.shape[0], in_loop=True):
             return _beneath(
                 _f64(x), _f64(radius), _f64(height), heights, before, unless, changed_only, k
             )

@@ -7,7 +7,12 @@ never farther apart than the next cell. A search that runs grain by grain, each 
 writing only its own entries, runs on every thread (:data:`each_grain`, a ``prange`` over
 the grains) from ``PARALLEL`` grains and on one thread below (:func:`threads_for`): a
 parallel region costs a small search more than it gains, and with more threads than cores
-it waits on threads that are not running. The bytes are the same on any number of threads.
+it waits on threads that are not running. A search repeated in a loop (the settling's tests
+of every grain, some 70 times a call; the lift's rounds, up to 100 a landing) is a parallel
+region each time, so it runs on every thread only from ``PARALLEL_IN_LOOP``: while another
+process held one of two cores, each region waited some 6 ms for the thread not running
+(a settling 10 times as long on two threads as on one). The bytes are the same on any
+number of threads.
 The kernels compile on first use and are cached on disk, with IEEE arithmetic (no fastmath).
 """
 
@@ -21,10 +26,12 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["PARALLEL", "bin_on_grid", "each_grain", "jit", "threads_for"]
+__all__ = ["PARALLEL", "PARALLEL_IN_LOOP", "bin_on_grid", "each_grain", "jit", "threads_for"]
 
 #: Grains from which a search runs on every thread (fewer: one thread is faster).
 PARALLEL = 20_000
+#: Grains (or tests) from which a search repeated in a loop runs on every thread.
+PARALLEL_IN_LOOP = 100_000
 
 #: The serial kernels: compiled once and cached on disk, IEEE arithmetic (no fastmath).
 jit = numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -33,11 +40,11 @@ each_grain = numba.njit(cache=True, nogil=True, parallel=True, error_model="nump
 
 
 @contextmanager
-def threads_for(grains: int) -> Iterator[None]:
-    """Numba held to one thread for a search over fewer than ``PARALLEL`` grains, and to
-    the threads it had otherwise."""
+def threads_for(grains: int, *, in_loop: bool = False) -> Iterator[None]:
+    """Numba held to one thread for a search over fewer than ``PARALLEL`` grains (a search
+    repeated in a loop: ``PARALLEL_IN_LOOP``), and to the threads it had otherwise."""
     threads = numba.get_num_threads()
-    if grains < PARALLEL:
+    if grains < (PARALLEL_IN_LOOP if in_loop else PARALLEL):
         numba.set_num_threads(1)
     try:
         yield

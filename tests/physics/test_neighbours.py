@@ -1,5 +1,5 @@
 """The body models' searches on a grid, grain by grain: the same answers as testing every
-pair, and the same bytes on one thread and on every thread."""
+pair, and the same bytes on one thread and on every thread (every search forced over prange)."""
 
 from __future__ import annotations
 
@@ -31,6 +31,7 @@ def on_threads(f, *args):
 def always_parallel(monkeypatch: pytest.MonkeyPatch):
     threads = numba.get_num_threads()
     monkeypatch.setattr(neighbours, "PARALLEL", 0)
+    monkeypatch.setattr(neighbours, "PARALLEL_IN_LOOP", 0)
     yield
     numba.set_num_threads(threads)
 
