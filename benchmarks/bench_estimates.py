@@ -8,7 +8,8 @@ on one thread, as a sweep's worker computes it and writes it
 :meth:`~sandpic.sweep.store.Store.write_run` into a scratch folder), after a tiny scene has
 loaded each engine's kernels; its time is the two together. Run it on a quiet machine:
 nothing else running on the other core. ``--again-under S`` measures again the stored runs
-that took less than ``S`` seconds (the same runs, the others' times as they were).
+that took less than ``S`` seconds (the same runs, the others' times as they were), and the
+sample of each sweep that has no stored run (a sweep added).
 
 Per sweep the table gives the sampled runs' estimated and measured seconds and their ratio,
 and the sweep's whole estimate with the same ratio applied (what the sweep would take, as
@@ -45,7 +46,10 @@ RESULTS = ROOT / "benchmarks" / "results"
 #: What measuring a run records.
 MEASURED = ("measured_s", "deposit_s", "steps", "body_steps")
 #: The physics keys recorded beside each run, the ones the cost model reads or may read.
-KEYS = ("model", "engine", "substeps", "iterations", "friction", "restitution", "settling")
+KEYS = (
+    "model", "engine", "substeps", "iterations", "friction", "restitution", "settling",
+    "rolling_resistance",
+)  # fmt: skip
 
 
 def sample(plan: Any) -> list[Any]:
@@ -275,6 +279,19 @@ def main() -> None:
                 for k in MEASURED:
                     row.pop(k)
             chosen[old["id"]] = row
+        stored_sweeps = {name for r in stored for name in r["sweeps"]}
+        for path, plan in planned:  # and the sample of a sweep added since
+            if path.name in stored_sweeps:
+                continue
+            for run in sample(plan):
+                if run.id not in chosen:
+                    chosen[run.id] = {
+                        "id": run.id, "sweeps": [], "scene": str(plan.sweep.scene),
+                        "values": run.values, "keep": plan.sweep.keep,
+                        "estimate_s": run.estimate, **describe(run),
+                    }  # fmt: skip
+                if path.name not in chosen[run.id]["sweeps"]:
+                    chosen[run.id]["sweeps"].append(path.name)
     warm_up({r["engine"] for r in chosen.values()})
     rows = []
     for r in sorted(chosen.values(), key=lambda r: r["estimate_s"]):

@@ -7,7 +7,8 @@ the solver longer; a run's steps grow as its height does). A body model's grows 
 solver's work and with what keeps its grains moving: ``substeps ** SUBSTEP_COST``,
 ``(iterations / its default) ** ITERATION_COST``, the friction away from 0.4 either way (lower
 friction spreads the pile and it takes longer to come to rest; higher holds grains on
-steeper slopes, longer), and :data:`WATER_COST` under ``physics.settling = "water"``. Every
+steeper slopes, longer), :data:`WATER_COST` under ``physics.settling = "water"``, and
+:data:`ROLLING_COST` with rotating grains (``physics.rolling_resistance``). Every
 stage but the deposit costs :data:`SECONDS_PER_GRAIN_OTHER` a grain, once per flip, and a
 run :data:`SECONDS_PER_RUN` more.
 
@@ -27,6 +28,7 @@ __all__ = [
     "FRICTION_HIGH",
     "FRICTION_LOW",
     "ITERATION_COST",
+    "ROLLING_COST",
     "SECONDS_PER_GRAIN_OTHER",
     "SECONDS_PER_RUN",
     "SUBSTEP_COST",
@@ -52,6 +54,11 @@ FRICTION_LOW = 0.32
 FRICTION_HIGH = 0.02
 #: A body model's cost under ``physics.settling = "water"`` over its cost under one speed.
 WATER_COST = 2.5
+#: A body model's cost with rotating grains over its cost without (rolling grains come to rest
+#: later: the study scene's mountains kind, seed 1, one thread, rolling resistance 0.5,
+#: ``full`` 8.4 -> 16.3 s, ``three_layer`` 2.0 -> 2.75 s; docs/physics.md; ``bcre``, whose
+#: grains fly to the pile as ``three_layer``'s do, taken as ``three_layer``).
+ROLLING_COST = {"full": 1.9, "bcre": 1.35, "three_layer": 1.35}
 
 
 def friction_cost(friction: float) -> float:
@@ -83,4 +90,6 @@ def estimate_seconds(scene: Scene) -> float:
         deposit *= friction_cost(p.friction)
         if p.settling == "water":
             deposit *= WATER_COST
+        if p.rolling_resistance is not None:
+            deposit *= ROLLING_COST[p.model]
     return SECONDS_PER_RUN + scene.flip_count * (deposit + grains * SECONDS_PER_GRAIN_OTHER)
