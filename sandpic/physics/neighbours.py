@@ -26,6 +26,8 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from sandpic.physics.engines.numba_contacts import jit  # the engine's serial kernels' decorator
+
 __all__ = ["PARALLEL", "PARALLEL_IN_LOOP", "bin_on_grid", "each_grain", "jit", "threads_for"]
 
 #: Grains from which a search runs on every thread (fewer: one thread is faster).
@@ -33,8 +35,6 @@ PARALLEL = 20_000
 #: Grains (or tests) from which a search repeated in a loop runs on every thread.
 PARALLEL_IN_LOOP = 100_000
 
-#: The serial kernels: compiled once and cached on disk, IEEE arithmetic (no fastmath).
-jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 #: The kernels whose loop over the grains runs on every thread (``numba.prange``).
 each_grain = numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")
 
