@@ -40,7 +40,10 @@ from sandpic.physics.release import Flights, class_fall, launch_velocity
 from sandpic.physics.units import stepping
 from sandpic.scene import Scene
 
-__all__ = ["ENTRY_OVERLAP", "LANDED", "LANDING_EVERY", "LANDING_MARGIN", "Rules", "clear_of", "run"]
+__all__ = [
+    "ENTRY_OVERLAP", "LANDED", "LANDING_EVERY", "LANDING_MARGIN", "Rules", "WALL_LEAN",
+    "WALL_REACH", "clear_of", "off_the_walls", "run",
+]  # fmt: skip
 
 #: Flying grains are handed to the solver this many px above the pile.
 LANDING_MARGIN = 3.0
@@ -52,6 +55,11 @@ LANDED = 0.3
 ENTRY_OVERLAP = 0.05
 #: Most rounds of lifting grains entering the solver clear of each other.
 LIFT_ROUNDS = 100
+#: A grain lifted as it enters the solver within this many of its diameters of a side wall
+#: (from touching it) leans away from the wall (:func:`off_the_walls`) ...
+WALL_REACH = 8.0
+#: ... by this much of its lift: the tangent of 30 degrees from the vertical.
+WALL_LEAN = math.tan(math.radians(30.0))
 
 F8: TypeAlias = NDArray[np.float64]
 I8: TypeAlias = NDArray[np.int64]
@@ -210,8 +218,9 @@ def _land(
 ) -> bool:
     """Hand the flying grains that near the pile to the solver, lifted clear of the grains
     there and of each other (:func:`clear_of`): the part of a stream that overlapped in
-    flight enters stacked, and queues in the solver. A flight that hit a side wall enters
-    with the velocity it bounced off with (:class:`~sandpic.physics.release.Flights`).
+    flight enters stacked, and queues in the solver; near a side wall the stack leans away
+    from it (:func:`off_the_walls`). A flight that hit a side wall enters with the velocity
+    it bounced off with (:class:`~sandpic.physics.release.Flights`).
 
     The pile is the settled grains (``settled_top``, per column) and the solver's grains
     that have been slowed (falling slower than ``LANDED`` of the terminal speed). Grains
@@ -228,10 +237,55 @@ def _land(
     if not _near_pile(fx, fy, flights.grain, radius, top, H, near):
         return False
     r = radius[flights.grain[near]]
-    lifted = clear_of(fx[near], fy[near], r, x, y, radius[g])
+    ex, ey = fx[near], fy[near]
+    lifted = clear_of(ex, ey, r, x, y, radius[g])
+    leaned = off_the_walls(ex, ey, lifted, r, top.shape[0])
+    if leaned is not None:
+        ex = leaned
+        lifted = clear_of(ex, ey, r, x, y, radius[g])
     landed = flights.land(near)
-    engine.add(landed, fx[near], lifted, fvx[near], fvy[near])
+    engine.add(landed, ex, lifted, fvx[near], fvy[near])
     return True
+
+
+def off_the_walls(
+    x: NDArray[np.float64],
+    y: NDArray[np.float64],
+    lifted: NDArray[np.float64],
+    r: NDArray[np.float64],
+    width: int,
+) -> NDArray[np.float64] | None:
+    """Where the grains entering the solver at ``(x, y)`` and lifted to ``lifted`` by
+    :func:`clear_of` enter instead near a side wall: each one lifted within ``WALL_REACH``
+    diameters of a wall (from touching it) moves away from the wall by ``WALL_LEAN`` of its
+    lift, staying inside the window ``width`` px wide; ``None`` when no grain is lifted there.
+    The caller lifts them clear again from their flights' heights.
+
+    Flights pass through each other: of fig14's flights at 400 px, 78 % overlap another in
+    the air. A flight handed over inside a stack that the lift built, still falling, is lifted
+    onto its top, and the stream keeps arriving at the stack's foot: a queue one grain wide
+    grows, up to 150 px high (fig14 at 400 px, seed 3: grains handed over 230 px above the
+    floor entered at 380 px). Near a wall the queue drifts onto it, and there discs that do
+    not rotate wedge between the wall and the grain below: a column stood up to 51 px above
+    its neighbour column (docs/physics.md, "The wall columns"). Leaned, a queue enters as a
+    slope away from the wall and falls apart on the pile, as in the open.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> x, r = np.array([0.5, 0.5, 50.0]), np.full(3, 0.5)
+    >>> y, lifted = np.full(3, 90.0), np.array([90.0, 89.0, 89.0])
+    >>> [round(float(v), 3) for v in off_the_walls(x, y, lifted, r, 100)]
+    [0.5, 1.077, 50.0]
+    """
+    lift = y - lifted
+    to_left, to_right = x - r, width - r - x
+    reach = WALL_REACH * 2.0 * r
+    lean = (lift > 0.0) & ((to_left < reach) | (to_right < reach))
+    if not lean.any():
+        return None
+    away = np.where(to_left <= to_right, 1.0, -1.0)
+    return np.where(lean, np.clip(x + away * lift * WALL_LEAN, r, width - r), x)
 
 
 @numba.njit(cache=True, nogil=True)
