@@ -10,7 +10,8 @@ steps, body-steps, microseconds per body-step and peak memory per model, engine,
 threads and size into ``benchmarks/results/physics.json`` and plots time against grains into
 ``physics.png``. At each size the engines and thread counts run one after the other.
 
-Run from the repository root (sizes, models, engines and threads are options)::
+Run from the repository root (sizes, models, engines and threads are options;
+``three_layer+sleep`` names ``three_layer`` with sleeping grains)::
 
     PYTHONPATH=. python benchmarks/bench_physics.py --sizes 5000 10000 25000 45000 \
         --full-up-to 45000 --engines pymunk numba --threads 1 2
@@ -52,9 +53,15 @@ def scene_for(
 ) -> dict[str, Any]:
     """The benchmark scene with ``grains`` grains; ``release_per_px``, when given, sets the
     release rate in proportion to the width (grains a step per px), as a wider frame's
-    outlets would pour, instead of the scene's fixed default."""
+    outlets would pour, instead of the scene's fixed default. A model named
+    ``three_layer+sleep`` is ``three_layer`` with ``physics.sleep = true``."""
     width = grains // REGION_HEIGHT
-    physics: dict[str, Any] = {"model": model, "friction": friction, "engine": engine}
+    name, _, mode = model.partition("+")
+    physics: dict[str, Any] = {"model": name, "friction": friction, "engine": engine}
+    if mode == "sleep":
+        physics["sleep"] = True
+    elif mode:
+        raise SystemExit(f"bench_physics: model {model!r}: the only mode is +sleep")
     if release_per_px is not None:
         physics["release_rate"] = max(1, round(release_per_px * width))
     return {
@@ -254,6 +261,14 @@ def write(path: Path, rows: list[dict[str, Any]], friction: list[dict[str, Any]]
         full45, tl45 = at("full pymunk", 45000), at(name, 45000)
         if full45 and tl45:
             ratios[f"full pymunk / three_layer {engine} at 45k"] = full45 / tl45
+    # the paper's claim (3LM 2 to 4 times faster than BCRE): bcre's time over each
+    # three_layer's, on the same engine and threads, at every size both ran
+    for row in rows:
+        if row["model"].startswith("three_layer"):
+            base = {**row, "model": "bcre"}
+            bcre = at(_name(base), row["grains"])
+            if bcre:
+                ratios[f"{_name(base)} / {_name(row)} at {row['grains']:,}"] = bcre / row["wall_s"]
     report = {
         "benchmark": "physics",
         "scene": f"region {REGION_HEIGHT} px high, width = grains / {REGION_HEIGHT}, window 3x",
