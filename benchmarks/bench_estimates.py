@@ -48,7 +48,7 @@ MEASURED = ("measured_s", "deposit_s", "steps", "body_steps")
 #: The physics keys recorded beside each run, the ones the cost model reads or may read.
 KEYS = (
     "model", "engine", "substeps", "iterations", "friction", "restitution", "settling",
-    "rolling_resistance",
+    "rolling_resistance", "bodies_in_flight",
 )  # fmt: skip
 
 

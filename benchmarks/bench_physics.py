@@ -11,7 +11,8 @@ threads and size into ``benchmarks/results/physics.json`` and plots time against
 ``physics.png``. At each size the engines and thread counts run one after the other.
 
 Run from the repository root (sizes, models, engines and threads are options;
-``three_layer+sleep`` names ``three_layer`` with sleeping grains)::
+``three_layer+sleep`` names ``three_layer`` with sleeping grains, ``bcre+bodies`` ``bcre``
+with its grains bodies in the air)::
 
     PYTHONPATH=. python benchmarks/bench_physics.py --sizes 5000 10000 25000 45000 \
         --full-up-to 45000 --engines pymunk numba --threads 1 2
@@ -54,14 +55,17 @@ def scene_for(
     """The benchmark scene with ``grains`` grains; ``release_per_px``, when given, sets the
     release rate in proportion to the width (grains a step per px), as a wider frame's
     outlets would pour, instead of the scene's fixed default. A model named
-    ``three_layer+sleep`` is ``three_layer`` with ``physics.sleep = true``."""
+    ``three_layer+sleep`` is ``three_layer`` with ``physics.sleep = true``, ``bcre+bodies``
+    ``bcre`` with ``physics.bodies_in_flight = true``."""
     width = grains // REGION_HEIGHT
     name, _, mode = model.partition("+")
     physics: dict[str, Any] = {"model": name, "friction": friction, "engine": engine}
     if mode == "sleep":
         physics["sleep"] = True
+    elif mode == "bodies":
+        physics["bodies_in_flight"] = True
     elif mode:
-        raise SystemExit(f"bench_physics: model {model!r}: the only mode is +sleep")
+        raise SystemExit(f"bench_physics: model {model!r}: the modes are +sleep and +bodies")
     if release_per_px is not None:
         physics["release_rate"] = max(1, round(release_per_px * width))
     return {
@@ -264,7 +268,7 @@ def write(path: Path, rows: list[dict[str, Any]], friction: list[dict[str, Any]]
     # the paper's claim (3LM 2 to 4 times faster than BCRE): bcre's time over each
     # three_layer's, on the same engine and threads, at every size both ran
     for row in rows:
-        if row["model"].startswith("three_layer"):
+        if row["model"].startswith("three_layer") or row["model"] == "bcre+bodies":
             base = {**row, "model": "bcre"}
             bcre = at(_name(base), row["grains"])
             if bcre:

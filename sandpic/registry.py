@@ -126,10 +126,19 @@ def min_iterations(step_fraction: float) -> int:
     return 5 if step_fraction <= 0.2 else 10
 
 
-def _sleeps_only_in_three_layer(physics: Any) -> tuple[str, str] | None:
-    if not physics.sleep:
-        return None
-    return ("physics.sleep", f"only three_layer puts grains to sleep, not {physics.model}")
+def _layer_keys(physics: Any) -> tuple[str, str] | None:
+    """The keys of one body model: ``physics.sleep`` is ``three_layer``'s,
+    ``physics.bodies_in_flight`` ``bcre``'s."""
+    if physics.sleep and physics.model != "three_layer":
+        return ("physics.sleep", f"only three_layer puts grains to sleep, not {physics.model}")
+    if physics.bodies_in_flight and physics.model != "bcre":
+        why = {
+            "full": "full's grains are bodies from their release already",
+            "three_layer": "three_layer's Algorithm 2 would classify the grains still "
+            "falling: use bcre",
+        }.get(physics.model, f"{physics.model} has no solver")
+        return ("physics.bodies_in_flight", f"only bcre takes it: {why}")
+    return None
 
 
 def _pymunk_check(physics: Any) -> tuple[str, str] | None:
@@ -184,7 +193,7 @@ MODELS: dict[str, Model] = {
             "sandpic.physics.heightfield:simulate",
             "the fast model: cones at the angle of repose, batch by batch, no contacts",
             cost={ANY_ENGINE: (0.045, 0.0)},  # 350,000 grains in 0.15-0.9 s
-            check=_sleeps_only_in_three_layer,
+            check=_layer_keys,
         ),
         Model(
             "surface_flow",
@@ -194,7 +203,7 @@ MODELS: dict[str, Model] = {
             # benchmarks/calibrate_surface_flow.py (benchmarks/results/surface_flow_fit.json);
             # docs/models.md. fig14's 350,000 grains in 0.06 s.
             cost={ANY_ENGINE: (0.02, 0.0)},
-            check=_sleeps_only_in_three_layer,
+            check=_layer_keys,
         ),
         Model(
             "full",
@@ -203,7 +212,7 @@ MODELS: dict[str, Model] = {
             cost={"pymunk": (291.0, 0.70), "numba": (45.4, 0.36)},
             engine=True,
             height_cost=0.68,
-            check=_sleeps_only_in_three_layer,
+            check=_layer_keys,
         ),
         Model(
             "bcre",
@@ -212,7 +221,7 @@ MODELS: dict[str, Model] = {
             cost={"pymunk": (116.0, 0.50), "numba": (8.1, 0.13)},
             engine=True,
             height_cost=0.79,
-            check=_sleeps_only_in_three_layer,
+            check=_layer_keys,
         ),
         Model(
             "three_layer",
@@ -230,6 +239,7 @@ MODELS: dict[str, Model] = {
             # nearer ``full`` than 30 (``benchmarks/results/engines/speed_error.md``).
             defaults={"static_speed": 1e-4},
             engine_defaults={"pymunk": {"iterations": 30}, "numba": {"iterations": 10}},
+            check=_layer_keys,
         ),
     )
 }

@@ -4,7 +4,9 @@ pile.
 Moving grains are bodies; a grain slower than the static threshold at the end of two cycles
 in a row (not only at a turning point of its motion) leaves the solver, with every resting
 grain it would cover (:meth:`sandpic.physics.pile.Pile.settle`), and raises the settled
-pile, a height field the engine sees as its floor.
+pile, a height field the engine sees as its floor. With ``physics.bodies_in_flight`` its
+grains are bodies from their release, as ``full``'s are, instead of flights
+(:mod:`sandpic.physics.bodies`).
 """
 
 from __future__ import annotations

@@ -8,10 +8,11 @@
 the end of each cycle of ``physics.cycle`` base steps (:mod:`~sandpic.physics.full`,
 :mod:`~sandpic.physics.bcre`, :mod:`~sandpic.physics.three_layer`).
 
-When the rules let grains fly (``bcre``, ``three_layer``), a grain in free flight is advanced
-in closed form (:class:`~sandpic.physics.release.Flights`, the same update an engine applies
-to a lone body) and handed to the solver a few pixels above the pile; flying grains do not
-collide with each other. A run ends when every grain is released and landed and all but
+When the rules let grains fly (``three_layer``, and ``bcre`` unless
+``physics.bodies_in_flight``), a grain in free flight is advanced in closed form
+(:class:`~sandpic.physics.release.Flights`, the same update an engine applies to a lone
+body) and handed to the solver a few pixels above the pile; flying grains do not collide
+with each other. A run ends when every grain is released and landed and all but
 ``physics.rest_fraction`` of the grains (rounded down: none in a small scene) are slower
 than the static threshold, or ``physics.settle_steps`` base steps after the last landing.
 A base step is ``physics.substeps`` solver steps (:mod:`sandpic.physics.units`).
@@ -41,8 +42,16 @@ from sandpic.physics.units import stepping
 from sandpic.scene import Scene
 
 __all__ = [
-    "ENTRY_OVERLAP", "LANDED", "LANDING_EVERY", "LANDING_MARGIN", "Rules", "WALL_LEAN",
-    "WALL_REACH", "clear_of", "off_the_walls", "run",
+    "ENTRY_OVERLAP",
+    "LANDED",
+    "LANDING_EVERY",
+    "LANDING_MARGIN",
+    "WALL_LEAN",
+    "WALL_REACH",
+    "Rules",
+    "clear_of",
+    "off_the_walls",
+    "run",
 ]  # fmt: skip
 
 #: Flying grains are handed to the solver this many px above the pile.
@@ -118,7 +127,7 @@ def run(
     settled_top = np.zeros(W)  # column tops of the grains that left the solver
     flights = (
         Flights(gravity, terminal, W, p.restitution, radius, friction=p.friction)
-        if model.flies
+        if model.flies and not p.bodies_in_flight
         else None
     )
     released = t = last_landing = 0

@@ -160,6 +160,7 @@ _PHYSICS = {
     "fluid_density": Key("float", (above(0.0),), optional=True),
     "fluid_viscosity": Key("float", (above(0.0),), optional=True),
     "sleep": Key("bool", optional=True),
+    "bodies_in_flight": Key("bool", optional=True),
     "rolling_resistance": Key("float", (at_least(0.0), at_most(1.0)), optional=True),
 }
 _RENDERING = {

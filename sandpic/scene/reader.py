@@ -205,6 +205,8 @@ def parse_part(
             physics = replace(physics, settling=None)
         if physics.sleep is False:  # likewise
             physics = replace(physics, sleep=None)
+        if physics.bodies_in_flight is False:  # likewise
+            physics = replace(physics, bodies_in_flight=None)
         for key, default in (("substeps", 1), ("overlap_fix", OVERLAP_FIX), ("slop", SLOP)):
             if getattr(physics, key) == default:  # likewise
                 physics = replace(physics, **{key: None})  # type: ignore[arg-type]

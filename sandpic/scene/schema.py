@@ -189,6 +189,12 @@ class Physics:
     moves at the static speed or faster (:meth:`NumbaEngine.sleep
     <sandpic.physics.engines.numba.NumbaEngine.sleep>`).
 
+    ``bodies_in_flight`` (``bcre``): a released grain is a body in the solver from its
+    release, as in ``full``, instead of a flight in closed form that passes through the
+    others and enters the solver just above the pile (``docs/physics.md``: the flights make
+    the study's pattern some 4 degrees too steep; bodies in the air cost about twice the
+    time).
+
     ``rolling_resistance`` (body models on numba): the grains rotate, as discs, and a
     contact resists their rolling over each other with a torque of at most this times the
     contact's effective radius times its normal force (None, the default: the grains do
@@ -233,6 +239,7 @@ class Physics:
     fluid_density: float | None = None  # "water": g/cm^3, None for water at 20 C
     fluid_viscosity: float | None = None  # "water": dynamic, mPa s, None for water at 20 C
     sleep: bool | None = None  # None: False (left out, or false); three_layer on numba
+    bodies_in_flight: bool | None = None  # None: False (left out, or false); bcre only
     rolling_resistance: float | None = None  # None: the grains do not rotate; numba only
 
     @property

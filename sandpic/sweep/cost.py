@@ -8,7 +8,8 @@ solver's work and with what keeps its grains moving: ``substeps ** SUBSTEP_COST`
 ``(iterations / its default) ** ITERATION_COST``, the friction away from 0.4 either way (lower
 friction spreads the pile and it takes longer to come to rest; higher holds grains on
 steeper slopes, longer), :data:`WATER_COST` under ``physics.settling = "water"``, and
-:data:`ROLLING_COST` with rotating grains (``physics.rolling_resistance``). Every
+:data:`ROLLING_COST` with rotating grains (``physics.rolling_resistance``), and
+:data:`BODIES_IN_FLIGHT_COST` with ``physics.bodies_in_flight``. Every
 stage but the deposit costs :data:`SECONDS_PER_GRAIN_OTHER` a grain, once per flip, and a
 run :data:`SECONDS_PER_RUN` more.
 
@@ -25,6 +26,7 @@ from sandpic.physics import MODELS
 from sandpic.scene import Physics, Scene
 
 __all__ = [
+    "BODIES_IN_FLIGHT_COST",
     "FRICTION_HIGH",
     "FRICTION_LOW",
     "ITERATION_COST",
@@ -59,6 +61,9 @@ WATER_COST = 2.5
 #: ``full`` 8.4 -> 16.3 s, ``three_layer`` 2.0 -> 2.75 s; docs/physics.md; ``bcre``, whose
 #: grains fly to the pile as ``three_layer``'s do, taken as ``three_layer``).
 ROLLING_COST = {"full": 1.9, "bcre": 1.35, "three_layer": 1.35}
+#: ``bcre``'s cost with its grains bodies in the air over its cost with flights (the study
+#: scene, 20,000 grains, one thread: PLACEHOLDER).
+BODIES_IN_FLIGHT_COST = 2.2
 
 
 def friction_cost(friction: float) -> float:
@@ -92,4 +97,6 @@ def estimate_seconds(scene: Scene) -> float:
             deposit *= WATER_COST
         if p.rolling_resistance is not None:
             deposit *= ROLLING_COST[p.model]
+        if p.bodies_in_flight:
+            deposit *= BODIES_IN_FLIGHT_COST
     return SECONDS_PER_RUN + scene.flip_count * (deposit + grains * SECONDS_PER_GRAIN_OTHER)
