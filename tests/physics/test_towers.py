@@ -70,12 +70,13 @@ def test_rotating_grains_stand_no_wall_column(model: str, kind: str, seed: int) 
     assert h[0] - h[1] <= MOST and h[-1] - h[-2] <= MOST
 
 
-@pytest.mark.parametrize("seed", [1, 2])
+@pytest.mark.parametrize("seed", [1, pytest.param(2, marks=pytest.mark.slow)])
 def test_fig14_stands_no_wall_column(seed: int) -> None:
     """Fig. 14 at 200 px under ``three_layer``, where a queue of grains stacked in the landing
     drifted onto the right wall: columns 27.7 px (seed 1) and 51.0 px (seed 2) above their
     neighbours before such stacks leaned away from the walls
-    (:func:`sandpic.physics.bodies.off_the_walls`)."""
+    (:func:`sandpic.physics.bodies.off_the_walls`). Seed 2 runs twice as long as seed 1, the
+    suite's longest test: with ``-m slow`` only."""
     sets = ["window.width=200", 'physics.model="three_layer"', 'physics.engine="numba"']
     scene = load_scene("sweeps/scenes/fig14-mountains.toml", [*sets, f"seed={seed}"])
     h = run_scene(scene).flips[-1].deposit.surface
