@@ -62,8 +62,9 @@ WATER_COST = 2.5
 #: grains fly to the pile as ``three_layer``'s do, taken as ``three_layer``).
 ROLLING_COST = {"full": 1.9, "bcre": 1.35, "three_layer": 1.35}
 #: ``bcre``'s cost with its grains bodies in the air over its cost with flights (the study
-#: scene, 20,000 grains, one thread: PLACEHOLDER).
-BODIES_IN_FLIGHT_COST = 2.2
+#: scene, 20,000 grains, one thread: its sample of ``speed-vs-error-bodies.toml`` took 1.23
+#: times the estimate at 2.2, ``benchmarks/results/estimates.md``).
+BODIES_IN_FLIGHT_COST = 2.7
 
 
 def friction_cost(friction: float) -> float:
