@@ -4,8 +4,8 @@ too steep.
 ``bcre`` and ``three_layer`` fly their grains in closed form, passing through each other,
 and hand them to the solver a few px above the pile (:mod:`sandpic.physics.bodies`);
 ``full``'s grains are bodies from their release, and meet each other on the way down. This
-runs each body model both ways on the study's kinds of scene (``sweeps/scenes/study.toml``
-at 20,000 grains, as ``sweeps/speed-vs-error-converged.toml`` sets it): with its own rules,
+runs each body model both ways on the study's kinds of scene (the runs of
+``sweeps/speed-vs-error-converged.toml`` with each model at its defaults): with its own rules,
 and with only ``Rules.flies`` swapped (``full`` with flights, the layer models with bodies in
 the air). Per model, way and kind, over the seeds: the mean absolute slope of the final
 surface over spans of 1, 8 (:func:`sandpic.metrics.slope_angle`, the study's) and 64 px,
@@ -33,24 +33,17 @@ from sandpic.physics.bcre import Bcre
 from sandpic.physics.full import Full
 from sandpic.physics.three_layer import ThreeLayer
 from sandpic.pipeline import prepare
-from sandpic.scene_file import load_scene
+from sandpic.scene import Scene
+from sandpic.sweep.plan import plan_sweep
+from sandpic.sweep.spec import load_sweep
 
 ROOT = Path(__file__).parents[1]
 RESULTS = Path(__file__).parent / "results"
-#: The study's kinds of scene (``sweeps/speed-vs-error-converged.toml``).
-KINDS = {
-    "mountains": [
-        'initialization.method="tessellation"',
-        'initialization.tessellation="rows"',
-        'segmentation.method="ellipses"',
-    ],
-    "halftone": ['initialization.method="halftone"', 'segmentation.method="ellipses"'],
-    "pattern": [
-        'initialization.method="tessellation"',
-        'initialization.tessellation="strips"',
-        'segmentation.method="pattern"',
-    ],
-}
+STUDY = ROOT / "sweeps" / "speed-vs-error-converged.toml"
+#: The study's kinds of scene, in the order of its ``kind`` axis.
+KINDS = ("mountains", "halftone", "pattern")
+#: Each model at its defaults: its index on the study's ``variant`` axis.
+VARIANT = {"full": 3, "bcre": 4, "three_layer": 5}
 RULES: dict[str, type[bodies.Rules]] = {"full": Full, "bcre": Bcre, "three_layer": ThreeLayer}
 SPANS = (1, 8, 64)
 
@@ -61,17 +54,24 @@ def slope(surface: NDArray[np.float64], span: int) -> float:
     return float(np.degrees(np.arctan(np.abs(rise) / span)).mean())
 
 
-def one(model: str, flies: bool, kind: str, seed: int) -> dict[str, Any]:
-    """One run of ``model`` on the study's ``kind`` at ``seed``, its flights as ``flies``."""
-    sets = [
-        "window.width=250",
-        'physics.engine="numba"',
-        f'physics.model="{model}"',
-        f"seed={seed}",
-        'initialization.image="assets/fig16-desert.png"',
-        *KINDS[kind],
-    ]
-    scene = load_scene(ROOT / "sweeps" / "scenes" / "study.toml", sets)
+def study_scenes() -> dict[tuple[str, str, int], Scene]:
+    """The study's scenes of each model at its defaults, by model, kind and seed."""
+    plan = plan_sweep(load_sweep(STUDY))
+    names = [a.name for a in plan.sweep.axes]
+    seeds = plan.sweep.axes[names.index("seed")].values
+    by_variant = {v: m for m, v in VARIANT.items()}
+    scenes = {}
+    for run in plan.runs:
+        at = dict(zip(names, run.index, strict=True))
+        if at["variant"] in by_variant:
+            (seed,) = seeds[at["seed"]]
+            scenes[by_variant[at["variant"]], KINDS[at["kind"]], seed] = run.scene
+    return scenes
+
+
+def one(scene: Scene, flies: bool) -> dict[str, Any]:
+    """One run of ``scene`` under its model's rules, its flights as ``flies``."""
+    model = scene.physics.model
     rules = type(f"{RULES[model].__name__}Flies{flies}", (RULES[model],), {"flies": flies})
     p = prepare(scene)
     deposit = bodies.run(rules, scene, p.grains, p.cells, p.schedule, rng=p.rng)
@@ -79,8 +79,7 @@ def one(model: str, flies: bool, kind: str, seed: int) -> dict[str, Any]:
     return {
         "model": model,
         "flights": "closed form" if flies else "bodies",
-        "kind": kind,
-        "seed": seed,
+        "seed": scene.seed,
         **{f"slope_{s}px": slope(h, s) for s in SPANS},
         "height_px": float(h.mean()),
         "body_steps": int(deposit.body_steps),
@@ -126,12 +125,13 @@ def main(argv: list[str] | None = None) -> int:
     command = "PYTHONPATH=. python benchmarks/bench_flights.py " + shlex.join(
         argv if argv is not None else sys.argv[1:]
     )
+    scenes = study_scenes()
     rows = []
     for kind in args.kinds:
         for model in args.models:
             for flies in (model != "full", model == "full"):  # its own way first
                 for seed in args.seeds:
-                    rows.append(one(model, flies, kind, seed))
+                    rows.append({**one(scenes[model, kind, seed], flies), "kind": kind})
                     print(json.dumps(rows[-1]), flush=True)
     (RESULTS / f"{args.name}.json").write_text(
         json.dumps({"command": command, "rows": rows}, indent=1) + "\n"

@@ -10,31 +10,14 @@ import pytest
 from sandpic import parse_scene
 from sandpic.metrics import slope_angle
 from sandpic.physics.stability import small_scene
-from sandpic.pipeline import run_scene
 from sandpic.scene import SceneError
-from sandpic.scene_file import load_scene
-
-PATTERN = [
-    "window.width=250",
-    'physics.engine="numba"',
-    'physics.model="bcre"',
-    "seed=1",
-    'initialization.image="assets/fig16-desert.png"',
-    'initialization.method="tessellation"',
-    'initialization.tessellation="strips"',
-    'segmentation.method="pattern"',
-]
+from tests.physics.test_towers import surface
 
 
 def test_bodies_in_the_air_bring_the_patterns_slope_down() -> None:
     """Seed 1: 17.3 degrees with flights, 14.7 with bodies (``full``: 15.0)."""
-
-    def slope(bodies: bool) -> float:
-        sets = [*PATTERN, f"physics.bodies_in_flight={str(bodies).lower()}"]
-        scene = load_scene("sweeps/scenes/study.toml", sets)
-        return slope_angle(run_scene(scene).flips[-1].deposit.surface)
-
-    flights, bodies = slope(False), slope(True)
+    flights = slope_angle(surface("bcre", 1, "pattern"))
+    bodies = slope_angle(surface("bcre", 1, "pattern", **{"physics.bodies_in_flight": "true"}))
     assert bodies < flights - 1.5, (flights, bodies)
 
 
