@@ -346,17 +346,16 @@ def clear_of(
     were left in the hard cases).
 
     A round runs grain by grain (:func:`_lift_rounds`), on every thread when its tests (the
-    entering grains, and twice their pairs close in x) reach ``neighbours.PARALLEL_IN_LOOP``
+    entering grains and the solver's grains beside them) reach ``neighbours.PARALLEL_IN_LOOP``
     (:func:`~sandpic.physics.neighbours.threads_for`: up to ``LIFT_ROUNDS`` parallel regions
     a landing)."""
     reach = 2.0 * max(float(r.max()), float(sr.max()) if sr.size else 0.0)
     x, y, r, sx, sy, sr = (np.ascontiguousarray(a, np.float64) for a in (x, y, r, sx, sy, sr))
-    grid, by_x, rank, first, stop = _lift_setup(x, y, sx, sy, reach)
-    work = x.shape[0] + int((stop - first).sum())
-    with threads_for(work, in_loop=True):
+    grid, column, column_start, by_column = _lift_setup(x, y, sx, sy, reach)
+    with threads_for(x.shape[0] + grid[-1].shape[0], in_loop=True):
         lifted = _lift_rounds(
-            x, y, r, sx, sy, sr, reach, 1.0 - ENTRY_OVERLAP, LIFT_ROUNDS, *grid, by_x, rank,
-            first, stop,
+            x, y, r, sx, sy, sr, reach, 1.0 - ENTRY_OVERLAP, LIFT_ROUNDS, *grid, column,
+            column_start, by_column,
         )  # fmt: skip
     return np.maximum(lifted, r)  # never above the window
 
@@ -364,13 +363,13 @@ def clear_of(
 @jit
 def _lift_setup(
     x: F8, y: F8, sx: F8, sy: F8, reach: float
-) -> tuple[tuple[float, float, int, int, I8, I8], I8, I8, I8, I8]:  # pragma: no cover - compiled
+) -> tuple[tuple[float, float, int, int, I8, I8], I8, I8, I8]:  # pragma: no cover - compiled
     """What :func:`_lift_rounds` searches: the solver's grains that an entering grain can
     reach on a grid of cells ``reach`` wide (:func:`~sandpic.physics.neighbours.bin_on_grid`:
     ``(x0, y0, cols, rows, start, order)``, ``order`` numbering the solver's grains), and the
-    entering grains in order of x (``by_x``, stable; ``rank[i]``: grain ``i``'s place in it)
-    with, at each place ``p``, the places ``first[p] .. stop[p]`` of the grains no farther
-    than ``reach`` from it in x (``p`` itself included).
+    entering grains by column ``reach`` wide (``column[i]``, grain ``i``'s; the grains of
+    column ``c`` are ``by_column[column_start[c] : column_start[c + 1]]``, each column in
+    order of ``y``, :func:`_by_height`).
 
     Only the solver's grains in the columns of cells beside an entering grain, and not
     farther below it than ``reach``, are binned: entering grains only rise, so no grain lower
@@ -379,8 +378,10 @@ def _lift_setup(
     x0 = min(x.min(), sx.min()) if sx.shape[0] else x.min()
     width = math.floor(((max(x.max(), sx.max()) if sx.shape[0] else x.max()) - x0) / reach) + 1
     lowest = np.full(width + 2, -np.inf)  # columns c - 1 .. c + 1 of each, shifted by 1
+    column = np.empty(n, np.int64)
     for i in range(n):
         c = math.floor((x[i] - x0) / reach)
+        column[i] = c
         for b in range(c, c + 3):
             lowest[b] = max(lowest[b], y[i])
     beside = np.empty(sx.shape[0], np.int64)
@@ -396,51 +397,80 @@ def _lift_setup(
     rows = math.floor((by.max() - gy0) / reach) + 1 if m else 0
     start, order = bin_on_grid(bx, by, gx0, gy0, reach, cols, rows)
     order = beside[order]
-    by_x = np.argsort(x, kind="mergesort")
-    rank = np.empty(n, np.int64)
-    first, stop = np.empty(n, np.int64), np.empty(n, np.int64)
-    lo = hi = 0
-    for p in range(n):
-        rank[by_x[p]] = p
-        while x[by_x[p]] - x[by_x[lo]] > reach:
-            lo += 1
-        hi = max(hi, p + 1)
-        while hi < n and not x[by_x[hi]] - x[by_x[p]] > reach:
-            hi += 1
-        first[p], stop[p] = lo, hi
-    return (gx0, gy0, cols, rows, start, order), by_x, rank, first, stop
+    column_start = np.zeros(width + 1, np.int64)
+    for i in range(n):
+        column_start[column[i] + 1] += 1
+    for c in range(width):
+        column_start[c + 1] += column_start[c]
+    by_column = np.empty(n, np.int64)
+    filled = column_start[:-1].copy()
+    for i in range(n):
+        by_column[filled[column[i]]] = i
+        filled[column[i]] += 1
+    _by_height(y, column_start, by_column)
+    return (gx0, gy0, cols, rows, start, order), column, column_start, by_column
+
+
+@jit
+def _by_height(y: F8, column_start: I8, by_column: I8) -> None:  # pragma: no cover - compiled
+    """Each column's grains (:func:`_lift_setup`) put in order of ``y``, in place: an
+    insertion sort, whose work is the grains and the places they move (few, a round
+    after another, as the lift moves grains little past each other)."""
+    for c in range(column_start.shape[0] - 1):
+        for k in range(column_start[c] + 1, column_start[c + 1]):
+            i = by_column[k]
+            q = k
+            while q > column_start[c] and y[by_column[q - 1]] > y[i]:
+                by_column[q] = by_column[q - 1]
+                q -= 1
+            by_column[q] = i
+
+
+@jit
+def _closer(dx: float, dy: float, limit: float) -> bool:  # pragma: no cover - compiled
+    """``math.hypot(dx, dy) < limit``, with ``hypot`` (slow, exact to an ulp) only where
+    the square of the distance is not clearly beyond the square of ``limit``: the same
+    answer, as the two squares' rounding is some 1e-16 of them and the margin 1e-9."""
+    if dx * dx + dy * dy > limit * limit * (1.0 + 1e-9):
+        return False
+    return math.hypot(dx, dy) < limit
 
 
 @each_grain
 def _lift_rounds(
     x: F8, y: F8, r: F8, sx: F8, sy: F8, sr: F8, reach: float, clear: float, rounds: int,
-    x0: float, y0: float, cols: int, rows: int, start: I8, order: I8, by_x: I8, rank: I8,
-    first: I8, stop: I8,
+    x0: float, y0: float, cols: int, rows: int, start: I8, order: I8, column: I8,
+    column_start: I8, by_column: I8,
 ) -> F8:  # fmt: skip  # pragma: no cover - compiled
-    """:func:`clear_of`'s rounds on :func:`_lift_setup`'s grid and order of x. A pair
-    overlaps when its centres are closer than ``clear`` of the touching distance; in a round
-    each grain, over ``numba.prange``, finds its overlapping pairs (:func:`_lowest`) and
-    takes the lowest height (window y: the highest place) they lift it to, read from the
-    heights of the round before: the outcome does not depend on the order of pairs or on
-    the number of threads. After the first round only the pairs with a grain lifted in the
-    round before are tested: an overlap always lifts a grain, so a pair of grains that did
-    not move has none (the same heights as testing every pair, with less work)."""
+    """:func:`clear_of`'s rounds on :func:`_lift_setup`'s grid and columns. A pair overlaps
+    when its centres are closer than ``clear`` of the touching distance; in a round each
+    grain, over ``numba.prange``, finds its overlapping pairs (:func:`_lowest`) and takes the
+    lowest height (window y: the highest place) they lift it to, read from the heights of
+    the round before: the outcome does not depend on the order of pairs or on the number of
+    threads. After the first round only the pairs with a grain lifted in the round before
+    are tested: an overlap always lifts a grain, so a pair of grains that did not move has
+    none (the same heights as testing every pair, with less work)."""
     n = x.shape[0]
     y = y.copy()
+    by_column = by_column.copy()
     low = np.empty(n)
     overlapping = np.empty(n, np.bool_)
     moved = np.ones(n, np.bool_)  # lifted in the round before (every grain: the first)
+    column_moved = np.ones(column_start.shape[0] - 1, np.bool_)  # holding a grain that moved
     for _ in range(rounds):
         for i in numba.prange(n):
             low[i], overlapping[i] = _lowest(
                 i, x, y, r, sx, sy, sr, reach, clear, moved, x0, y0, cols, rows, start, order,
-                by_x, rank, first, stop,
+                column, column_start, by_column, column_moved,
             )  # fmt: skip
         if not overlapping.any():
             break
+        column_moved[:] = False
         for i in range(n):
             moved[i] = low[i] != y[i]
             y[i] = low[i]
+            column_moved[column[i]] |= moved[i]
+        _by_height(y, column_start, by_column)
     return y
 
 
@@ -448,12 +478,14 @@ def _lift_rounds(
 def _lowest(
     grain: int, x: F8, y: F8, r: F8, sx: F8, sy: F8, sr: F8, reach: float, clear: float,
     moved: NDArray[np.bool_], x0: float, y0: float, cols: int, rows: int, start: I8,
-    order: I8, by_x: I8, rank: I8, first: I8, stop: I8,
+    order: I8, column: I8, column_start: I8, by_column: I8, column_moved: NDArray[np.bool_],
 ) -> tuple[float, bool]:  # fmt: skip  # pragma: no cover - compiled
     """Entering grain ``grain``'s height after a round of :func:`_lift_rounds` (window y), and
     whether it is in an overlapping pair: lifted onto every solver grain it overlaps (in the
     3 x 3 cells of the grid around its own) and onto every entering grain it overlaps from
-    above (of two at one height, the later one is the upper)."""
+    above (of two at one height, the later one is the upper), those searched in its column
+    and the two beside, within ``reach`` of its height (a pair that overlaps is closer than
+    ``reach`` both across and up)."""
     i = np.int64(grain)  # signed, as ``other`` is (a prange index may be unsigned)
     low, overlaps = y[i], False
     if moved[i] and cols:
@@ -465,19 +497,31 @@ def _lowest(
                     j = order[k]
                     touching = r[i] + sr[j]
                     dx = abs(x[i] - sx[j])
-                    if math.hypot(dx, y[i] - sy[j]) < touching * clear:
+                    if _closer(dx, y[i] - sy[j], touching * clear):
                         overlaps = True
                         low = min(low, sy[j] - math.sqrt(touching**2 - dx**2))
-    p = rank[i]
-    for q in range(first[p], stop[p]):
-        other = by_x[q]
-        if q == p or not (moved[i] or moved[other]):
-            continue
-        a, b = min(i, other), max(i, other)
-        dx = abs(x[a] - x[b])
-        touching = r[a] + r[b]
-        if math.hypot(dx, y[a] - y[b]) < touching * clear:
-            overlaps = True
-            if (b if y[b] <= y[a] else a) == i:  # i is the upper grain
-                low = min(low, y[other] - math.sqrt(touching**2 - dx**2))
+    c = column[i]
+    for near in range(max(c - 1, 0), min(c + 2, column_start.shape[0] - 1)):
+        if not (moved[i] or column_moved[near]):
+            continue  # no pair here with a grain that moved
+        lo, hi = column_start[near], column_start[near + 1]
+        while lo < hi:  # the first grain of the column no farther above than reach
+            mid = (lo + hi) // 2
+            if y[by_column[mid]] < y[i] - reach:
+                lo = mid + 1
+            else:
+                hi = mid
+        for q in range(lo, column_start[near + 1]):
+            other = by_column[q]
+            if y[other] > y[i] + reach:
+                break
+            if other == i or not (moved[i] or moved[other]):
+                continue
+            a, b = min(i, other), max(i, other)
+            dx = abs(x[a] - x[b])
+            touching = r[a] + r[b]
+            if _closer(dx, y[a] - y[b], touching * clear):
+                overlaps = True
+                if (b if y[b] <= y[a] else a) == i:  # i is the upper grain
+                    low = min(low, y[other] - math.sqrt(touching**2 - dx**2))
     return low, overlaps

@@ -3,10 +3,13 @@ pair, and the same bytes on one thread and on every thread (every search forced 
 
 from __future__ import annotations
 
+import math
+
 import numba
 import numpy as np
 import pytest
 
+import sandpic.physics.bodies as bodies
 import sandpic.physics.neighbours as neighbours
 from sandpic.physics.bodies import clear_of
 from sandpic.physics.layers import Envelope
@@ -77,3 +80,43 @@ def test_a_lift_has_the_same_bytes_on_every_thread() -> None:
     sx, sy, sr = np.arange(0.5, 10.0), np.full(10, 99.5), np.full(10, 0.5)
     one, two = on_threads(clear_of, x, y, r, sx, sy, sr)
     assert one.tobytes() == two.tobytes() and (one < y).any()
+
+
+def lifted_by_every_pair(x, y, r, sx, sy, sr):
+    """:func:`clear_of`'s rounds as its docstring says them, every pair tested every round."""
+    clear = 1.0 - bodies.ENTRY_OVERLAP
+    y = y.copy()
+    for _ in range(bodies.LIFT_ROUNDS):
+        low, overlapping = y.copy(), False
+        for i in range(len(x)):
+            for j in range(len(sx)):
+                touching, dx = r[i] + sr[j], abs(x[i] - sx[j])
+                if math.hypot(dx, y[i] - sy[j]) < touching * clear:
+                    overlapping = True
+                    low[i] = min(low[i], sy[j] - math.sqrt(touching**2 - dx**2))
+            for k in range(len(x)):
+                a, b = min(i, k), max(i, k)
+                touching, dx = r[a] + r[b], abs(x[a] - x[b])
+                if k != i and math.hypot(dx, y[a] - y[b]) < touching * clear:
+                    overlapping = True
+                    if (b if y[b] <= y[a] else a) == i:
+                        low[i] = min(low[i], y[k] - math.sqrt(touching**2 - dx**2))
+        if not overlapping:
+            break
+        y = low
+    return np.maximum(y, r)
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_the_lift_finds_every_overlapping_pair(seed: int) -> None:
+    # a stream poured into a few columns (stacks many grains deep) and grains scattered
+    # over a row of solver grains, which the search by columns and heights must all find
+    rng = np.random.default_rng(seed)
+    n = 120
+    x = np.concatenate([rng.uniform(4.0, 5.5, n // 2), rng.uniform(0.0, 12.0, n // 2)])
+    y = rng.uniform(80.0, 99.0, n)
+    r = rng.choice([0.25, 0.4, 0.5], n)
+    sx, sy, sr = np.arange(0.25, 12.0, 0.5), np.full(24, 99.6), np.full(24, 0.25)
+    got = clear_of(x, y, r, sx, sy, sr)
+    assert got.tobytes() == lifted_by_every_pair(x, y, r, sx, sy, sr).tobytes()
+    assert (got < y - 5.0).any()  # some grains were lifted far, through a stack
