@@ -121,8 +121,9 @@ def test_a_strip_that_outgrows_its_region_is_reported() -> None:
         e._x, e._y, e._radius, e._grain, e._first_of, e._last_of, slots, e._cell, e._grid_w,
         e._grid_h, e._strip, e._width, e._height, e._floor_x0, e._floor_dx, e._floor_y, 2.0,
         e._partners, new.owner, new.other, new.key, new.nx, new.ny, new.dist, new.first,
-        new.count, new.stamp, e.steps, e._strip_start, e._inv_mass, e._bounds, region,
-        s.owner, s.other, s.key, s.nx, s.ny, s.dist, e._used,
+        new.count, new.stamp, e.steps, e._strip_start, e._inv_mass, e._floor_low,
+        *(getattr(e._work, q)[: len(e)] for q in ("qx", "qy", "qr", "qg", "qw")), e._bounds,
+        region, s.owner, s.other, s.key, s.nx, s.ny, s.dist, e._used,
     )  # fmt: skip
     assert count == -1
     assert new.key.tobytes() == before.tobytes()

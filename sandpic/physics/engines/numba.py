@@ -48,6 +48,7 @@ from sandpic.physics.engines.numba_contacts import (
     cells_total,
     find_contacts,
     find_contacts_parallel,
+    floor_lows,
     grid_sort,
     jit,
     strip_bounds,
@@ -132,13 +133,17 @@ class NumbaEngine:
         # _spare receives them renumbered; _work holds the grid sort's arrays
         self._n = 0
         self._bodies, self._spare = (Buffers(0, **_BODY) for _ in range(2))
-        work = ("cell", "order", "spare", "key", "spare_key")
-        self._work = Buffers(0, **dict.fromkeys(work, np.int64))
+        # and find_contacts' copies of the grains in the grid's order (qx, ...)
+        work = ("cell", "order", "spare", "key", "spare_key", "qg")
+        self._work = Buffers(
+            0, **dict.fromkeys(work, np.int64), **dict.fromkeys(("qx", "qy", "qr", "qw"), f8)
+        )
         self._ramp = np.arange(0)  # 0, 1, 2, ...: the slots
         self._digits = np.zeros(1 << RADIX_BITS, np.int64)
         self._views()
         self._floor_x0, self._floor_dx = 0.0, 1.0
         self._floor_y = np.full(2, self._height)
+        self._floor_low = floor_lows(self._floor_y)
         self._max_segments = _SEGMENTS_PER_PX * (w.width + 1)
         # a contact's key: owner grain * partners + partner (a grain, a wall, a segment)
         self._partners = n + _SEGMENTS + self._max_segments
@@ -241,6 +246,7 @@ class NumbaEngine:
             raise ValueError(f"the numba engine's floor takes at most {most} segments")
         self._floor_x0, self._floor_dx = float(x[0]), float(dx[0])
         self._floor_y = np.minimum(np.asarray(y, np.float64), self._height)
+        self._floor_low = floor_lows(self._floor_y)
 
     def step(self, n: int = 1) -> None:
         """Advance ``n`` steps (module docstring)."""
@@ -280,6 +286,7 @@ class NumbaEngine:
             new.owner[m], new.other[m], new.nx[m], new.ny[m], new.dist[m], self._vx, self._vy,
             self._inv_mass, self._grain, self._slop, self._overlap_fix, self._restitution,
             new.mass[m], new.bias[m], new.bounce[m], new.jn[m], new.jt[m], new.jb[m], new.jr[m],
+            new.inv_owner[m], new.inv_other[m],
         )  # fmt: skip
         if self._fall is None:
             self._vy += self._gravity
@@ -301,8 +308,8 @@ class NumbaEngine:
         args = (
             new.owner[m], new.other[m], new.nx[m], new.ny[m], new.mass[m], new.bias[m],
             new.bounce[m], new.jn[m], new.jt[m], new.jb[m], new.jr[m], self._vx, self._vy,
-            self._bx, self._by, self._w, self._inv_mass, self._radius, self._grain,
-            self._friction, self._rolling, self._iterations, self._strip_start,
+            self._bx, self._by, self._w, new.inv_owner[m], new.inv_other[m], self._radius,
+            self._grain, self._friction, self._rolling, self._iterations, self._strip_start,
         )  # fmt: skip
         if numba.get_num_threads() > 1 and count > PARALLEL:
             chunk = numba.set_parallel_chunksize(1)  # strips one at a time
@@ -327,15 +334,17 @@ class NumbaEngine:
         more than ``new`` holds when it is short. ``parallel``: strip by strip on every
         thread (:func:`find_contacts_parallel`), each strip's scratch region sized from its
         contacts last step; a strip that outgrows its region sends the step to one thread."""
+        n, w = self._n, self._work
         args = (
             self._x, self._y, self._radius, self._grain, self._first_of, self._last_of,
             sorted_slots, self._cell, self._grid_w, self._grid_h, self._strip, self._width,
             self._height, self._floor_x0, self._floor_dx, self._floor_y, PILE_SKIN,
             self._partners, new.owner, new.other, new.key, new.nx, new.ny, new.dist,
             new.first, new.count, new.stamp, self.steps, self._strip_start, self._inv_mass,
+            self._floor_low, w.qx[:n], w.qy[:n], w.qr[:n], w.qg[:n], w.qw[:n],
         )  # fmt: skip
         bounds, region = self._bounds, self._region
-        cells = self._work.cell[: self._n]  # each slot's grid cell, from _sorted
+        cells = w.cell[:n]  # each slot's grid cell, from _sorted
         strip_bounds(cells, sorted_slots, self._grid_h, self._strip, bounds)
         if parallel:
             last = np.diff(self._strip_start)  # each strip's contacts last step
@@ -391,7 +400,10 @@ class _Contacts(Buffers):
     step's number (the arrays by grain are never cleared). Grown, never shrunk
     (:class:`~sandpic.physics.buffers.Buffers`)."""
 
-    _FLOATS = ("nx", "ny", "dist", "mass", "bias", "bounce", "jn", "jt", "jb", "jr")
+    _FLOATS = (
+        "nx", "ny", "dist", "mass", "bias", "bounce", "jn", "jt", "jb", "jr", "inv_owner",
+        "inv_other",
+    )  # fmt: skip
     _INTS = ("owner", "other", "key", "carried")
     nx: NDArray[np.float64]
     ny: NDArray[np.float64]
@@ -403,6 +415,8 @@ class _Contacts(Buffers):
     jt: NDArray[np.float64]
     jb: NDArray[np.float64]
     jr: NDArray[np.float64]
+    inv_owner: NDArray[np.float64]
+    inv_other: NDArray[np.float64]
     owner: NDArray[np.int64]
     other: NDArray[np.int64]
     key: NDArray[np.int64]
@@ -490,10 +504,13 @@ def _wake(owner, other, vx, vy, inv_mass, awake_inv_mass, grain, wake2, woken):
 @each_thread
 def _prestep(
     owner, other, nx, ny, dist, vx, vy, inv_mass, grain, slop, fix, restitution,
-    mass, bias, bounce, jn, jt, jb, jr,
+    mass, bias, bounce, jn, jt, jb, jr, inv_owner, inv_other,
 ):  # fmt: skip
-    """Each contact's effective mass, target bias velocity and bounce (before gravity);
-    its impulses start at zero. Contact by contact, on the threads numba is given."""
+    """Each contact's effective mass, target bias velocity and bounce (before gravity), and
+    the inverse masses of its two grains (``inv_other`` 0 for a wall or block: the solver
+    reads them contact by contact, in order, where ``inv_mass[grain[i]]`` is two loads from
+    anywhere); its impulses start at zero. Contact by contact, on the threads numba is
+    given."""
     for m in numba.prange(owner.shape[0]):
         i, j = owner[m], other[m]
         wi = inv_mass[grain[i]]
@@ -503,6 +520,7 @@ def _prestep(
         else:
             wj = 0.0
             rvx, rvy = -vx[i], -vy[i]
+        inv_owner[m], inv_other[m] = wi, wj
         mass[m] = 1.0 / (wi + wj)
         bias[m] = -fix * min(0.0, dist[m] + slop)
         bounce[m] = (rvx * nx[m] + rvy * ny[m]) * restitution
@@ -574,7 +592,7 @@ def _warm_start(
 @jit
 def _solve_strip(
     start, end, owner, other, nx, ny, mass, bias, bounce, jn_acc, jt_acc, jb_acc, jr_acc,
-    vx, vy, bx, by, w, inv_mass, radius, grain, friction, rolling,
+    vx, vy, bx, by, w, inv_owner, inv_other, radius, grain, friction, rolling,
 ):  # fmt: skip
     """One round of sequential impulses over contacts ``start .. end`` (one strip's), in
     order. Each contact: the bias impulse that separates an overlap, the normal impulse
@@ -589,16 +607,11 @@ def _solve_strip(
     for m in range(start, end):
         i, j = owner[m], other[m]
         n_x, n_y = nx[m], ny[m]
-        gi = grain[i]
-        wi = inv_mass[gi]
+        wi, wj = inv_owner[m], inv_other[m]
         if j >= 0:
-            gj = grain[j]
-            wj = inv_mass[gj]
             rvx, rvy = vx[j] - vx[i], vy[j] - vy[i]
             rbx, rby = bx[j] - bx[i], by[j] - by[i]
         else:
-            gj = gi
-            wj = 0.0
             rvx, rvy = -vx[i], -vy[i]
             rbx, rby = -bx[i], -by[i]
         k = mass[m]
@@ -607,8 +620,8 @@ def _solve_strip(
         vrt = -rvx * n_y + rvy * n_x
         kt = k
         if rotate:
-            ri = radius[gi]
-            rj = radius[gj] if j >= 0 else 0.0
+            ri = radius[grain[i]]
+            rj = radius[grain[j]] if j >= 0 else 0.0
             spin_i = _SPIN * wi / (ri * ri)  # inverse moments of inertia
             spin_j = _SPIN * wj / (rj * rj) if j >= 0 else 0.0
             wrj = w[j] * rj if j >= 0 else 0.0
@@ -653,7 +666,7 @@ def _solve_strip(
 @jit
 def _solve_serial(
     owner, other, nx, ny, mass, bias, bounce, jn_acc, jt_acc, jb_acc, jr_acc, vx, vy, bx, by,
-    w, inv_mass, radius, grain, friction, rolling, iterations, strip_start,
+    w, inv_owner, inv_other, radius, grain, friction, rolling, iterations, strip_start,
 ):  # fmt: skip
     """Sequential impulses over the contacts, ``iterations`` rounds, on one thread: in a
     round the even strips, then the odd ones (:func:`_solve_strip`), in the order that
@@ -664,15 +677,15 @@ def _solve_serial(
             for s in range(parity, strips, 2):
                 _solve_strip(
                     strip_start[s], strip_start[s + 1], owner, other, nx, ny, mass, bias,
-                    bounce, jn_acc, jt_acc, jb_acc, jr_acc, vx, vy, bx, by, w, inv_mass,
-                    radius, grain, friction, rolling,
+                    bounce, jn_acc, jt_acc, jb_acc, jr_acc, vx, vy, bx, by, w, inv_owner,
+                    inv_other, radius, grain, friction, rolling,
                 )  # fmt: skip
 
 
 @numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")
 def _solve_parallel(
     owner, other, nx, ny, mass, bias, bounce, jn_acc, jt_acc, jb_acc, jr_acc, vx, vy, bx, by,
-    w, inv_mass, radius, grain, friction, rolling, iterations, strip_start,
+    w, inv_owner, inv_other, radius, grain, friction, rolling, iterations, strip_start,
 ):  # fmt: skip
     """:func:`_solve_serial` on every thread: the strips of one parity are two strips
     apart, so no grain is in two of them and they run at once, each in its own order; the
@@ -690,5 +703,5 @@ def _solve_parallel(
                 _solve_strip(
                     strip_start[s], strip_start[s + 1], owner, other, nx, ny, mass,
                     bias, bounce, jn_acc, jt_acc, jb_acc, jr_acc, vx, vy, bx, by, w,
-                    inv_mass, radius, grain, friction, rolling,
+                    inv_owner, inv_other, radius, grain, friction, rolling,
                 )  # fmt: skip

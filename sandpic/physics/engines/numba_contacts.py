@@ -19,6 +19,8 @@ __all__ = [
     "RADIX_BITS",
     "cell_of",
     "cells_total",
+    "floor_lows",
+    "FLOOR_BLOCK",
     "disc_block",
     "find_contacts",
     "find_contacts_parallel",
@@ -31,6 +33,8 @@ __all__ = [
 
 #: Bits of a cell's index sorted per pass of the grid's radix sort.
 RADIX_BITS = 11
+#: Knots of the settled pile's polyline summed up by one entry of :func:`floor_lows`.
+FLOOR_BLOCK = 8
 
 #: The engine's kernels: compiled once and cached on disk, IEEE arithmetic (no fastmath).
 jit = numba.njit(cache=True, nogil=True, fastmath=False, error_model="numpy")
@@ -53,6 +57,23 @@ def cell_of(x, y, cell, gw, gh, sw):
 def cells_total(gw: int, gh: int, sw: int) -> int:
     """Cells of the grid, whole strips of ``sw`` columns (:func:`grid_index`)."""
     return ((gw + sw - 1) // sw) * sw * gh
+
+
+def floor_lows(floor_y: np.ndarray) -> np.ndarray:
+    """The highest point (least window y) of each run of the polyline's knots
+    ``q * FLOOR_BLOCK .. (q + 1) * FLOOR_BLOCK``: a disc wholly above it meets no block of
+    the run, which :func:`find_contacts` then passes without testing them one by one.
+
+    Examples
+    --------
+    >>> floor_lows(np.array([9.0, 8.0, 7.0, 6.0, 5.0, 4.0, 3.0, 2.0, 1.0, 0.5, 4.0])).tolist()
+    [1.0, 0.5]
+    """
+    runs = (floor_y.shape[0] - 2) // FLOOR_BLOCK + 1
+    padded = np.full(runs * FLOOR_BLOCK + 1, np.inf)
+    padded[: floor_y.shape[0]] = floor_y
+    inner = padded[:-1].reshape(runs, FLOOR_BLOCK).min(axis=1)
+    return np.minimum(inner, padded[FLOOR_BLOCK::FLOOR_BLOCK])
 
 
 @jit
@@ -120,7 +141,7 @@ def grid_sort(
 def find_contacts(
     x, y, radius, grain, first_of, last_of, sorted_slots, cell, gw, gh, sw, width, height,
     floor_x0, floor_dx, floor_y, skin, partners, owner, other, key, nx, ny, dist,
-    first, count, stamp, step, strip_start, inv_mass, bounds,
+    first, count, stamp, step, strip_start, inv_mass, floor_low, qx, qy, qr, qg, qw, bounds,
 ):  # fmt: skip
     """Every overlapping pair once (the grain met first in grid order owns it), then each
     grain's walls and floor blocks, a grain's contacts together (``first``, ``count`` and
@@ -129,15 +150,23 @@ def find_contacts(
     grain with a wall or block. The contacts of strip ``s`` of the grid are
     ``strip_start[s] .. strip_start[s + 1]``: their grains lie in it and the strips beside
     (its sorted slots are ``bounds[s] .. bounds[s + 1]``, :func:`strip_bounds`). On one
-    thread, in grid order (:func:`find_contacts_parallel` gives the same bytes)."""
+    thread, in grid order (:func:`find_contacts_parallel` gives the same bytes).
+
+    The grains' positions, radii, grains and inverse masses are first copied in the grid's
+    order into ``qx``, ``qy``, ``qr``, ``qg`` and ``qw`` (work arrays as long as
+    ``sorted_slots``), so that a cell's grains are read from consecutive places;
+    ``floor_low`` is :func:`floor_lows` of ``floor_y``."""
+    for a in range(sorted_slots.shape[0]):
+        _gather(a, x, y, radius, grain, inv_mass, sorted_slots, qx, qy, qr, qg, qw)
     m = 0
     strips = strip_start.shape[0] - 1
     for s in range(strips):
         strip_start[s] = m
         m = _strip_contacts(
-            bounds[s], bounds[s + 1], m, key.shape[0], x, y, radius, grain, first_of, last_of,
-            sorted_slots, cell, gw, gh, sw, width, height, floor_x0, floor_dx, floor_y, skin,
-            partners, owner, other, key, nx, ny, dist, first, count, stamp, step, inv_mass,
+            bounds[s], bounds[s + 1], m, key.shape[0], qx, qy, qr, qg, qw, first_of, last_of,
+            sorted_slots, cell, gw, gh, sw, width, height, floor_x0, floor_dx, floor_y,
+            floor_low, skin, partners, owner, other, key, nx, ny, dist, first, count, stamp,
+            step, radius.shape[0],
         )  # fmt: skip
     strip_start[strips] = m
     return m
@@ -165,8 +194,8 @@ def strip_bounds(cells, sorted_slots, gh, sw, bounds):
 def find_contacts_parallel(
     x, y, radius, grain, first_of, last_of, sorted_slots, cell, gw, gh, sw, width, height,
     floor_x0, floor_dx, floor_y, skin, partners, owner, other, key, nx, ny, dist,
-    first, count, stamp, step, strip_start, inv_mass, bounds, region, s_owner, s_other,
-    s_key, s_nx, s_ny, s_dist, used,
+    first, count, stamp, step, strip_start, inv_mass, floor_low, qx, qy, qr, qg, qw, bounds,
+    region, s_owner, s_other, s_key, s_nx, s_ny, s_dist, used,
 ):  # fmt: skip
     """:func:`find_contacts` on every thread, with the same bytes. The strips of the grid
     (sorted slots ``bounds[s] .. bounds[s + 1]``, :func:`strip_bounds`) are found at once,
@@ -174,13 +203,15 @@ def find_contacts_parallel(
     then copied in strip order into place. Returns the count, or -1 when a strip had more
     contacts than its region holds (then call :func:`find_contacts`). Called with a chunk
     size of 1, strips are handed out one at a time (contacts crowd where the pile stands)."""
+    for a in numba.prange(sorted_slots.shape[0]):
+        _gather(a, x, y, radius, grain, inv_mass, sorted_slots, qx, qy, qr, qg, qw)
     strips = strip_start.shape[0] - 1
     for s in numba.prange(strips):
         m = _strip_contacts(
-            bounds[s], bounds[s + 1], region[s], region[s + 1], x, y, radius, grain, first_of,
+            bounds[s], bounds[s + 1], region[s], region[s + 1], qx, qy, qr, qg, qw, first_of,
             last_of, sorted_slots, cell, gw, gh, sw, width, height, floor_x0, floor_dx,
-            floor_y, skin, partners, s_owner, s_other, s_key, s_nx, s_ny, s_dist, first,
-            count, stamp, step, inv_mass,
+            floor_y, floor_low, skin, partners, s_owner, s_other, s_key, s_nx, s_ny, s_dist,
+            first, count, stamp, step, radius.shape[0],
         )  # fmt: skip
         used[s] = m - region[s]
     total = 0
@@ -204,21 +235,29 @@ def find_contacts_parallel(
 
 
 @jit
+def _gather(a, x, y, radius, grain, inv_mass, sorted_slots, qx, qy, qr, qg, qw):
+    """Sorted slot ``a``'s grain into the work arrays of :func:`find_contacts`."""
+    i = sorted_slots[a]
+    g = grain[i]
+    qx[a], qy[a], qr[a], qg[a], qw[a] = x[i], y[i], radius[g], g, inv_mass[g]
+
+
+@jit
 def _strip_contacts(
-    a0, a1, m, cap, x, y, radius, grain, first_of, last_of, sorted_slots, cell, gw, gh, sw,
-    width, height, floor_x0, floor_dx, floor_y, skin, partners, owner, other, key, nx, ny,
-    dist, first, count, stamp, step, inv_mass,
+    a0, a1, m, cap, qx, qy, qr, qg, qw, first_of, last_of, sorted_slots, cell, gw, gh, sw,
+    width, height, floor_x0, floor_dx, floor_y, floor_low, skin, partners, owner, other,
+    key, nx, ny, dist, first, count, stamp, step, n_grains,
 ):  # fmt: skip
     """The contacts that the grains at sorted slots ``a0 .. a1`` own, written from ``m``
-    while below ``cap`` (:func:`find_contacts`); returns the count after them."""
-    n_grains = radius.shape[0]
+    while below ``cap`` (:func:`find_contacts`, whose work arrays ``q*`` hold the grains
+    in sorted order); returns the count after them."""
     segments = floor_y.shape[0] - 1
     for a in range(a0, a1):
         i = sorted_slots[a]
-        gi = grain[i]
+        gi = qg[a]
         first[gi], stamp[gi] = m, step
-        xi, yi, ri = x[i], y[i], radius[gi]
-        asleep = inv_mass[gi] == 0.0
+        xi, yi, ri = qx[a], qy[a], qr[a]
+        asleep = qw[a] == 0.0
         cx = min(max(math.floor(xi / cell), 0), gw - 1)
         cy = min(max(math.floor(yi / cell), 0), gh - 1)
         own = grid_index(cx, cy, sw, gh)
@@ -234,14 +273,12 @@ def _strip_contacts(
                 if c < own:  # each pair once: owned by the grain earlier in grid order
                     continue
                 for b in range(first_of[c], last_of[c]):
-                    j = sorted_slots[b]
                     if c == own and b <= a:
                         continue
-                    gj = grain[j]
-                    if asleep and inv_mass[gj] == 0.0:
+                    if asleep and qw[b] == 0.0:
                         continue
-                    dx, dy = x[j] - xi, y[j] - yi
-                    reach = ri + radius[gj]
+                    dx, dy = qx[b] - xi, qy[b] - yi
+                    reach = ri + qr[b]
                     d2 = dx * dx + dy * dy
                     if d2 >= reach * reach:
                         continue
@@ -252,8 +289,8 @@ def _strip_contacts(
                         else:
                             nx[m], ny[m] = 0.0, -1.0
                         dist[m] = d - reach
-                        owner[m], other[m] = i, j
-                        key[m] = gi * partners + gj
+                        owner[m], other[m] = i, sorted_slots[b]
+                        key[m] = gi * partners + qg[b]
                     m += 1
         if asleep:
             count[gi] = m - first[gi]
@@ -274,6 +311,12 @@ def _strip_contacts(
         # the settled pile's blocks under the grain (where the pile has risen)
         k0 = max(math.floor((xi - ri - floor_x0) / floor_dx) - 1, 0)
         k1 = min(math.floor((xi + ri - floor_x0) / floor_dx) + 1, segments - 1)
+        top = np.inf  # the highest knot of the runs holding knots k0 .. k1 + 1
+        for q in range(k0 // FLOOR_BLOCK, k1 // FLOOR_BLOCK + 1):
+            top = min(top, floor_low[q])
+        if yi + ri <= top:  # wholly above every block it spans (each is tested so below)
+            count[gi] = m - first[gi]
+            continue
         for k in range(k0, k1 + 1):
             ya, yb = floor_y[k], floor_y[k + 1]
             if (ya >= height and yb >= height) or yi + ri <= min(ya, yb):
