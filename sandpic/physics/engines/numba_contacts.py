@@ -203,9 +203,10 @@ def find_contacts_parallel(
     then copied in strip order into place. Returns the count, or -1 when a strip had more
     contacts than its region holds (then call :func:`find_contacts`). Called with a chunk
     size of 1, strips are handed out one at a time (contacts crowd where the pile stands)."""
-    for a in numba.prange(sorted_slots.shape[0]):
-        _gather(a, x, y, radius, grain, inv_mass, sorted_slots, qx, qy, qr, qg, qw)
     strips = strip_start.shape[0] - 1
+    for s in numba.prange(strips):  # strip by strip: the chunk size of 1 is a strip's
+        for a in range(bounds[s], bounds[s + 1]):
+            _gather(a, x, y, radius, grain, inv_mass, sorted_slots, qx, qy, qr, qg, qw)
     for s in numba.prange(strips):
         m = _strip_contacts(
             bounds[s], bounds[s + 1], region[s], region[s + 1], qx, qy, qr, qg, qw, first_of,
