@@ -286,7 +286,6 @@ class NumbaEngine:
             new.owner[m], new.other[m], new.nx[m], new.ny[m], new.dist[m], self._vx, self._vy,
             self._inv_mass, self._grain, self._slop, self._overlap_fix, self._restitution,
             new.mass[m], new.bias[m], new.bounce[m], new.jn[m], new.jt[m], new.jb[m], new.jr[m],
-            new.inv_owner[m], new.inv_other[m],
         )  # fmt: skip
         if self._fall is None:
             self._vy += self._gravity
@@ -308,8 +307,8 @@ class NumbaEngine:
         args = (
             new.owner[m], new.other[m], new.nx[m], new.ny[m], new.mass[m], new.bias[m],
             new.bounce[m], new.jn[m], new.jt[m], new.jb[m], new.jr[m], self._vx, self._vy,
-            self._bx, self._by, self._w, new.inv_owner[m], new.inv_other[m], self._radius,
-            self._grain, self._friction, self._rolling, self._iterations, self._strip_start,
+            self._bx, self._by, self._w, self._inv_mass, self._radius, self._grain,
+            self._friction, self._rolling, self._iterations, self._strip_start,
         )  # fmt: skip
         if numba.get_num_threads() > 1 and count > PARALLEL:
             chunk = numba.set_parallel_chunksize(1)  # strips one at a time
@@ -400,10 +399,7 @@ class _Contacts(Buffers):
     step's number (the arrays by grain are never cleared). Grown, never shrunk
     (:class:`~sandpic.physics.buffers.Buffers`)."""
 
-    _FLOATS = (
-        "nx", "ny", "dist", "mass", "bias", "bounce", "jn", "jt", "jb", "jr", "inv_owner",
-        "inv_other",
-    )  # fmt: skip
+    _FLOATS = ("nx", "ny", "dist", "mass", "bias", "bounce", "jn", "jt", "jb", "jr")
     _INTS = ("owner", "other", "key", "carried")
     nx: NDArray[np.float64]
     ny: NDArray[np.float64]
@@ -415,8 +411,6 @@ class _Contacts(Buffers):
     jt: NDArray[np.float64]
     jb: NDArray[np.float64]
     jr: NDArray[np.float64]
-    inv_owner: NDArray[np.float64]
-    inv_other: NDArray[np.float64]
     owner: NDArray[np.int64]
     other: NDArray[np.int64]
     key: NDArray[np.int64]
@@ -504,13 +498,10 @@ def _wake(owner, other, vx, vy, inv_mass, awake_inv_mass, grain, wake2, woken):
 @each_thread
 def _prestep(
     owner, other, nx, ny, dist, vx, vy, inv_mass, grain, slop, fix, restitution,
-    mass, bias, bounce, jn, jt, jb, jr, inv_owner, inv_other,
+    mass, bias, bounce, jn, jt, jb, jr,
 ):  # fmt: skip
-    """Each contact's effective mass, target bias velocity and bounce (before gravity), and
-    the inverse masses of its two grains (``inv_other`` 0 for a wall or block: the solver
-    reads them contact by contact, in order, where ``inv_mass[grain[i]]`` is two loads from
-    anywhere); its impulses start at zero. Contact by contact, on the threads numba is
-    given."""
+    """Each contact's effective mass, target bias velocity and bounce (before gravity);
+    its impulses start at zero. Contact by contact, on the threads numba is given."""
     for m in numba.prange(owner.shape[0]):
         i, j = owner[m], other[m]
         wi = inv_mass[grain[i]]
@@ -520,7 +511,6 @@ def _prestep(
         else:
             wj = 0.0
             rvx, rvy = -vx[i], -vy[i]
-        inv_owner[m], inv_other[m] = wi, wj
         mass[m] = 1.0 / (wi + wj)
         bias[m] = -fix * min(0.0, dist[m] + slop)
         bounce[m] = (rvx * nx[m] + rvy * ny[m]) * restitution
@@ -592,7 +582,7 @@ def _warm_start(
 @jit
 def _solve_strip(
     start, end, owner, other, nx, ny, mass, bias, bounce, jn_acc, jt_acc, jb_acc, jr_acc,
-    vx, vy, bx, by, w, inv_owner, inv_other, radius, grain, friction, rolling,
+    vx, vy, bx, by, w, inv_mass, radius, grain, friction, rolling,
 ):  # fmt: skip
     """One round of sequential impulses over contacts ``start .. end`` (one strip's), in
     order. Each contact: the bias impulse that separates an overlap, the normal impulse
@@ -607,11 +597,16 @@ def _solve_strip(
     for m in range(start, end):
         i, j = owner[m], other[m]
         n_x, n_y = nx[m], ny[m]
-        wi, wj = inv_owner[m], inv_other[m]
+        gi = grain[i]
+        wi = inv_mass[gi]
         if j >= 0:
+            gj = grain[j]
+            wj = inv_mass[gj]
             rvx, rvy = vx[j] - vx[i], vy[j] - vy[i]
             rbx, rby = bx[j] - bx[i], by[j] - by[i]
         else:
+            gj = gi
+            wj = 0.0
             rvx, rvy = -vx[i], -vy[i]
             rbx, rby = -bx[i], -by[i]
         k = mass[m]
@@ -620,8 +615,8 @@ def _solve_strip(
         vrt = -rvx * n_y + rvy * n_x
         kt = k
         if rotate:
-            ri = radius[grain[i]]
-            rj = radius[grain[j]] if j >= 0 else 0.0
+            ri = radius[gi]
+            rj = radius[gj] if j >= 0 else 0.0
             spin_i = _SPIN * wi / (ri * ri)  # inverse moments of inertia
             spin_j = _SPIN * wj / (rj * rj) if j >= 0 else 0.0
             wrj = w[j] * rj if j >= 0 else 0.0
@@ -666,7 +661,7 @@ def _solve_strip(
 @jit
 def _solve_serial(
     owner, other, nx, ny, mass, bias, bounce, jn_acc, jt_acc, jb_acc, jr_acc, vx, vy, bx, by,
-    w, inv_owner, inv_other, radius, grain, friction, rolling, iterations, strip_start,
+    w, inv_mass, radius, grain, friction, rolling, iterations, strip_start,
 ):  # fmt: skip
     """Sequential impulses over the contacts, ``iterations`` rounds, on one thread: in a
     round the even strips, then the odd ones (:func:`_solve_strip`), in the order that
@@ -677,15 +672,15 @@ def _solve_serial(
             for s in range(parity, strips, 2):
                 _solve_strip(
                     strip_start[s], strip_start[s + 1], owner, other, nx, ny, mass, bias,
-                    bounce, jn_acc, jt_acc, jb_acc, jr_acc, vx, vy, bx, by, w, inv_owner,
-                    inv_other, radius, grain, friction, rolling,
+                    bounce, jn_acc, jt_acc, jb_acc, jr_acc, vx, vy, bx, by, w, inv_mass,
+                    radius, grain, friction, rolling,
                 )  # fmt: skip
 
 
 @numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")
 def _solve_parallel(
     owner, other, nx, ny, mass, bias, bounce, jn_acc, jt_acc, jb_acc, jr_acc, vx, vy, bx, by,
-    w, inv_owner, inv_other, radius, grain, friction, rolling, iterations, strip_start,
+    w, inv_mass, radius, grain, friction, rolling, iterations, strip_start,
 ):  # fmt: skip
     """:func:`_solve_serial` on every thread: the strips of one parity are two strips
     apart, so no grain is in two of them and they run at once, each in its own order; the
@@ -703,5 +698,5 @@ def _solve_parallel(
                 _solve_strip(
                     strip_start[s], strip_start[s + 1], owner, other, nx, ny, mass,
                     bias, bounce, jn_acc, jt_acc, jb_acc, jr_acc, vx, vy, bx, by, w,
-                    inv_owner, inv_other, radius, grain, friction, rolling,
+                    inv_mass, radius, grain, friction, rolling,
                 )  # fmt: skip
