@@ -105,6 +105,8 @@ def fit(rows: list[dict[str, Any]]) -> None:
 
     from sandpic.registry import MODELS
     from sandpic.scene import Physics
+    from sandpic.scene_file import resolve_scene
+    from sandpic.sweep.cost import cell_count
 
     body = [r for r in rows if MODELS[r["model"]].engine]
     keys = sorted({(r["model"], r["engine"]) for r in body})
@@ -133,11 +135,26 @@ def fit(rows: list[dict[str, Any]]) -> None:
         value = np.exp(c) if name.startswith("a ") or name == "WATER_COST" else c
         print(f"{name:<26} {value:.3g}")
     fast = [r for r in rows if not MODELS[r["model"]].engine]
+    cells = {r["id"]: cell_count(resolve_scene(Path(r["scene"]), r["values"])) for r in fast}
     for r in fast:
-        print(f"{r['model']:<13} {r['grains']:>7} grains  deposit {r['deposit_s']:.3f} s")
-    grains = np.array([r["grains"] * r["flips"] for r in fast], float)
-    other = np.array([r["measured_s"] - r["deposit_s"] for r in fast])
-    slope, intercept = np.polyfit(grains, other, 1)
+        print(
+            f"{r['model']:<13} {r['engine']:<7} {r['grains']:>7} grains {cells[r['id']]:>4} cells"
+            f"  deposit {r['deposit_s']:.3f} s"
+        )
+    heightfield = [r for r in fast if r["model"] == "heightfield"]
+    (per_cell, per_grain), *_ = np.linalg.lstsq(
+        np.array([[cells[r["id"]], r["grains"] / 1e5] for r in heightfield], float),
+        np.array([r["deposit_s"] for r in heightfield]),
+        rcond=None,
+    )
+    print(f"heightfield: a = {per_grain:.3g}, cell_cost = {per_cell:.3g}")
+    # the rest of a run against its grains, each run's error relative to its own time (the
+    # small runs' few hundredths of a second weigh as much as the large runs' tenths);
+    # surface_flow on pymunk spends 0.3 s outside its deposit that no other run does
+    rest = [r for r in fast if (r["model"], r["engine"]) != ("surface_flow", "pymunk")]
+    grains = np.array([r["grains"] * r["flips"] for r in rest], float)
+    other = np.array([r["measured_s"] - r["deposit_s"] for r in rest])
+    slope, intercept = np.polyfit(grains, other, 1, w=1 / other)
     print(f"SECONDS_PER_RUN = {intercept:.3f}, SECONDS_PER_GRAIN_OTHER = {slope:.2e}")
 
 

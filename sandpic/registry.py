@@ -68,7 +68,9 @@ class Model:
     ``a * (grains / 1e5) * (width / 1000) ** b * (height / 100) ** c`` seconds on one core
     of the benchmark machine, ``height`` the window's in px, before the settings that
     change a body model's work (:mod:`sandpic.sweep.cost`); a model without an engine has
-    one entry, :data:`ANY_ENGINE`.
+    one entry, :data:`ANY_ENGINE`. ``cell_cost``: seconds more for each cell of the run's
+    segmentation, for a model whose work grows with the cells (``heightfield`` pours each
+    cell in batches of a share of its grains).
     """
 
     name: str
@@ -77,6 +79,7 @@ class Model:
     cost: Mapping[str, tuple[float, float]]
     engine: bool = False
     height_cost: float = 0.0
+    cell_cost: float = 0.0
     defaults: Mapping[str, Any] = field(default_factory=dict)
     engine_defaults: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     check: Callable[[Any], tuple[str, str] | None] | None = None
@@ -192,7 +195,10 @@ MODELS: dict[str, Model] = {
             "heightfield",
             "sandpic.physics.heightfield:simulate",
             "the fast model: cones at the angle of repose, batch by batch, no contacts",
-            cost={ANY_ENGINE: (0.045, 0.0)},  # 350,000 grains in 0.15-0.9 s
+            # 350,000 grains in 0.15-1.0 s: about 100 batches a cell, 33 us each;
+            # (benchmarks/results/estimates.json: 16-291 cells, 3.2-4.4 ms a cell)
+            cost={ANY_ENGINE: (0.014, 0.0)},
+            cell_cost=3.25e-3,
             check=_layer_keys,
         ),
         Model(

@@ -3,7 +3,8 @@
 A run's deposit is its model's cost on its engine (``Model.cost``, ``(a, b)``, and
 ``Model.height_cost``): ``a * (grains / 1e5) * (width / 1000) ** b * (height / 100) ** c``
 seconds, ``height`` the window's in px (the grains fall further and stay in flight or in
-the solver longer; a run's steps grow as its height does). A body model's grows further with its
+the solver longer; a run's steps grow as its height does), and ``Model.cell_cost`` for each
+cell of its segmentation (:func:`cell_count`). A body model's grows further with its
 solver's work and with what keeps its grains moving: ``substeps ** SUBSTEP_COST``,
 ``(iterations / its default) ** ITERATION_COST``, the friction away from 0.4 either way (lower
 friction spreads the pile and it takes longer to come to rest; higher holds grains on
@@ -22,8 +23,11 @@ estimates to those measurements.
 
 from __future__ import annotations
 
+import numpy as np
+
 from sandpic.physics import MODELS
 from sandpic.scene import Physics, Scene
+from sandpic.segment import region_shapes
 
 __all__ = [
     "BODIES_IN_FLIGHT_COST",
@@ -35,14 +39,15 @@ __all__ = [
     "SECONDS_PER_RUN",
     "SUBSTEP_COST",
     "WATER_COST",
+    "cell_count",
     "estimate_seconds",
     "friction_cost",
 ]
 
 #: Initialization, segmentation, order, rendering and writing the run file, per grain.
-SECONDS_PER_GRAIN_OTHER = 1.2e-6
+SECONDS_PER_GRAIN_OTHER = 9.7e-7
 #: A run's own start-up, past its stages (imports are warm).
-SECONDS_PER_RUN = 0.05
+SECONDS_PER_RUN = 0.033
 #: A body model's cost grows as ``substeps ** SUBSTEP_COST``: a substep solves again, but the
 #: run comes to rest in fewer of its steps (``benchmarks/results/convergence.json``: 2, 4
 #: and 8 substeps took 1.82, 3.57 and 7.34 times as long as 1).
@@ -81,6 +86,24 @@ def friction_cost(friction: float) -> float:
     return float((mu / 0.4) ** FRICTION_HIGH)
 
 
+#: Cells of each region's segmentation already counted, by the region and its scene's file
+#: (a sketch's path is resolved against it).
+_CELLS: dict[tuple[object, object], int] = {}
+
+
+def cell_count(scene: Scene) -> int:
+    """The cells ``scene``'s segmentation cuts its regions into, as one fixed seed cuts them
+    (a random cover's count moves little with the seed: fig16's 273-291 over three seeds),
+    each region's counted once per process."""
+    total = 0
+    for k, region in enumerate(scene.regions):
+        key = (region, scene.source)
+        if key not in _CELLS:
+            _CELLS[key] = len(region_shapes(scene, k, rng=np.random.default_rng(0)))
+        total += _CELLS[key]
+    return total
+
+
 def estimate_seconds(scene: Scene) -> float:
     """Seconds one run of ``scene`` should take on one core (module docstring)."""
     w = scene.window
@@ -89,6 +112,8 @@ def estimate_seconds(scene: Scene) -> float:
     model = MODELS[p.model]
     a, b = model.cost_on(p.engine)
     deposit = a * (grains / 1e5) * (w.width / 1000) ** b * (w.height / 100) ** model.height_cost
+    if model.cell_cost:
+        deposit += model.cell_cost * cell_count(scene)
     if model.engine:
         default = Physics(model=p.model, engine=p.engine).iterations
         deposit *= p.substep_count**SUBSTEP_COST

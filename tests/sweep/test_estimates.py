@@ -4,7 +4,7 @@
 and dearest run by estimate, each computed alone on one thread on a quiet machine
 (``benchmarks/bench_estimates.py``). Today's plan of each sweep must estimate its sample
 within 1.25 times the sample's measured time: a change to the cost model, to a sweep or to
-the physics' speed that breaks this fails here, until the sample is measured again. Four
+the physics' speed that breaks this fails here, until the sample is measured again. Two
 sweeps miss it today (:data:`MISSES`); they may not get further off.
 """
 
@@ -25,14 +25,11 @@ SWEEPS = sorted(p.name for p in (ROOT / "sweeps").glob("*.toml"))
 #: How far an estimate may be from the measured time, either way.
 WITHIN = 1.25
 #: The sweeps whose estimate misses today, and by how much (estimate over measured): the
-#: study scene's ``full`` runs cost less a grain than the other scenes' at their height
-#: (``models``, ``speed-vs-error-converged``); ``heightfield`` on fig16 takes seven times the
-#: steps it takes on fig14 (``palette``); fig18's stages but the deposit cost less than the
-#: other full-size scenes' (``patterns``). The cost model sees no cells or steps.
+#: study scene's ``full`` runs at 10 iterations cost less a grain than the other scenes' at
+#: their height (0.65-0.71 of the cost model's fit to every body run, where the fig9 scenes'
+#: are 0.8-1.3), and the cost model reads nothing that tells the scenes apart.
 MISSES = {
     "models.toml": 1.30,
-    "palette.toml": 0.46,
-    "patterns.toml": 1.37,
     "speed-vs-error-converged.toml": 1.29,
 }
 
