@@ -16,14 +16,14 @@ import numba
 import numpy as np
 
 __all__ = [
+    "FLOOR_BLOCK",
     "RADIX_BITS",
     "cell_of",
     "cells_total",
-    "floor_lows",
-    "FLOOR_BLOCK",
     "disc_block",
     "find_contacts",
     "find_contacts_parallel",
+    "floor_lows",
     "grid_index",
     "grid_sort",
     "jit",
