@@ -97,7 +97,7 @@ class Pile:
             )
             protected = covered & (~slow | kept)
             if protected.any():
-                stay = chosen & self._over(x, radius, tops, protected, height)
+                stay = self._over(x, radius, tops, protected, height, among=chosen)
                 if not stay.any():  # covered where the old polyline runs high: leave be
                     ignored |= protected
                 chosen &= ~stay
@@ -121,8 +121,13 @@ class Pile:
         tops: NDArray[np.float64],
         protected: NDArray[np.bool_],
         height: NDArray[np.float64],
+        *,
+        among: NDArray[np.bool_],
     ) -> NDArray[np.bool_]:
-        """Grains whose disc reaches a knot next to a protected grain and rises above
-        that grain's centre: the grains that would cover it."""
+        """Grains ``among`` those given whose disc reaches a knot next to a protected grain
+        and rises above that grain's centre: the grains that would cover it (the others
+        are not tested: a disc's answer is its own)."""
         guard = self.settled.lowest_near(x[protected], radius[protected], height[protected])
-        return self.settled.reaches_above(x, radius, tops, guard)
+        over = np.zeros_like(among)
+        over[among] = self.settled.reaches_above(x[among], radius[among], tops[among], guard)
+        return over
