@@ -138,8 +138,8 @@ def fit(rows: list[dict[str, Any]]) -> None:
     cells = {r["id"]: cell_count(resolve_scene(Path(r["scene"]), r["values"])) for r in fast}
     for r in fast:
         print(
-            f"{r['model']:<13} {r['engine']:<7} {r['grains']:>7} grains {cells[r['id']]:>4} cells"
-            f"  deposit {r['deposit_s']:.3f} s"
+            f"{r['model']:<13} {r['engine']:<7} {r['grains']:>7} grains"
+            f" {cells[r['id']]:>6.1f} cells  deposit {r['deposit_s']:.3f} s"
         )
     heightfield = [r for r in fast if r["model"] == "heightfield"]
     (per_cell, per_grain), *_ = np.linalg.lstsq(

@@ -195,10 +195,10 @@ MODELS: dict[str, Model] = {
             "heightfield",
             "sandpic.physics.heightfield:simulate",
             "the fast model: cones at the angle of repose, batch by batch, no contacts",
-            # 350,000 grains in 0.15-1.0 s: about 100 batches a cell, 33 us each;
-            # (benchmarks/results/estimates.json: 16-291 cells, 3.2-4.4 ms a cell)
-            cost={ANY_ENGINE: (0.014, 0.0)},
-            cell_cost=3.25e-3,
+            # 350,000 grains in 0.15-1.0 s: about 100 batches a cell, 33 us each
+            # (benchmarks/results/estimates.json: 12-286 cells, cell_count's 5-328)
+            cost={ANY_ENGINE: (0.022, 0.0)},
+            cell_cost=2.74e-3,
             check=_layer_keys,
         ),
         Model(

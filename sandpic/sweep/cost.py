@@ -23,14 +23,14 @@ estimates to those measurements.
 
 from __future__ import annotations
 
-import numpy as np
+import math
 
 from sandpic.physics import MODELS
 from sandpic.scene import Physics, Scene
-from sandpic.segment import region_shapes
 
 __all__ = [
     "BODIES_IN_FLIGHT_COST",
+    "CELLS_PER_AREA",
     "FRICTION_HIGH",
     "FRICTION_LOW",
     "ITERATION_COST",
@@ -86,21 +86,42 @@ def friction_cost(friction: float) -> float:
     return float((mu / 0.4) ** FRICTION_HIGH)
 
 
-#: Cells of each region's segmentation already counted, by the region and its scene's file
-#: (a sketch's path is resolved against it).
-_CELLS: dict[tuple[object, object], int] = {}
+#: The cells a segmentation cuts a region into, over the region's area divided by that of
+#: one of its ellipses (semi-axes at the middle of their ranges, each clipped to the
+#: region): a random cover overlaps its ellipses, a sketch adds its arcs' own, a pattern
+#: tiles (the sample's regions, each segmented with one seed, gave 2.3-3.9, 3.2-4.3 and
+#: 0.87-0.95 times the area's ratio).
+CELLS_PER_AREA = {"ellipses": 2.6, "sketch": 4.0, "pattern": 0.9}
 
 
-def cell_count(scene: Scene) -> int:
-    """The cells ``scene``'s segmentation cuts its regions into, as one fixed seed cuts them
-    (a random cover's count moves little with the seed: fig16's 273-291 over three seeds),
-    each region's counted once per process."""
-    total = 0
-    for k, region in enumerate(scene.regions):
-        key = (region, scene.source)
-        if key not in _CELLS:
-            _CELLS[key] = len(region_shapes(scene, k, rng=np.random.default_rng(0)))
-        total += _CELLS[key]
+def cell_count(scene: Scene) -> float:
+    """About how many cells ``scene``'s segmentation cuts its regions into
+    (:data:`CELLS_PER_AREA`), from its keys alone: planning segments nothing.
+
+    Examples
+    --------
+    >>> from sandpic.scene import Initialization, Region, Segmentation, Window
+    >>> seg = Segmentation(semi_major=(20.0, 40.0), eccentricity=(0.0, 0.0))
+    >>> region = Region(0, 300, 40, 100, Initialization(), seg)
+    >>> scene = Scene(window=Window(300, 100, 60), regions=(region,))
+    >>> round(cell_count(scene), 1)  # 300 x 60 px over a disc 60 px across: 6.4 discs
+    16.6
+    """
+    total = 0.0
+    for region in scene.regions:
+        seg = region.segmentation
+        width, height = region.x1 - region.x0, region.y1 - region.y0
+        shapes = (
+            [(row.semi_major, row.eccentricity) for row in seg.rows]
+            if seg.method == "pattern"
+            else [(seg.semi_major, seg.eccentricity)]
+        )
+        areas = []
+        for (a0, a1), (e0, e1) in shapes:
+            a, e = (a0 + a1) / 2, (e0 + e1) / 2
+            b = a * math.sqrt(1.0 - e * e)
+            areas.append(min(2 * a, width) * min(2 * b, height) * math.pi / 4)
+        total += CELLS_PER_AREA[seg.method] * width * height * len(areas) / sum(areas)
     return total
 
 

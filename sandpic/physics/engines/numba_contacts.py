@@ -315,7 +315,7 @@ def _strip_contacts(
         top = np.inf  # the highest knot of the runs holding knots k0 .. k1 + 1
         for q in range(k0 // FLOOR_BLOCK, k1 // FLOOR_BLOCK + 1):
             top = min(top, floor_low[q])
-        if yi + ri <= top:  # wholly above every block it spans (each is tested so below)
+        if yi + ri <= top:  # above every block it spans: the test below would pass each
             count[gi] = m - first[gi]
             continue
         for k in range(k0, k1 + 1):
