@@ -397,16 +397,7 @@ def _lift_setup(
     rows = math.floor((by.max() - gy0) / reach) + 1 if m else 0
     start, order = bin_on_grid(bx, by, gx0, gy0, reach, cols, rows)
     order = beside[order]
-    column_start = np.zeros(width + 1, np.int64)
-    for i in range(n):
-        column_start[column[i] + 1] += 1
-    for c in range(width):
-        column_start[c + 1] += column_start[c]
-    by_column = np.empty(n, np.int64)
-    filled = column_start[:-1].copy()
-    for i in range(n):
-        by_column[filled[column[i]]] = i
-        filled[column[i]] += 1
+    column_start, by_column = bin_on_grid(x, np.zeros(n), x0, 0.0, reach, width, 1)
     _by_height(y, column_start, by_column)
     return (gx0, gy0, cols, rows, start, order), column, column_start, by_column
 
