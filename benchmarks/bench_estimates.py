@@ -96,9 +96,10 @@ def fit(rows: list[dict[str, Any]]) -> None:
     """Print the cost constants of :mod:`sandpic.sweep.cost` that fit ``rows`` best: a
     least-squares line through the logarithm of each body model's measured deposit, over
     its grains and width as the cost has them today, with a constant for each model and
-    engine, an exponent of the window's height for each model measured at more than one
+    engine, an exponent of the grains' fall for each model measured at more than one
     (the others take their layer model's or their model's on numba), and the exponents of
-    substeps, iterations and friction each side of 0.4 and the factor of water, shared;
+    friction each side of 0.4 and the factor of water, shared (substeps, iterations,
+    rotating grains and bodies in flight divided out by their own measured factors);
     then the rest of a run against its grains, on the runs of the models without an engine
     (whose time is mostly that rest)."""
     import numpy as np
@@ -106,31 +107,43 @@ def fit(rows: list[dict[str, Any]]) -> None:
     from sandpic.registry import MODELS
     from sandpic.scene import Physics
     from sandpic.scene_file import resolve_scene
-    from sandpic.sweep.cost import cell_count
+    from sandpic.sweep.cost import (
+        BODIES_IN_FLIGHT_COST,
+        ITERATION_COST,
+        ROLLING_COST,
+        SUBSTEP_COST,
+        cell_count,
+    )
 
     body = [r for r in rows if MODELS[r["model"]].engine]
+    for r in body:
+        w = resolve_scene(Path(r["scene"]), r["values"]).window
+        r["fall"] = w.height - w.init_height
     keys = sorted({(r["model"], r["engine"]) for r in body})
-    depths = {k: {r["height"] for r in body if (r["model"], r["engine"]) == k} for k in keys}
+    depths = {k: {r["fall"] for r in body if (r["model"], r["engine"]) == k} for k in keys}
     deep = sorted(k[0] for k in keys if len(depths[k]) > 1)
     x, y = [], []
     for r in body:
         key = (r["model"], r["engine"])
         default = Physics(model=r["model"], engine=r["engine"]).iterations
-        depth = np.log(r["height"] / 100)
+        depth = np.log(r["fall"] / 100)
         own = r["model"] if r["model"] in deep else "three_layer"
         mu = max(r["friction"], 0.05)
         x.append(
             [float(key == k) for k in keys]
             + [depth * (own == m) for m in deep]
-            + [np.log(r["substeps"] or 1), np.log((r["iterations"] or default) / default)]
             + [max(0.0, np.log(0.4 / mu)), max(0.0, np.log(mu / 0.4))]
             + [float(r["settling"] == "water")]
         )
         b = MODELS[r["model"]].cost_on(r["engine"])[1]
-        y.append(np.log(r["deposit_s"] / (r["grains"] / 1e5) / (r["width"] / 1000) ** b))
+        fixed = ROLLING_COST[r["model"]] if r["rolling_resistance"] is not None else 1.0
+        fixed *= BODIES_IN_FLIGHT_COST if r["bodies_in_flight"] else 1.0
+        fixed *= (r["substeps"] or 1) ** SUBSTEP_COST
+        fixed *= ((r["iterations"] or default) / default) ** ITERATION_COST
+        y.append(np.log(r["deposit_s"] / fixed / (r["grains"] / 1e5) / (r["width"] / 1000) ** b))
     coef, *_ = np.linalg.lstsq(np.array(x), np.array(y), rcond=None)
-    names = [f"a {m} {e}" for m, e in keys] + [f"depth {m}" for m in deep]
-    names += ["SUBSTEP_COST", "ITERATION_COST", "FRICTION_LOW", "FRICTION_HIGH", "WATER_COST"]
+    names = [f"a {m} {e}" for m, e in keys] + [f"fall {m}" for m in deep]
+    names += ["FRICTION_LOW", "FRICTION_HIGH", "WATER_COST"]
     for name, c in zip(names, coef, strict=True):
         value = np.exp(c) if name.startswith("a ") or name == "WATER_COST" else c
         print(f"{name:<26} {value:.3g}")

@@ -64,9 +64,10 @@ class Model:
     out gets these, however it was built); ``engine_defaults[engine]`` sets more of them,
     or other values, on that engine (:meth:`defaults_on`). ``check(physics)`` returns
     ``(key, problem)`` for a physics the model cannot run, or None.
-    ``cost[engine] = (a, b)`` and ``height_cost`` (c): a run's deposit on that engine takes
-    ``a * (grains / 1e5) * (width / 1000) ** b * (height / 100) ** c`` seconds on one core
-    of the benchmark machine, ``height`` the window's in px, before the settings that
+    ``cost[engine] = (a, b)`` and ``fall_cost`` (c): a run's deposit on that engine takes
+    ``a * (grains / 1e5) * (width / 1000) ** b * (fall / 100) ** c`` seconds on one core
+    of the benchmark machine, ``fall`` the window's height less the initialization
+    region's in px (how far the grains fall to the floor), before the settings that
     change a body model's work (:mod:`sandpic.sweep.cost`); a model without an engine has
     one entry, :data:`ANY_ENGINE`. ``cell_cost``: seconds more for each cell of the run's
     segmentation, for a model whose work grows with the cells (``heightfield`` pours each
@@ -78,7 +79,7 @@ class Model:
     summary: str
     cost: Mapping[str, tuple[float, float]]
     engine: bool = False
-    height_cost: float = 0.0
+    fall_cost: float = 0.0
     cell_cost: float = 0.0
     defaults: Mapping[str, Any] = field(default_factory=dict)
     engine_defaults: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
@@ -180,10 +181,10 @@ ENGINES: dict[str, EngineSpec] = {
 }
 
 
-#: The deposit models by the name ``scene.physics.model`` uses. Costs: ``a`` and the height's
+#: The deposit models by the name ``scene.physics.model`` uses. Costs: ``a`` and the fall's
 #: exponent fitted to every shipped sweep's cheapest, median and dearest run, measured alone
 #: on one thread (``benchmarks/bench_estimates.py --fit``, ``benchmarks/results/estimates.md``;
-#: ``bcre`` measured at one height takes ``three_layer``'s exponent, a model on pymunk its own
+#: ``bcre`` measured at one fall takes ``three_layer``'s exponent, a model on pymunk its own
 #: on numba); the width's exponent ``b`` from the Fig. 12 benchmark, whose scenes differ in
 #: width alone (``engines-physics-quiet*.json``, ``physics*.json``: a body-step costs more in
 #: a larger solver). ``bcre`` on pymunk is in no shipped sweep: its ``a`` is the old fit's,
@@ -215,27 +216,27 @@ MODELS: dict[str, Model] = {
             "full",
             "sandpic.physics.full:simulate",
             "the reference: every released grain a body until the end",
-            cost={"pymunk": (291.0, 0.70), "numba": (45.4, 0.36)},
+            cost={"pymunk": (479.0, 0.70), "numba": (62.8, 0.36)},
             engine=True,
-            height_cost=0.68,
+            fall_cost=0.798,
             check=_layer_keys,
         ),
         Model(
             "bcre",
             "sandpic.physics.bcre:simulate",
             "the paper's two-layer baseline: grains at rest leave the solver",
-            cost={"pymunk": (116.0, 0.50), "numba": (8.1, 0.13)},
+            cost={"pymunk": (191.0, 0.50), "numba": (14.1, 0.13)},
             engine=True,
-            height_cost=0.79,
+            fall_cost=0.778,
             check=_layer_keys,
         ),
         Model(
             "three_layer",
             "sandpic.physics.three_layer:simulate",
             "the paper's model (Algorithm 2): grains under a static skin leave the solver",
-            cost={"pymunk": (186.0, 0.69), "numba": (6.95, 0.26)},
+            cost={"pymunk": (342.0, 0.69), "numba": (12.7, 0.26)},
             engine=True,
-            height_cost=0.79,
+            fall_cost=0.778,
             # The static speed chosen from the speed-against-error study (1e-4 m/s: 1.33
             # times faster than the paper's 3e-5 at 20,000 grains and no further from
             # ``full`` on any scene kind). Solver iterations: on pymunk 30, so that deep

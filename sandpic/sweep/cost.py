@@ -1,14 +1,15 @@
 """What a run costs: the seconds ``sweep plan`` estimates for it on one core.
 
 A run's deposit is its model's cost on its engine (``Model.cost``, ``(a, b)``, and
-``Model.height_cost``): ``a * (grains / 1e5) * (width / 1000) ** b * (height / 100) ** c``
-seconds, ``height`` the window's in px (the grains fall further and stay in flight or in
-the solver longer; a run's steps grow as its height does), and ``Model.cell_cost`` for each
-cell of its segmentation (:func:`cell_count`). A body model's grows further with its
+``Model.fall_cost``): ``a * (grains / 1e5) * (width / 1000) ** b * (fall / 100) ** c``
+seconds, ``fall`` the window's height less the initialization region's in px (the grains
+fall further and stay in flight or in the solver longer; a run's steps grow as its fall
+does), and ``Model.cell_cost`` for each cell of its segmentation (:func:`cell_count`). A
+body model's grows further with its
 solver's work and with what keeps its grains moving: ``substeps ** SUBSTEP_COST``,
 ``(iterations / its default) ** ITERATION_COST``, the friction away from 0.4 either way (lower
-friction spreads the pile and it takes longer to come to rest; higher holds grains on
-steeper slopes, longer), :data:`WATER_COST` under ``physics.settling = "water"``, and
+friction spreads the pile and it takes longer to come to rest; above it the models
+differ, :data:`FRICTION_HIGH`), :data:`WATER_COST` under ``physics.settling = "water"``, and
 :data:`ROLLING_COST` with rotating grains (``physics.rolling_resistance``), and
 :data:`BODIES_IN_FLIGHT_COST` with ``physics.bodies_in_flight``. Every
 stage but the deposit costs :data:`SECONDS_PER_GRAIN_OTHER` a grain, once per flip, and a
@@ -49,18 +50,22 @@ SECONDS_PER_GRAIN_OTHER = 9.7e-7
 #: A run's own start-up, past its stages (imports are warm).
 SECONDS_PER_RUN = 0.033
 #: A body model's cost grows as ``substeps ** SUBSTEP_COST``: a substep solves again, but the
-#: run comes to rest in fewer of its steps (``benchmarks/results/convergence.json``: 2, 4
-#: and 8 substeps took 1.82, 3.57 and 7.34 times as long as 1).
-SUBSTEP_COST = 0.88
+#: run comes to rest in fewer of its steps. This and :data:`ITERATION_COST` are fitted to the
+#: convergence study's nine settings of numba ``full`` (``benchmarks/results/convergence.json``:
+#: 2, 4 and 8 substeps took 1.82, 3.57 and 7.34 times as long as 1; each setting within
+#: 0.89-1.18 of the fit), the rest to the shipped sweeps' sample with these divided out.
+SUBSTEP_COST = 0.90
 #: A body model's cost grows as ``(iterations / its default) ** ITERATION_COST``
-#: (``convergence.json``: 30 iterations took 1.51-1.81 times as long as 10, 100 took 3.58).
-ITERATION_COST = 0.47
+#: (``convergence.json``: 30 iterations took 1.81 times as long as 10, 100 took 3.59).
+ITERATION_COST = 0.51
 #: A body model's cost grows as ``(0.4 / friction) ** FRICTION_LOW`` below friction 0.4 and
 #: ``(friction / 0.4) ** FRICTION_HIGH`` above it (friction under 0.05 counted as 0.05).
-FRICTION_LOW = 0.32
-FRICTION_HIGH = 0.02
+#: Above 0.4 the models part ways: fig14's ``three_layer`` at 0.9 took 1.41 times its time
+#: at 0.4, Fig. 9's ``full`` 0.64 times; the fit's shared exponent is -0.002, taken as 0.
+FRICTION_LOW = 0.257
+FRICTION_HIGH = 0.0
 #: A body model's cost under ``physics.settling = "water"`` over its cost under one speed.
-WATER_COST = 2.5
+WATER_COST = 2.94
 #: A body model's cost with rotating grains over its cost without (rolling grains come to rest
 #: later: the study scene's mountains kind, seed 1, one thread, rolling resistance 0.5,
 #: ``full`` 8.4 -> 16.3 s, ``three_layer`` 2.0 -> 2.75 s; docs/physics.md; ``bcre``, whose
@@ -78,7 +83,7 @@ def friction_cost(friction: float) -> float:
     Examples
     --------
     >>> friction_cost(0.4), round(friction_cost(0.1), 2), round(friction_cost(0.9), 2)
-    (1.0, 1.56, 1.02)
+    (1.0, 1.43, 1.0)
     """
     mu = max(friction, 0.05)
     if mu < 0.4:
@@ -132,7 +137,8 @@ def estimate_seconds(scene: Scene) -> float:
     p = scene.physics
     model = MODELS[p.model]
     a, b = model.cost_on(p.engine)
-    deposit = a * (grains / 1e5) * (w.width / 1000) ** b * (w.height / 100) ** model.height_cost
+    fall = w.height - w.init_height
+    deposit = a * (grains / 1e5) * (w.width / 1000) ** b * (fall / 100) ** model.fall_cost
     if model.cell_cost:
         deposit += model.cell_cost * cell_count(scene)
     if model.engine:

@@ -4,8 +4,7 @@
 and dearest run by estimate, each computed alone on one thread on a quiet machine
 (``benchmarks/bench_estimates.py``). Today's plan of each sweep must estimate its sample
 within 1.25 times the sample's measured time: a change to the cost model, to a sweep or to
-the physics' speed that breaks this fails here, until the sample is measured again. Two
-sweeps miss it today (:data:`MISSES`); they may not get further off.
+the physics' speed that breaks this fails here, until the sample is measured again.
 """
 
 from __future__ import annotations
@@ -24,14 +23,6 @@ TABLE = json.loads((ROOT / "benchmarks" / "results" / "estimates.json").read_tex
 SWEEPS = sorted(p.name for p in (ROOT / "sweeps").glob("*.toml"))
 #: How far an estimate may be from the measured time, either way.
 WITHIN = 1.25
-#: The sweeps whose estimate misses today, and by how much (estimate over measured): the
-#: study scene's ``full`` runs at 10 iterations cost less a grain than the other scenes' at
-#: their height (0.65-0.71 of the cost model's fit to every body run, where the fig9 scenes'
-#: are 0.8-1.3), and the cost model reads nothing that tells the scenes apart.
-MISSES = {
-    "models.toml": 1.30,
-    "speed-vs-error-converged.toml": 1.29,
-}
 
 
 @cache
@@ -53,10 +44,6 @@ def test_the_plan_estimates_its_sample_within_a_quarter(name: str) -> None:
     estimate = sum(runs[r["id"]].estimate for r in sample)
     measured = sum(r["measured_s"] for r in sample)
     ratio = estimate / measured
-    if name in MISSES:  # no further off than today (to 0.01)
-        low, high = sorted((MISSES[name], 1.0))
-        assert low - 0.01 <= ratio <= high + 0.01, f"{name}: {ratio:.2f}, was {MISSES[name]}"
-    else:
-        assert 1 / WITHIN <= ratio <= WITHIN, (
-            f"{name}: estimated {estimate:.1f} s, measured {measured:.1f} s"
-        )
+    assert 1 / WITHIN <= ratio <= WITHIN, (
+        f"{name}: estimated {estimate:.1f} s, measured {measured:.1f} s"
+    )
