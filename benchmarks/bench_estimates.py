@@ -24,7 +24,9 @@ Run from the repository root::
     PYTHONPATH=. python benchmarks/bench_estimates.py --fit        # cost constants fitted to them
 
 ``--table`` writes the ``.md`` again with today's estimates; ``--fit`` prints the constants of
-the cost model (:mod:`sandpic.sweep.cost`) fitted to the measured runs (:func:`fit`).
+the cost model (:mod:`sandpic.sweep.cost`) fitted to the measured runs (:func:`fit`);
+``--large`` measures the :data:`LARGE` runs alone, between two measurements of the
+machine's speed against the sample's day (:data:`SPEED`).
 """
 
 from __future__ import annotations
@@ -43,6 +45,17 @@ from typing import Any
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "benchmarks" / "results"
 
+#: Runs that no shipped sweep holds and the estimates must hold too: numba ``full`` at its
+#: defaults on fig14 at 400 px, 600 px and full size (the README's figure), falls and
+#: widths past the sample's ``full`` runs (``--large`` measures them; they go in the fit,
+#: scaled to the sample's day, and in a table of their own).
+FULL = {"physics.model": "full", "physics.engine": "numba"}
+LARGE = [("fig14-mountains.toml", {**FULL, "window.width": w}) for w in (400, 600, 1000)]
+#: The sample's runs measured again beside the :data:`LARGE` runs, before and after them:
+#: the machine's speed drifts from day to day (1.3-1.7 times on 2026-12-25), and the large
+#: runs' times are scaled to the sample's day by the mean of the two (``sample_day_s``).
+#: A sample measured again anew wants the large runs measured again after it.
+SPEED = ("233fd218bde37c32", "670bbbf2e2817426", "c397f5a0b5b51253", "4c1cc2c60b7ffd13")
 #: What measuring a run records.
 MEASURED = ("measured_s", "deposit_s", "steps", "body_steps")
 #: The physics keys recorded beside each run, the ones the cost model reads or may read.
@@ -99,7 +112,8 @@ def fit(rows: list[dict[str, Any]]) -> None:
     engine, an exponent of the grains' fall for each model measured at more than one
     (the others take their layer model's or their model's on numba), and the exponents of
     friction each side of 0.4 and the factor of water, shared (substeps, iterations,
-    rotating grains and bodies in flight divided out by their own measured factors);
+    rotating grains and bodies in flight divided out by their own measured factors), and
+    ``full``'s exponent of the grains past ``LARGE_GRAINS`` (its ``large`` runs);
     then the rest of a run against its grains, on the runs of the models without an engine
     (whose time is mostly that rest)."""
     import numpy as np
@@ -110,6 +124,7 @@ def fit(rows: list[dict[str, Any]]) -> None:
     from sandpic.sweep.cost import (
         BODIES_IN_FLIGHT_COST,
         ITERATION_COST,
+        LARGE_GRAINS,
         ROLLING_COST,
         SUBSTEP_COST,
         cell_count,
@@ -122,6 +137,10 @@ def fit(rows: list[dict[str, Any]]) -> None:
     keys = sorted({(r["model"], r["engine"]) for r in body})
     depths = {k: {r["fall"] for r in body if (r["model"], r["engine"]) == k} for k in keys}
     deep = sorted(k[0] for k in keys if len(depths[k]) > 1)
+    # full alone keeps every grain in its solver (Model.large_cost)
+    large = [
+        m for m in ["full"] if any(r["model"] == m and r["grains"] > LARGE_GRAINS for r in body)
+    ]
     x, y = [], []
     for r in body:
         key = (r["model"], r["engine"])
@@ -132,6 +151,10 @@ def fit(rows: list[dict[str, Any]]) -> None:
         x.append(
             [float(key == k) for k in keys]
             + [depth * (own == m) for m in deep]
+            + [
+                np.log(max(r["grains"], LARGE_GRAINS) / LARGE_GRAINS) * (m == r["model"])
+                for m in large
+            ]
             + [max(0.0, np.log(0.4 / mu)), max(0.0, np.log(mu / 0.4))]
             + [float(r["settling"] == "water")]
         )
@@ -143,6 +166,7 @@ def fit(rows: list[dict[str, Any]]) -> None:
         y.append(np.log(r["deposit_s"] / fixed / (r["grains"] / 1e5) / (r["width"] / 1000) ** b))
     coef, *_ = np.linalg.lstsq(np.array(x), np.array(y), rcond=None)
     names = [f"a {m} {e}" for m, e in keys] + [f"fall {m}" for m in deep]
+    names += [f"large {m}" for m in large]
     names += ["FRICTION_LOW", "FRICTION_HIGH", "WATER_COST"]
     for name, c in zip(names, coef, strict=True):
         value = np.exp(c) if name.startswith("a ") or name == "WATER_COST" else c
@@ -188,6 +212,45 @@ def measure(row: dict[str, Any]) -> None:
         row["measured_s"] = time.perf_counter() - start
     row["deposit_s"] = float(ds.deposit_time)
     row["steps"], row["body_steps"] = int(ds.steps), int(ds.body_steps)
+
+
+def day_speed(stored: list[dict[str, Any]]) -> float:
+    """Today's time of the :data:`SPEED` runs over their stored time (the sums'), each
+    measured again here and not stored."""
+    rows = [r for r in stored if r["id"] in SPEED]
+    again = []
+    for r in rows:
+        row = {k: r[k] for k in ("id", "scene", "values", "keep")}
+        measure(row)
+        again.append(row["measured_s"])
+    speed = sum(again) / sum(r["measured_s"] for r in rows)
+    print(f"the day's speed: {speed:.3f} times the sample's times", flush=True)
+    return speed
+
+
+def large_row(name: str, values: dict[str, Any]) -> dict[str, Any]:
+    """A row of :data:`LARGE`, as the sample's rows are, without its measurement."""
+    from sandpic.scene_file import resolve_scene
+    from sandpic.sweep.plan import run_id
+
+    path = ROOT / "sweeps" / "scenes" / name
+    scene = resolve_scene(path, values)
+    row = {"id": run_id(scene), "sweeps": [], "scene": str(path), "values": values,
+           "keep": "grains"}  # fmt: skip
+    row["estimate_s"] = estimate_of(row)
+    s, p = scene, scene.physics
+    row.update(grains=s.window.width * s.window.init_height, width=s.window.width,
+               height=s.window.height, flips=s.flip_count, sleep=bool(p.sleep),
+               **{k: getattr(p, k) for k in KEYS})  # fmt: skip
+    return row
+
+
+def estimate_of(row: dict[str, Any]) -> float:
+    """Today's estimate of a stored row's run, from its scene."""
+    from sandpic.scene_file import resolve_scene
+    from sandpic.sweep.cost import estimate_seconds
+
+    return estimate_seconds(resolve_scene(Path(row["scene"]), row["values"]))
 
 
 def plans(paths: list[Path]) -> list[tuple[Path, Any]]:
@@ -254,6 +317,22 @@ def markdown(doc: dict[str, Any], sweeps: list[dict[str, Any]]) -> str:
             f"| {r['friction']} | {r['sleep']} | {r['estimate_s']:.1f} | {r['measured_s']:.1f} "
             f"| {r['estimate_s'] / r['measured_s']:.2f} |"
         )
+    if doc.get("large"):
+        lines += [
+            "",
+            "The reference on fig14 at the README's sizes, in no shipped sweep "
+            f"(`{doc['large_command']}`):",
+            "",
+            "| run | model | grains | width | estimate s | measured s | the day's speed "
+            "| on the sample's day s | ratio |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        ]
+        for r in doc["large"]:
+            lines.append(
+                f"| {r['id']} | {r['model']} | {r['grains']} | {r['width']} "
+                f"| {r['estimate_s']:.1f} | {r['measured_s']:.1f} | {r['day_speed']:.3f} "
+                f"| {r['sample_day_s']:.1f} | {r['estimate_s'] / r['sample_day_s']:.2f} |"
+            )
     return "\n".join(lines) + "\n"
 
 
@@ -265,12 +344,38 @@ def main() -> None:
     parser.add_argument("--fit", action="store_true", help="fit the cost to the stored times")
     parser.add_argument("--name", default="estimates")
     parser.add_argument("--again-under", type=float, metavar="S", help="measure these again")
+    parser.add_argument("--large", action="store_true", help="measure the LARGE runs only")
     args = parser.parse_args()
     os.chdir(ROOT)
     paths = [p.resolve() for p in args.sweeps] or sorted((ROOT / "sweeps").glob("*.toml"))
     json_path = RESULTS / f"{args.name}.json"
     if args.fit:
-        fit(json.loads(json_path.read_text())["runs"])
+        doc = json.loads(json_path.read_text())
+        large = [{**r, "deposit_s": r["deposit_s"] / r["day_speed"]} for r in doc.get("large", [])]
+        fit(doc["runs"] + large)
+        return
+    if args.large:
+        doc = json.loads(json_path.read_text())
+        warm_up({"numba"})
+        before = day_speed(doc["runs"])
+        doc["large"] = []
+        for name, values in LARGE:
+            row = large_row(name, values)
+            measure(row)
+            print(f"{row['id']} estimate {row['estimate_s']:7.1f} s  measured "
+                  f"{row['measured_s']:7.1f} s", flush=True)  # fmt: skip
+            doc["large"].append(row)
+        speed = (before + day_speed(doc["runs"])) / 2
+        for row in doc["large"]:
+            row["day_speed"] = speed
+            row["sample_day_s"] = row["measured_s"] / speed
+        threads = os.environ.get("NUMBA_NUM_THREADS", "")
+        when = datetime.now(UTC).isoformat(timespec="seconds")
+        doc["large_command"] = (
+            f"NUMBA_NUM_THREADS={threads} PYTHONPATH=. python {shlex.join(sys.argv)} ({when})"
+        )
+        json_path.write_text(json.dumps(doc, indent=1, default=str) + "\n")
+        (RESULTS / f"{args.name}.md").write_text(markdown(doc, doc["sweeps"]))
         return
     planned = plans(paths)
     if args.table:
@@ -278,6 +383,8 @@ def main() -> None:
         by_id = {run.id: run for _, plan in planned for run in plan.runs}
         for r in doc["runs"]:
             r["estimate_s"] = by_id[r["id"]].estimate
+        for r in doc.get("large", []):
+            r["estimate_s"] = estimate_of(r)
         doc["sweeps"] = table(doc["runs"], planned)
         json_path.write_text(json.dumps(doc, indent=1, default=str) + "\n")
         (RESULTS / f"{args.name}.md").write_text(markdown(doc, doc["sweeps"]))
@@ -338,6 +445,9 @@ def main() -> None:
         "machine": f"{platform.machine()}, {os.cpu_count()} cores",
         "runs": rows,
     }
+    if json_path.exists():  # the large runs, measured on their own (--large), kept
+        old = json.loads(json_path.read_text())
+        doc.update({k: old[k] for k in ("large", "large_command") if k in old})
     sweeps = table(rows, planned)
     doc["sweeps"] = sweeps
     json_path.write_text(json.dumps(doc, indent=1, default=str) + "\n")

@@ -4,8 +4,9 @@ the same call on the other core.
 
 The calls (``_solve_serial``'s arguments) are captured from fig14 under ``three_layer`` on
 one thread, at ``--width`` px (400 or 1000, full size), every ``EVERY``-th step that has
-``PARALLEL`` contacts or more. For each call, best of ``--repeats`` rounds, each round every way in turn (the machine's
-speed drifts between runs: the ways are compared within rounds):
+``PARALLEL`` contacts or more. For each call, the best of ``--repeats`` rounds, each round
+every way in turn (the machine's speed drifts between runs: the ways are compared within
+rounds):
 
 - *serial*: ``_solve_serial`` on one thread;
 - *parallel, 1 thread*: ``_solve_parallel`` held to one thread (what its parallel regions
@@ -168,10 +169,14 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--calls", type=Path, help="captured calls (default: capture them)")
     parser.add_argument("--busy", type=Path, help=argparse.SUPPRESS)
+    parser.add_argument("--capture-to", type=Path, help=argparse.SUPPRESS)
     parser.add_argument("--name", default=None)
     a = parser.parse_args()
     if a.busy:
         busy(a.busy)
+        return
+    if a.capture_to:
+        capture(a.width, a.capture_to)
         return
     calls = a.calls
     if calls is None:
@@ -190,7 +195,8 @@ def main() -> None:
     }
     for r in rows:
         print(
-            f"{r['contacts']:>7} contacts {r['grains']:>7} grains  serial {r['serial_s'] * 1e3:7.2f} ms"
+            f"{r['contacts']:>7} contacts {r['grains']:>7} grains"
+            f"  serial {r['serial_s'] * 1e3:7.2f} ms"
             f"  par/1 {r['parallel_1_thread_s'] / r['serial_s']:.3f}"
             f"  2 threads {r['serial_s'] / r['parallel_2_threads_s']:.2f}x"
             f"  busy {r['serial_other_core_busy_s'] / r['serial_s']:.3f}"
@@ -210,11 +216,8 @@ def main() -> None:
 def capture_in_child(width: int, calls: Path) -> None:
     """Capture in a process of its own on one thread (its run compiles and warms nothing
     that the timing shares)."""
-    code = (
-        "import sys; sys.path.insert(0, %r); import solve_scaling as s; "
-        "from pathlib import Path; s.capture(%d, Path(%r))" % (str(Path(__file__).parent), width, str(calls))
-    )
-    subprocess.run([sys.executable, "-c", code], check=True, env={**os.environ, "NUMBA_NUM_THREADS": "1"})
+    command = [sys.executable, __file__, "--width", str(width), "--capture-to", str(calls)]
+    subprocess.run(command, check=True, env={**os.environ, "NUMBA_NUM_THREADS": "1"})
 
 
 if __name__ == "__main__":

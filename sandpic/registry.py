@@ -71,7 +71,10 @@ class Model:
     change a body model's work (:mod:`sandpic.sweep.cost`); a model without an engine has
     one entry, :data:`ANY_ENGINE`. ``cell_cost``: seconds more for each cell of the run's
     segmentation, for a model whose work grows with the cells (``heightfield`` pours each
-    cell in batches of a share of its grains).
+    cell in batches of a share of its grains). ``large_cost``: the exponent of the grains
+    over ``sandpic.sweep.cost.LARGE_GRAINS``, for a model whose solver holds every grain
+    (``full``: past that many, its grains and contacts outgrow the cache, and a body-step
+    costs more).
     """
 
     name: str
@@ -81,6 +84,7 @@ class Model:
     engine: bool = False
     fall_cost: float = 0.0
     cell_cost: float = 0.0
+    large_cost: float = 0.0
     defaults: Mapping[str, Any] = field(default_factory=dict)
     engine_defaults: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     check: Callable[[Any], tuple[str, str] | None] | None = None
@@ -216,9 +220,10 @@ MODELS: dict[str, Model] = {
             "full",
             "sandpic.physics.full:simulate",
             "the reference: every released grain a body until the end",
-            cost={"pymunk": (479.0, 0.70), "numba": (62.8, 0.36)},
+            cost={"pymunk": (480.0, 0.70), "numba": (62.9, 0.36)},
             engine=True,
-            fall_cost=0.798,
+            fall_cost=0.812,
+            large_cost=0.273,
             check=_layer_keys,
         ),
         Model(
@@ -227,7 +232,7 @@ MODELS: dict[str, Model] = {
             "the paper's two-layer baseline: grains at rest leave the solver",
             cost={"pymunk": (191.0, 0.50), "numba": (14.1, 0.13)},
             engine=True,
-            fall_cost=0.778,
+            fall_cost=0.779,
             check=_layer_keys,
         ),
         Model(
@@ -236,7 +241,7 @@ MODELS: dict[str, Model] = {
             "the paper's model (Algorithm 2): grains under a static skin leave the solver",
             cost={"pymunk": (342.0, 0.69), "numba": (12.7, 0.26)},
             engine=True,
-            fall_cost=0.778,
+            fall_cost=0.779,
             # The static speed chosen from the speed-against-error study (1e-4 m/s: 1.33
             # times faster than the paper's 3e-5 at 20,000 grains and no further from
             # ``full`` on any scene kind). Solver iterations: on pymunk 30, so that deep

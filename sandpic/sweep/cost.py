@@ -4,8 +4,9 @@ A run's deposit is its model's cost on its engine (``Model.cost``, ``(a, b)``, a
 ``Model.fall_cost``): ``a * (grains / 1e5) * (width / 1000) ** b * (fall / 100) ** c``
 seconds, ``fall`` the window's height less the initialization region's in px (the grains
 fall further and stay in flight or in the solver longer; a run's steps grow as its fall
-does), and ``Model.cell_cost`` for each cell of its segmentation (:func:`cell_count`). A
-body model's grows further with its
+does), times ``(grains / LARGE_GRAINS) ** Model.large_cost`` past :data:`LARGE_GRAINS`, and
+``Model.cell_cost`` for each cell of its segmentation (:func:`cell_count`). A body model's
+grows further with its
 solver's work and with what keeps its grains moving: ``substeps ** SUBSTEP_COST``,
 ``(iterations / its default) ** ITERATION_COST``, the friction away from 0.4 either way (lower
 friction spreads the pile and it takes longer to come to rest; above it the models
@@ -35,6 +36,7 @@ __all__ = [
     "FRICTION_HIGH",
     "FRICTION_LOW",
     "ITERATION_COST",
+    "LARGE_GRAINS",
     "ROLLING_COST",
     "SECONDS_PER_GRAIN_OTHER",
     "SECONDS_PER_RUN",
@@ -45,6 +47,11 @@ __all__ = [
     "friction_cost",
 ]
 
+#: Grains from which a solver that holds every grain (``Model.large_cost``) costs more a
+#: body-step: numba ``full`` at its defaults took 0.23-0.37 us a body-step up to 42,000
+#: grains (the sample, ``estimates.json``) and 0.37-0.41 us on fig14's 140,000-350,000 (its
+#: ``large`` runs, at the sample's day's speed), as its grains and contacts outgrow the cache.
+LARGE_GRAINS = 50_000
 #: Initialization, segmentation, order, rendering and writing the run file, per grain.
 SECONDS_PER_GRAIN_OTHER = 9.7e-7
 #: A run's own start-up, past its stages (imports are warm).
@@ -61,8 +68,8 @@ ITERATION_COST = 0.51
 #: A body model's cost grows as ``(0.4 / friction) ** FRICTION_LOW`` below friction 0.4 and
 #: ``(friction / 0.4) ** FRICTION_HIGH`` above it (friction under 0.05 counted as 0.05).
 #: Above 0.4 the models part ways: fig14's ``three_layer`` at 0.9 took 1.41 times its time
-#: at 0.4, Fig. 9's ``full`` 0.64 times; the fit's shared exponent is -0.002, taken as 0.
-FRICTION_LOW = 0.257
+#: at 0.4, Fig. 9's ``full`` 0.64 times; the fit's shared exponent is -0.006, taken as 0.
+FRICTION_LOW = 0.254
 FRICTION_HIGH = 0.0
 #: A body model's cost under ``physics.settling = "water"`` over its cost under one speed.
 WATER_COST = 2.94
@@ -83,7 +90,7 @@ def friction_cost(friction: float) -> float:
     Examples
     --------
     >>> friction_cost(0.4), round(friction_cost(0.1), 2), round(friction_cost(0.9), 2)
-    (1.0, 1.43, 1.0)
+    (1.0, 1.42, 1.0)
     """
     mu = max(friction, 0.05)
     if mu < 0.4:
@@ -139,6 +146,7 @@ def estimate_seconds(scene: Scene) -> float:
     a, b = model.cost_on(p.engine)
     fall = w.height - w.init_height
     deposit = a * (grains / 1e5) * (w.width / 1000) ** b * (fall / 100) ** model.fall_cost
+    deposit *= (max(grains, LARGE_GRAINS) / LARGE_GRAINS) ** model.large_cost
     if model.cell_cost:
         deposit += model.cell_cost * cell_count(scene)
     if model.engine:
