@@ -35,4 +35,4 @@ def test_the_script_installs_every_tool_the_tests_call() -> None:
     assert used and used <= set(checked), used - set(checked)
     assert {"chromium", "chromium-driver", "hdf5-tools", "netcdf-bin"} <= set(checked.values())
     assert re.search(r"apt-get install -y -q --no-upgrade \"\$\{need\[@\]\}\"", script)
-    assert script.rstrip().endswith('exec .venv/bin/pytest -q "$@"')
+    assert script.rstrip().endswith('exec .venv/bin/pytest -q -n 2 "$@"')  # both cores
