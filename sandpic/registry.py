@@ -185,9 +185,10 @@ ENGINES: dict[str, EngineSpec] = {
 }
 
 
-#: The deposit models by the name ``scene.physics.model`` uses. Costs: ``a`` and the fall's
-#: exponent fitted to every shipped sweep's cheapest, median and dearest run, measured alone
-#: on one thread (``benchmarks/bench_estimates.py --fit``, ``benchmarks/results/estimates.md``;
+#: The deposit models by the name ``scene.physics.model`` uses. Costs: ``a``, the fall's
+#: exponent and ``full``'s ``large_cost`` fitted to every shipped sweep's cheapest, median and
+#: dearest run and fig14's ``full`` at three sizes, measured alone on one thread
+#: (``benchmarks/bench_estimates.py --fit``, ``benchmarks/results/estimates.md``;
 #: ``bcre`` measured at one fall takes ``three_layer``'s exponent, a model on pymunk its own
 #: on numba); the width's exponent ``b`` from the Fig. 12 benchmark, whose scenes differ in
 #: width alone (``engines-physics-quiet*.json``, ``physics*.json``: a body-step costs more in

@@ -6,18 +6,18 @@ seconds, ``fall`` the window's height less the initialization region's in px (th
 fall further and stay in flight or in the solver longer; a run's steps grow as its fall
 does), times ``(grains / LARGE_GRAINS) ** Model.large_cost`` past :data:`LARGE_GRAINS`, and
 ``Model.cell_cost`` for each cell of its segmentation (:func:`cell_count`). A body model's
-grows further with its
-solver's work and with what keeps its grains moving: ``substeps ** SUBSTEP_COST``,
-``(iterations / its default) ** ITERATION_COST``, the friction away from 0.4 either way (lower
-friction spreads the pile and it takes longer to come to rest; above it the models
-differ, :data:`FRICTION_HIGH`), :data:`WATER_COST` under ``physics.settling = "water"``, and
-:data:`ROLLING_COST` with rotating grains (``physics.rolling_resistance``), and
-:data:`BODIES_IN_FLIGHT_COST` with ``physics.bodies_in_flight``. Every
-stage but the deposit costs :data:`SECONDS_PER_GRAIN_OTHER` a grain, once per flip, and a
-run :data:`SECONDS_PER_RUN` more.
+grows further with its solver's work and with what keeps its grains moving:
+``substeps ** SUBSTEP_COST``, ``(iterations / its default) ** ITERATION_COST``, the friction
+away from 0.4 either way (lower friction spreads the pile and it takes longer to come to
+rest; above it the models differ, :data:`FRICTION_HIGH`), :data:`WATER_COST` under
+``physics.settling = "water"``, :data:`ROLLING_COST` with rotating grains
+(``physics.rolling_resistance``) and :data:`BODIES_IN_FLIGHT_COST` with
+``physics.bodies_in_flight``. Every stage but the deposit costs
+:data:`SECONDS_PER_GRAIN_OTHER` a grain, once per flip, and a run :data:`SECONDS_PER_RUN`
+more.
 
-The constants are fitted to every shipped sweep's cheapest, median and dearest run, each
-measured alone on one thread with nothing else running
+The constants are fitted to every shipped sweep's cheapest, median and dearest run and to
+fig14's ``full`` at three sizes, each measured alone on one thread with nothing else running
 (``PYTHONPATH=. python benchmarks/bench_estimates.py --fit``;
 ``benchmarks/results/estimates.md``); ``tests/sweep/test_estimates.py`` holds today's
 estimates to those measurements.
