@@ -73,15 +73,14 @@ def sample(plan: Any) -> list[Any]:
     return list({r.id: r for r in picked}.values())
 
 
-def describe(run: Any) -> dict[str, Any]:
+def describe(scene: Any) -> dict[str, Any]:
     """What the cost model may read of a run's scene."""
-    s = run.scene
-    p = s.physics
+    w, p = scene.window, scene.physics
     return {
-        "grains": run.grains,
-        "width": s.window.width,
-        "height": s.window.height,
-        "flips": s.flip_count,
+        "grains": w.width * w.init_height,  # as Run.grains
+        "width": w.width,
+        "height": w.height,
+        "flips": scene.flip_count,
         "sleep": bool(p.sleep),
         **{k: getattr(p, k) for k in KEYS},
     }
@@ -231,18 +230,13 @@ def day_speed(stored: list[dict[str, Any]]) -> float:
 def large_row(name: str, values: dict[str, Any]) -> dict[str, Any]:
     """A row of :data:`LARGE`, as the sample's rows are, without its measurement."""
     from sandpic.scene_file import resolve_scene
+    from sandpic.sweep.cost import estimate_seconds
     from sandpic.sweep.plan import run_id
 
     path = ROOT / "sweeps" / "scenes" / name
     scene = resolve_scene(path, values)
-    row = {"id": run_id(scene), "sweeps": [], "scene": str(path), "values": values,
-           "keep": "grains"}  # fmt: skip
-    row["estimate_s"] = estimate_of(row)
-    s, p = scene, scene.physics
-    row.update(grains=s.window.width * s.window.init_height, width=s.window.width,
-               height=s.window.height, flips=s.flip_count, sleep=bool(p.sleep),
-               **{k: getattr(p, k) for k in KEYS})  # fmt: skip
-    return row
+    return {"id": run_id(scene), "sweeps": [], "scene": str(path), "values": values,
+            "keep": "grains", "estimate_s": estimate_seconds(scene), **describe(scene)}  # fmt: skip
 
 
 def estimate_of(row: dict[str, Any]) -> float:
@@ -396,7 +390,7 @@ def main() -> None:
             row = chosen.setdefault(
                 run.id,
                 {"id": run.id, "sweeps": [], "scene": str(plan.sweep.scene), "values": run.values,
-                 "keep": plan.sweep.keep, "estimate_s": run.estimate, **describe(run)},
+                 "keep": plan.sweep.keep, "estimate_s": run.estimate, **describe(run.scene)},
             )  # fmt: skip
             row["sweeps"].append(path.name)
     if args.list:
@@ -411,7 +405,12 @@ def main() -> None:
         chosen = {}
         for old in stored:
             path, plan, run = by_id[old["id"]]
-            row = {**old, "keep": plan.sweep.keep, "estimate_s": run.estimate, **describe(run)}
+            row = {
+                **old,
+                "keep": plan.sweep.keep,
+                "estimate_s": run.estimate,
+                **describe(run.scene),
+            }
             if old["measured_s"] < args.again_under:
                 for k in MEASURED:
                     row.pop(k)
@@ -425,7 +424,7 @@ def main() -> None:
                     chosen[run.id] = {
                         "id": run.id, "sweeps": [], "scene": str(plan.sweep.scene),
                         "values": run.values, "keep": plan.sweep.keep,
-                        "estimate_s": run.estimate, **describe(run),
+                        "estimate_s": run.estimate, **describe(run.scene),
                     }  # fmt: skip
                 if path.name not in chosen[run.id]["sweeps"]:
                     chosen[run.id]["sweeps"].append(path.name)
