@@ -700,3 +700,57 @@ def test_the_disk_filled_mid_sweep_then_room_made(
     rebuilt = sandpic("sweep", "consolidate", str(store.root), cwd=tmp_path)
     assert rebuilt.returncode == 0, rebuilt.stderr
     nothing_lost(store, fault_free, sweep)
+
+
+#: Run in a process of its own on a disk (``argv[2]``): the sweep ``argv[1]``'s first run
+#: stored, then its second run's file and the dataset each written on the disk filled
+#: but for a page; prints the errno of each failed write, once what is left of them is
+#: collected.
+FULL_WRITES = """
+import gc, json, os, sys
+from pathlib import Path
+from sandpic.sweep.plan import plan_sweep
+from sandpic.sweep.spec import load_sweep
+from sandpic.sweep.store import Store
+from sandpic.sweep.task import compute
+from tests.cluster.test_faults import fill
+
+plan = plan_sweep(load_sweep(Path(sys.argv[1])))
+first, second = (compute(str(r.scene.source), r.values, r.id) for r in plan.runs)
+store = Store(Path(sys.argv[2]) / "out")
+store.write_plan(plan)
+store.write_run(first)
+filler = fill(Path(sys.argv[2]))
+failed = []
+for write in (lambda: store.write_run(second), store.write_dataset):
+    os.truncate(filler, filler.stat().st_size - 4096)  # room for a page of a file
+    try:
+        write()
+    except OSError as exc:
+        failed.append(exc.errno)
+    fill(Path(sys.argv[2]))
+gc.collect()
+print(json.dumps(failed))
+"""
+
+
+def test_a_write_on_a_full_disk_fails_as_an_oserror_and_the_process_lives(
+    small_disk: Path, sweep: Path
+) -> None:
+    """A run file and the dataset written on a full disk: each write fails as an OSError
+    with errno ENOSPC and leaves no file behind, and the process that wrote them goes on
+    (HDF5's own failed writes crashed it, a segmentation fault, once their objects were
+    collected)."""
+    sweep.write_text(seeds(2))
+    done = subprocess.run(
+        [sys.executable, "-c", FULL_WRITES, str(sweep), str(small_disk)],
+        capture_output=True,
+        text=True,
+        cwd=Path(__file__).parents[2],
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout) == [28, 28], done.stderr
+    store = Store(small_disk / "out")
+    assert len(list(store.runs.glob("*.h5"))) == 1 and not list(store.root.rglob(".*.tmp"))
+    assert not store.dataset.exists()

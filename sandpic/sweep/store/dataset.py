@@ -4,6 +4,7 @@ dataset it replaces where they are the same runs'."""
 
 from __future__ import annotations
 
+import io
 import math
 from pathlib import Path
 from typing import Any
@@ -14,23 +15,23 @@ import numpy as np
 from sandpic.sweep.spec import label_of
 from sandpic.sweep.store.index import _Index
 from sandpic.sweep.store.plan_file import _portable_files
-from sandpic.sweep.store.runs import _to_netcdf
+from sandpic.sweep.store.runs import netcdf_bytes
 from sandpic.sweep.store.table import DONE, STATES, Table
 from sandpic.sweep.store.variables import METRICS, VARIABLES, describe, key_units
 
 
 def consolidate(
-    path: Path,
     planned: tuple[tuple[int, int, int], dict[str, Any]],
     table: Table,
     old: _Index | None,
     *,
     previous: Path,
     root: Path,
-) -> None:
-    """Write the dataset of the plan ``planned`` (plan.json's key, and the plan as
-    :meth:`Store.read_plan` has it) to ``path``, with ``table`` the state of the plan's
-    runs, in plan order: the small variables through xarray, then each done run's
+) -> bytes:
+    """The dataset file of the plan ``planned`` (plan.json's key, and the plan as
+    :meth:`Store.read_plan` has it), made in memory (as every file here,
+    :func:`~sandpic.sweep.store.runs.netcdf_bytes`), with ``table`` the state of the
+    plan's runs, in plan order: the small variables through xarray, then each done run's
     picture as one chunk, copied compressed from the old dataset ``previous`` (whose
     index is ``old``) when it is the same run in the same layout. ``root`` is the
     results folder."""
@@ -106,9 +107,9 @@ def consolidate(
             dataset[axis["name"]].attrs.update(
                 long_name=f"point of the zipped axis {axis['name']}", units="1"
             )
-    _to_netcdf(dataset, path)
+    file = io.BytesIO(netcdf_bytes(dataset))
     chunk = (1,) * len(shape) + (height, width, 3)
-    with h5netcdf.File(path, "a") as f:
+    with h5netcdf.File(file, "a") as f:
         f.dimensions["y"], f.dimensions["x"] = height, width
         layout: dict[str, Any] = (
             {"chunks": chunk, "compression": "gzip", "compression_opts": 1}
@@ -117,7 +118,7 @@ def consolidate(
         )
         made = f.create_variable("image", (*dims, "y", "x", "rgb"), dtype=np.uint8, **layout)
         made.attrs.update(VARIABLES["image"])
-    with h5py.File(path, "a") as f:
+    with h5py.File(file, "a") as f:
         image = f["image"]
         if old is not None and reused.size:
             with h5py.File(previous, "r") as g:
@@ -141,6 +142,7 @@ def consolidate(
                     picture = run["image"][()]
             image[places[i]] = _padded(picture, height, width)
         _Index.write(f, table, flat, plan_key, doc)
+    return file.getvalue()
 
 
 def _axis_coords(axis: dict[str, Any]) -> dict[str, Any]:

@@ -33,7 +33,7 @@ from sandpic.sweep.store.runs import (
     _read_run,
     _small,
     _summary,
-    _to_netcdf,
+    netcdf_bytes,
 )
 from sandpic.sweep.store.status import read_table
 from sandpic.sweep.store.table import Table
@@ -92,7 +92,8 @@ class Store:
         failure record."""
         run_id = str(ds.attrs["run_id"])
         path = self.run_path(run_id)
-        write_atomic(path, lambda tmp: _to_netcdf(ds, tmp, encoding=_encoding(ds)))
+        data = netcdf_bytes(ds, encoding=_encoding(ds))
+        write_atomic(path, lambda tmp: tmp.write_bytes(data))
         self.error_path(run_id).unlink(missing_ok=True)
         return path
 
@@ -193,9 +194,8 @@ class Store:
         file instead (``sweep consolidate``); both give the same dataset.
         """
         planned = self._plan_keyed()
-        write_atomic(
-            self.dataset, lambda tmp: self._write(planned, tmp, reuse=not rebuild, known=known)
-        )
+        data = self._build(planned, reuse=not rebuild, known=known)
+        write_atomic(self.dataset, lambda tmp: tmp.write_bytes(data))
         self._wrote(self.dataset)
         return self.dataset
 
@@ -228,16 +228,13 @@ class Store:
     def build_dataset(self) -> xr.Dataset:
         """The dataset as :meth:`write_dataset` would write it, rebuilt, in memory (the
         results folder is not written)."""
-        import tempfile
+        import io
 
         import xarray as xr
 
-        planned = self._plan_keyed()
-        with tempfile.TemporaryDirectory() as tmp:
-            path = Path(tmp) / "sweep.h5"
-            self._write(planned, path, reuse=False)
-            with xr.open_dataset(path, engine="h5netcdf") as ds:
-                return ds.load()
+        data = self._build(self._plan_keyed(), reuse=False)
+        with xr.open_dataset(io.BytesIO(data), engine="h5netcdf") as ds:
+            return ds.load()
 
     def open_dataset(self) -> xr.Dataset:
         """The consolidated dataset, lazily: dask arrays chunked as stored, one chunk per
@@ -370,18 +367,17 @@ class Store:
                     removed += 1
         return removed
 
-    def _write(
+    def _build(
         self,
         planned: tuple[tuple[int, int, int], dict[str, Any]],
-        path: Path,
         *,
         reuse: bool,
         known: dict[str, Stored] | None = None,
-    ) -> None:
-        """Write the dataset of the plan ``planned`` (plan.json's key, and the plan as
-        :meth:`read_plan` has it) to ``path`` (:func:`consolidate`), taking what it can
-        from the old dataset's index when ``reuse``, and from the writers' reports
+    ) -> bytes:
+        """The dataset file of the plan ``planned`` (plan.json's key, and the plan as
+        :meth:`read_plan` has it), made in memory (:func:`consolidate`), taking what it
+        can from the old dataset's index when ``reuse``, and from the writers' reports
         ``known``."""
         old = self._index() if reuse else None
         table = read_table(self.runs, [run["id"] for run in planned[1]["runs"]], old, known)
-        consolidate(path, planned, table, old, previous=self.dataset, root=self.root)
+        return consolidate(planned, table, old, previous=self.dataset, root=self.root)

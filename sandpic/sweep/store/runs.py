@@ -1,4 +1,4 @@
-"""Run files: their names (run ids), writing one (here, or in memory to ship it), the
+"""Run files: their names (run ids), making one in memory (to write here, or to ship), the
 report its writer makes of it (:class:`Stored`, :class:`Shipped`), and reading its
 summary or a run's failure record back."""
 
@@ -71,10 +71,7 @@ class Shipped:
 def ship(ds: xr.Dataset) -> Shipped:
     """The run file of ``ds``, made in memory, to be sent to the process running the
     sweep: the same file :meth:`Store.write_run` would write."""
-    import dask
-
-    with dask.config.set(scheduler="synchronous"):  # as _to_netcdf: no distributed lock
-        data = bytes(ds.to_netcdf(engine="h5netcdf", encoding=_encoding(ds)))
+    data = netcdf_bytes(ds, encoding=_encoding(ds))
     run_id = str(ds.attrs["run_id"])
     return Shipped(run_id, data, _summary(ds, Path(f"{run_id}.h5")), _small(ds))
 
@@ -106,8 +103,14 @@ def _small(ds: xr.Dataset) -> np.ndarray | None:
     return ds.image.values if ds.image.nbytes <= SHIPPED_IMAGE_BYTES else None
 
 
-def _to_netcdf(ds: xr.Dataset, path: Path, **kwargs: Any) -> None:
-    """Write ``ds`` to ``path`` (h5netcdf) under xarray's lock of this process.
+def netcdf_bytes(ds: xr.Dataset, **kwargs: Any) -> bytes:
+    """``ds`` as an h5netcdf file made in memory, under xarray's lock of this process.
+
+    Files are made in memory and written whole by Python, so that HDF5 never writes to
+    a disk: a write that finds the disk full then fails as an ``OSError`` with its
+    errno. HDF5's own failed write left its library in a state in which collecting the
+    file's objects crashed the process (a segmentation fault; h5py issue 914), and a
+    sweep on a full disk died that way instead of saying so.
 
     Where a Dask client is active (a worker, or the process running a sweep), xarray
     would take a ``distributed.Lock`` named after the file: a round trip to the scheduler
@@ -118,7 +121,7 @@ def _to_netcdf(ds: xr.Dataset, path: Path, **kwargs: Any) -> None:
     import dask
 
     with dask.config.set(scheduler="synchronous"):  # xarray's lock: a threading one
-        ds.to_netcdf(path, engine="h5netcdf", **kwargs)
+        return bytes(ds.to_netcdf(engine="h5netcdf", **kwargs))
 
 
 def _read_run(path: Path, run_id: str) -> RunFile | None:
