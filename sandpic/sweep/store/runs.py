@@ -108,9 +108,9 @@ def netcdf_bytes(ds: xr.Dataset, **kwargs: Any) -> bytes:
 
     Files are made in memory and written whole by Python, so that HDF5 never writes to
     a disk: a write that finds the disk full then fails as an ``OSError`` with its
-    errno. HDF5's own failed write left its library in a state in which collecting the
-    file's objects crashed the process (a segmentation fault; h5py issue 914), and a
-    sweep on a full disk died that way instead of saying so.
+    errno. HDF5's own failed write leaves its library in a state in which collecting the
+    file's objects crashes the process (a segmentation fault; h5py issue 914): a sweep on
+    a full disk would die that way instead of saying so.
 
     Where a Dask client is active (a worker, or the process running a sweep), xarray
     would take a ``distributed.Lock`` named after the file: a round trip to the scheduler
