@@ -155,12 +155,25 @@ def run_status(args: argparse.Namespace) -> int:
 
 
 def run_consolidate(args: argparse.Namespace) -> int:
-    """Rebuild the dataset from every run file and failure record."""
+    """Rebuild the dataset from every run file and failure record; exit status
+    :data:`DISK_FULL`, in one line, if there is no room for it."""
+    from sandpic.files import no_space
     from sandpic.sweep.browse import open_results
 
     store = open_results(args.results)
     start = time.perf_counter()
-    store.write_dataset(rebuild=True)
+    try:
+        store.write_dataset(rebuild=True)
+    except OSError as exc:
+        if not no_space(exc):
+            raise
+        print(
+            f"sandpic: error: {store.dataset_name}: the disk is full ({exc.strerror}): the "
+            "dataset is not rebuilt, and the one before is kept whole; make room there and "
+            "run the same command again",
+            file=sys.stderr,
+        )
+        return DISK_FULL
     print(f"{store.dataset_name}: rebuilt in {time.perf_counter() - start:.1f} s", file=sys.stderr)
     return 0
 

@@ -672,8 +672,9 @@ def test_the_disk_filled_mid_sweep_then_room_made(
     small_disk: Path, sweep: Path, tmp_path: Path, fault_free: Callable[[str, str], Path]
 ) -> None:
     """The sweep stops in one line of its own, exit status 4: the runs stored are kept and
-    whole, none is left half-written under its name, and a rerun once there is room runs
-    only the rest; the dataset is rebuilt from the run files."""
+    whole, none is left half-written under its name; ``sweep consolidate`` on the full disk
+    says so in one line too, exit status 4, the dataset as it was; a rerun once there is
+    room runs only the rest; the dataset is rebuilt from the run files."""
     sweep.write_text(seeds(12))
     store = Store(small_disk / "out")
     process = start_sweep(sweep, store.root, None)
@@ -690,6 +691,15 @@ def test_the_disk_filled_mid_sweep_then_room_made(
     if store.dataset.exists():
         with xr.open_dataset(store.dataset, engine="h5netcdf") as ds:
             ds.load()
+    before = store.dataset.read_bytes() if store.dataset.exists() else None
+    fill(small_disk)  # what the sweep removed on its way out taken up again
+    full = sandpic("sweep", "consolidate", str(store.root), cwd=tmp_path)
+    assert full.returncode == 4 and "Traceback" not in full.stderr, full.stderr
+    line = full.stderr.strip()
+    assert "\n" not in line and line.startswith(f"sandpic: error: {store.dataset}: "), line
+    assert "the disk is full" in line and "the one before is kept whole" in line
+    assert (store.dataset.read_bytes() if store.dataset.exists() else None) == before
+    assert not list(store.root.rglob(".*.tmp"))
     filler.unlink()
     rerun = start_sweep(sweep, store.root, None)
     _, err = rerun.communicate(timeout=600)
