@@ -38,14 +38,13 @@ import itertools
 import json
 import pickle
 import sys
-import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from benchmarks.solve_scaling import capture_in_child, timed
+from benchmarks.solve_scaling import captured_calls, timed
 
 #: Contacts apart that neighbours in the interleaved order were in the run's.
 STRIDE = 16
@@ -171,12 +170,7 @@ def main() -> None:
     parser.add_argument("--calls", type=Path, help="captured calls (default: capture them)")
     parser.add_argument("--name", default=None)
     a = parser.parse_args()
-    calls = a.calls
-    if calls is None:
-        calls = Path(tempfile.mkdtemp()) / "solve-calls.pkl"
-        capture_in_child(a.width, calls)
-        print(f"calls captured in {calls}")
-    rows = measure(calls, a.repeats)
+    rows = measure(captured_calls(a.calls, a.width), a.repeats)
     streaming = bandwidth()
     weights = np.array([r["contacts"] * r["iterations"] for r in rows], float)
     mean = {

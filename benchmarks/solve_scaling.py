@@ -178,12 +178,7 @@ def main() -> None:
     if a.capture_to:
         capture(a.width, a.capture_to)
         return
-    calls = a.calls
-    if calls is None:
-        calls = Path(tempfile.mkdtemp()) / "solve-calls.pkl"
-        capture_in_child(a.width, calls)
-        print(f"calls captured in {calls}")
-    rows = measure(calls, a.repeats)
+    rows = measure(captured_calls(a.calls, a.width), a.repeats)
     total = {k: sum(r[k] for r in rows) for k in rows[0] if k.endswith("_s")}
     doc = {
         "command": "NUMBA_NUM_THREADS=2 PYTHONPATH=. python benchmarks/solve_scaling.py "
@@ -211,6 +206,17 @@ def main() -> None:
     if a.name:
         path = Path(__file__).parent / "results" / f"{a.name}.json"
         path.write_text(json.dumps(doc, indent=1) + "\n")
+
+
+def captured_calls(calls: Path | None, width: int) -> Path:
+    """The file of the captured calls: ``calls`` if given, else the calls captured now at
+    ``width`` px (:func:`capture_in_child`) into a temporary folder, named on the way."""
+    if calls is not None:
+        return calls
+    calls = Path(tempfile.mkdtemp()) / "solve-calls.pkl"
+    capture_in_child(width, calls)
+    print(f"calls captured in {calls}")
+    return calls
 
 
 def capture_in_child(width: int, calls: Path) -> None:

@@ -749,8 +749,8 @@ def test_a_write_on_a_full_disk_fails_as_an_oserror_and_the_process_lives(
 ) -> None:
     """A run file and the dataset written on a full disk: each write fails as an OSError
     with errno ENOSPC and leaves no file behind, and the process that wrote them goes on
-    (HDF5's own failed writes crashed it, a segmentation fault, once their objects were
-    collected)."""
+    (where HDF5 writes to the disk itself, its failed write crashes the process, a
+    segmentation fault, once the file's objects are collected)."""
     sweep.write_text(seeds(2))
     done = subprocess.run(
         [sys.executable, "-c", FULL_WRITES, str(sweep), str(small_disk)],

@@ -90,9 +90,12 @@ class Store:
     def write_run(self, ds: xr.Dataset) -> Path:
         """Store a finished run (from :func:`sandpic.sweep.task.execute`); clears its
         failure record."""
-        run_id = str(ds.attrs["run_id"])
+        return self._put_run(str(ds.attrs["run_id"]), netcdf_bytes(ds, encoding=_encoding(ds)))
+
+    def _put_run(self, run_id: str, data: bytes) -> Path:
+        """Write a run file whole (a temporary name, then renamed); clears its failure
+        record. Returns its path."""
         path = self.run_path(run_id)
-        data = netcdf_bytes(ds, encoding=_encoding(ds))
         write_atomic(path, lambda tmp: tmp.write_bytes(data))
         self.error_path(run_id).unlink(missing_ok=True)
         return path
@@ -116,9 +119,7 @@ class Store:
             self._wrote(path)
             self._removed(self.error_path(result.run_id))
             return result
-        path = self.run_path(result.run_id)
-        write_atomic(path, lambda tmp: tmp.write_bytes(result.data))
-        self.error_path(result.run_id).unlink(missing_ok=True)
+        path = self._put_run(result.run_id, result.data)
         st = os.stat(path)  # before it is sent: another writer's may replace it
         self._wrote(path)
         self._removed(self.error_path(result.run_id))
